@@ -1,0 +1,52 @@
+"""qjax: the article's CartPole Q-learning as pure, jit-compiled JAX functions.
+
+>>> import jax, qjax
+>>> result = jax.jit(qjax.train)(jax.random.key(0), qjax.Config())
+"""
+
+from qjax._config import BOOTSTRAP_MODES, Config, stack_configs
+from qjax._discretize import discretize, state_index
+from qjax._envs import EnvSpec, env_ids, env_spec
+from qjax._metrics import solved_episode
+from qjax._policy import epsilon_greedy, greedy
+from qjax._q_learning import q_update, td_error
+from qjax._rollout import Trajectory, evaluate, rollout
+from qjax._schedules import log_decay_schedule
+from qjax._train import (
+    TrainResult,
+    TrainState,
+    finalize,
+    init_state,
+    run_steps,
+    run_until_stopped,
+    train,
+)
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "BOOTSTRAP_MODES",
+    "Config",
+    "EnvSpec",
+    "TrainResult",
+    "TrainState",
+    "Trajectory",
+    "discretize",
+    "env_ids",
+    "env_spec",
+    "epsilon_greedy",
+    "evaluate",
+    "finalize",
+    "greedy",
+    "init_state",
+    "log_decay_schedule",
+    "q_update",
+    "rollout",
+    "run_steps",
+    "run_until_stopped",
+    "solved_episode",
+    "stack_configs",
+    "state_index",
+    "td_error",
+    "train",
+]

@@ -1,0 +1,352 @@
+"""The training configuration: an immutable, validated pytree.
+
+Fields that fix array shapes or loop lengths are *static*: they live in the
+pytree's tree definition, so changing one recompiles. Float hyperparameters are
+*leaves*: ``jax.vmap`` can sweep them, e.g. over a stacked batch of configs
+built with :func:`stack_configs`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Callable, Sequence
+from typing import Any
+
+import jax
+import numpy as np
+
+from qjax._envs import EnvSpec, env_ids, env_spec
+
+BOOTSTRAP_MODES = ("article", "textbook")
+
+
+def _static(default: Any, doc: str) -> Any:
+    return dataclasses.field(default=default, metadata={"static": True, "doc": doc})
+
+
+def _leaf(default: Any, doc: str) -> Any:
+    return dataclasses.field(default=default, metadata={"static": False, "doc": doc})
+
+
+@dataclasses.dataclass(frozen=True)
+class Config:
+    """Hyperparameters of the article's tabular Q-learner.
+
+    ``Config()`` is the setup of "Balancing CartPole with Machine Learning"
+    (Sean Saito): CartPole-v0, buckets (1, 1, 6, 3), per-episode rates
+    ``1 - log10((episode + 1) / 25)`` clipped to [0.01, 1] (exploration) and
+    [0.1, 0.5] (learning), discount 0.99, at most 1,000 episodes of at most 250
+    steps, stopping once more than 120 consecutive episodes last 200 steps.
+
+    Static fields (shapes, loop lengths, switches) are pytree metadata; float
+    fields are pytree leaves and may be arrays of equal shape for ``vmap``.
+    Every field is checked at construction; a bad value raises ``ValueError``
+    naming the field, the value and what is allowed.
+
+    Example:
+      >>> import qjax
+      >>> config = qjax.Config(discount=0.95)
+      >>> config.num_states, config.num_actions
+      (18, 2)
+    """
+
+    # --- static: shapes, loop lengths and switches -------------------------------
+    env_id: str = _static(
+        "CartPole-v0", "task: CartPole-v0 (200 steps, solved at 195) or CartPole-v1"
+    )
+    buckets: tuple[int, ...] = _static(
+        (1, 1, 6, 3), "number of buckets per observation dimension"
+    )
+    max_episodes: int = _static(1000, "episodes to train at most")
+    max_time_steps: int = _static(250, "steps per episode at most")
+    streak_to_end: int | None = _static(
+        120,
+        "stop once more than this many consecutive episodes reach solved_time"
+        " steps (None: never stop early)",
+    )
+    solved_time: int = _static(
+        199, "an episode counts towards the streak if it ends at step index >= this"
+    )
+    bootstrap: str = _static(
+        "article",
+        "'article': bootstrap from every next state, terminal ones included;"
+        " 'textbook': no bootstrap after termination, bootstrap after truncation",
+    )
+    explore_schedule: Callable[[Any], Any] | None = _static(
+        None,
+        "optax-style schedule episode -> exploration rate; None: the article's"
+        " log decay with min/max_explore_rate and decay_constant",
+    )
+    learning_schedule: Callable[[Any], Any] | None = _static(
+        None,
+        "optax-style schedule episode -> learning rate; None: the article's"
+        " log decay with min/max_learning_rate and decay_constant",
+    )
+
+    # --- leaves: float hyperparameters that vmap can sweep -----------------------
+    discount: float = _leaf(0.99, "discount factor gamma, in [0, 1]")
+    min_explore_rate: float = _leaf(0.01, "lower clip of the exploration rate")
+    max_explore_rate: float = _leaf(1.0, "upper clip of the exploration rate")
+    min_learning_rate: float = _leaf(0.1, "lower clip of the learning rate")
+    max_learning_rate: float = _leaf(0.5, "upper clip of the learning rate")
+    decay_constant: float = _leaf(
+        25.0, "the 25 in 1 - log10((episode + 1) / 25); must be > 0"
+    )
+    obs_low: tuple[float, ...] | None = _leaf(
+        None,
+        "lower discretization bound per observation dimension; None: the"
+        " article's (observation space, cart velocity -0.5, pole velocity -50 deg/s)",
+    )
+    obs_high: tuple[float, ...] | None = _leaf(
+        None, "upper discretization bound per observation dimension; None: the article's"
+    )
+
+    def __post_init__(self) -> None:
+        spec = _validate_static(self)
+        # Resolve the default bounds so that they are leaves vmap can sweep.
+        if self.obs_low is None:
+            object.__setattr__(self, "obs_low", spec.obs_low)
+        if self.obs_high is None:
+            object.__setattr__(self, "obs_high", spec.obs_high)
+        object.__setattr__(self, "obs_low", _as_bounds("obs_low", self.obs_low, spec))
+        object.__setattr__(
+            self, "obs_high", _as_bounds("obs_high", self.obs_high, spec)
+        )
+        _validate_leaves(self)
+
+    # --- derived, static ---------------------------------------------------------
+    @property
+    def env(self) -> EnvSpec:
+        """The :class:`~qjax.EnvSpec` of ``env_id``."""
+        return env_spec(self.env_id)
+
+    @property
+    def num_actions(self) -> int:
+        """Number of discrete actions."""
+        return self.env.num_actions
+
+    @property
+    def num_states(self) -> int:
+        """Number of discrete states: the product of ``buckets``."""
+        return math.prod(self.buckets)
+
+    @property
+    def horizon(self) -> int:
+        """The longest possible episode: ``min(max_time_steps, env time limit)``."""
+        return min(self.max_time_steps, self.env.max_steps)
+
+    def replace(self, **changes: Any) -> Config:
+        """Returns a copy with ``changes`` applied (and validated)."""
+        return dataclasses.replace(self, **changes)
+
+
+STATIC_FIELDS = tuple(
+    f.name for f in dataclasses.fields(Config) if f.metadata.get("static")
+)
+LEAF_FIELDS = tuple(
+    f.name for f in dataclasses.fields(Config) if not f.metadata.get("static")
+)
+
+
+def _flatten_with_keys(config: Config):
+    children = [(jax.tree_util.GetAttrKey(n), getattr(config, n)) for n in LEAF_FIELDS]
+    return children, tuple(getattr(config, n) for n in STATIC_FIELDS)
+
+
+def _unflatten(static: tuple, leaves: Sequence[Any]) -> Config:
+    # JAX rebuilds configs with tracers, batched arrays or placeholders as
+    # leaves; those were validated when the user built the config, so skip
+    # __init__ (and its checks) here.
+    config = object.__new__(Config)
+    for name, value in zip(STATIC_FIELDS, static, strict=True):
+        object.__setattr__(config, name, value)
+    for name, value in zip(LEAF_FIELDS, leaves, strict=True):
+        object.__setattr__(config, name, value)
+    return config
+
+
+jax.tree_util.register_pytree_with_keys(
+    Config,
+    _flatten_with_keys,
+    _unflatten,
+    flatten_func=lambda c: (
+        [getattr(c, n) for n in LEAF_FIELDS],
+        tuple(getattr(c, n) for n in STATIC_FIELDS),
+    ),
+)
+
+
+# --- validation ------------------------------------------------------------------
+
+
+def _is_int(value: Any) -> bool:
+    return isinstance(value, int | np.integer) and not isinstance(value, bool)
+
+
+def _validate_static(config: Config) -> EnvSpec:
+    if not isinstance(config.env_id, str) or config.env_id not in env_ids():
+        raise ValueError(
+            f"Config.env_id={config.env_id!r} is not supported; allowed:"
+            f" {', '.join(env_ids())}"
+        )
+    spec = env_spec(config.env_id)
+
+    buckets = config.buckets
+    if isinstance(buckets, list):
+        buckets = tuple(buckets)
+        object.__setattr__(config, "buckets", buckets)
+    if (
+        not isinstance(buckets, tuple)
+        or len(buckets) != spec.obs_dim
+        or not all(_is_int(b) for b in buckets)
+    ):
+        raise ValueError(
+            f"Config.buckets={config.buckets!r} must be a tuple of {spec.obs_dim}"
+            f" integers, one per observation dimension of {config.env_id}"
+        )
+    if any(b < 1 for b in buckets):
+        raise ValueError(
+            f"Config.buckets={buckets!r}: every bucket count must be >= 1"
+        )
+    object.__setattr__(config, "buckets", tuple(int(b) for b in buckets))
+
+    for name in ("max_episodes", "max_time_steps"):
+        value = getattr(config, name)
+        if not _is_int(value) or value < 1:
+            raise ValueError(f"Config.{name}={value!r} must be an integer >= 1")
+    if config.streak_to_end is not None and (
+        not _is_int(config.streak_to_end) or config.streak_to_end < 0
+    ):
+        raise ValueError(
+            f"Config.streak_to_end={config.streak_to_end!r} must be an integer >= 0"
+            " or None (never stop early)"
+        )
+    if not _is_int(config.solved_time) or config.solved_time < 0:
+        raise ValueError(
+            f"Config.solved_time={config.solved_time!r} must be an integer >= 0"
+        )
+    if config.bootstrap not in BOOTSTRAP_MODES:
+        raise ValueError(
+            f"Config.bootstrap={config.bootstrap!r} is not supported; allowed:"
+            f" {', '.join(repr(m) for m in BOOTSTRAP_MODES)}"
+        )
+    for name in ("explore_schedule", "learning_schedule"):
+        value = getattr(config, name)
+        if value is not None and not callable(value):
+            raise ValueError(
+                f"Config.{name}={value!r} must be a callable episode -> rate"
+                " (an optax schedule) or None"
+            )
+    return spec
+
+
+def _concrete(value: Any) -> np.ndarray | None:
+    """``value`` as a NumPy array, or None while it is abstract (under a trace)."""
+    if isinstance(value, jax.core.Tracer):
+        return None
+    try:
+        array = np.asarray(value)
+    except Exception:  # noqa: BLE001 - anything not array-like is reported below
+        return np.asarray(np.nan)
+    if array.dtype == object or not np.issubdtype(array.dtype, np.number):
+        return np.asarray(np.nan)
+    return array.astype(np.float64)
+
+
+def _as_bounds(name: str, value: Any, spec: EnvSpec) -> Any:
+    if isinstance(value, jax.core.Tracer):
+        return value
+    if isinstance(value, list | tuple):
+        if len(value) != spec.obs_dim:
+            raise ValueError(
+                f"Config.{name}={value!r} must have {spec.obs_dim} entries, one per"
+                f" observation dimension of {spec.env_id}"
+            )
+        return tuple(value)
+    array = _concrete(value)
+    if array is None or array.ndim == 0 or array.shape[-1] != spec.obs_dim:
+        raise ValueError(
+            f"Config.{name}={value!r} must be a sequence of {spec.obs_dim} floats,"
+            f" one per observation dimension of {spec.env_id}"
+        )
+    # A batched array (..., obs_dim) splits into one leaf per dimension.
+    return tuple(value[..., i] for i in range(spec.obs_dim))
+
+
+def _validate_leaves(config: Config) -> None:
+    def check(name: str, value: Any, ok: Callable[[np.ndarray], np.ndarray], what):
+        array = _concrete(value)
+        if array is None:
+            return
+        if not np.all(np.isfinite(array)) or not np.all(ok(array)):
+            raise ValueError(f"Config.{name}={_show(value)} must be {what}")
+
+    check("discount", config.discount, lambda v: (v >= 0) & (v <= 1), "in [0, 1]")
+    for kind in ("explore", "learning"):
+        lo_name, hi_name = f"min_{kind}_rate", f"max_{kind}_rate"
+        lo, hi = getattr(config, lo_name), getattr(config, hi_name)
+        for name, value in ((lo_name, lo), (hi_name, hi)):
+            check(name, value, lambda v: (v >= 0) & (v <= 1), "in [0, 1]")
+        lo_a, hi_a = _concrete(lo), _concrete(hi)
+        if lo_a is not None and hi_a is not None and np.any(lo_a > hi_a):
+            raise ValueError(
+                f"Config.{lo_name}={_show(lo)} must not exceed"
+                f" {hi_name}={_show(hi)}"
+            )
+    check("decay_constant", config.decay_constant, lambda v: v > 0, "a float > 0")
+    for i, (lo, hi) in enumerate(zip(config.obs_low, config.obs_high, strict=True)):
+        check(f"obs_low[{i}]", lo, lambda v: v == v, "a finite float")
+        check(f"obs_high[{i}]", hi, lambda v: v == v, "a finite float")
+        lo_a, hi_a = _concrete(lo), _concrete(hi)
+        if lo_a is not None and hi_a is not None and np.any(lo_a >= hi_a):
+            raise ValueError(
+                f"Config.obs_low[{i}]={_show(lo)} must be below"
+                f" obs_high[{i}]={_show(hi)}"
+            )
+
+
+def _show(value: Any) -> str:
+    array = np.asarray(value) if not isinstance(value, jax.core.Tracer) else value
+    if getattr(array, "ndim", 0) == 0:
+        return repr(value.item() if hasattr(value, "item") else value)
+    return f"array of shape {array.shape}"
+
+
+# --- batching configs ----------------------------------------------------------------
+
+
+def stack_configs(configs: Sequence[Config]) -> Config:
+    """Stacks configs that differ only in float fields into one batched config.
+
+    The result has the same static fields and a leading axis on every leaf, so
+    ``jax.vmap(qjax.train, in_axes=(None, 0))(key, stacked)`` trains all of them
+    in one call.
+
+    Args:
+      configs: a non-empty sequence of :class:`Config` with equal static fields.
+
+    Returns:
+      A :class:`Config` whose leaves have shape ``(len(configs),)``.
+
+    Raises:
+      ValueError: if ``configs`` is empty or their static fields differ.
+    """
+    configs = list(configs)
+    if not configs:
+        raise ValueError("stack_configs: configs must not be empty")
+    for i, c in enumerate(configs):
+        if not isinstance(c, Config):
+            raise ValueError(f"stack_configs: configs[{i}] is not a qjax.Config")
+    first = configs[0]
+    for i, c in enumerate(configs[1:], start=1):
+        for name in STATIC_FIELDS:
+            if getattr(c, name) != getattr(first, name):
+                raise ValueError(
+                    f"stack_configs: configs[{i}].{name}={getattr(c, name)!r}"
+                    f" differs from configs[0].{name}={getattr(first, name)!r};"
+                    " static fields must agree (loop over them instead)"
+                )
+    return jax.tree.map(
+        lambda *xs: np.stack([np.asarray(x, np.float32) for x in xs]), *configs
+    )

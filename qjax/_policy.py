@@ -1,0 +1,59 @@
+"""Action selection: epsilon-greedy over one row of the Q-table."""
+
+from __future__ import annotations
+
+import chex
+import jax
+import jax.numpy as jnp
+from jax.typing import ArrayLike
+
+
+def greedy(q_values: ArrayLike) -> jax.Array:
+    """The greedy action: ``argmax(q_values)``, ties to the lowest action.
+
+    Args:
+      q_values: float array of shape ``(num_actions,)``.
+
+    Returns:
+      int32 scalar action.
+    """
+    q_values = jnp.asarray(q_values)
+    chex.assert_rank(q_values, 1)
+    return jnp.argmax(q_values).astype(jnp.int32)
+
+
+def epsilon_greedy(key: jax.Array, q_values: ArrayLike, epsilon: ArrayLike) -> jax.Array:
+    """Epsilon-greedy action selection, as in the article's ``select_action``.
+
+    With probability ``epsilon`` the action is drawn uniformly from all actions
+    (``environment.action_space.sample()``); otherwise it is the greedy action,
+    ties going to the lowest action like ``np.argmax``. See Sutton & Barto,
+    "Reinforcement Learning: An Introduction" (2nd ed.), section 2.2.
+
+    Both random decisions come from one 64-bit draw: the top 24 bits of the
+    first word give the uniform number compared with ``epsilon``, the second
+    word picks the random action.
+
+    Args:
+      key: a PRNG key, used once.
+      q_values: float array of shape ``(num_actions,)``.
+      epsilon: exploration probability in ``[0, 1]``.
+
+    Returns:
+      int32 scalar action in ``[0, num_actions)``.
+
+    Example:
+      >>> import jax, jax.numpy as jnp, qjax
+      >>> int(qjax.epsilon_greedy(jax.random.key(0), jnp.array([0.0, 1.0]), 0.0))
+      1
+    """
+    q_values = jnp.asarray(q_values)
+    chex.assert_rank(q_values, 1)
+    num_actions = q_values.shape[0]
+    bits = jax.random.bits(key, (2,), jnp.uint32)
+    # A float in [0, 1) on a 2**-24 grid, exact in float32.
+    uniform = (bits[0] >> 8).astype(jnp.float32) * jnp.float32(2.0**-24)
+    # For the small action counts of classic control the modulo bias is at most
+    # num_actions / 2**32 (none for powers of two).
+    random_action = (bits[1] % jnp.uint32(num_actions)).astype(jnp.int32)
+    return jnp.where(uniform < epsilon, random_action, greedy(q_values))

@@ -1,0 +1,70 @@
+"""The tabular Q-learning update, for one transition."""
+
+from __future__ import annotations
+
+import chex
+import jax
+import jax.numpy as jnp
+from jax.typing import ArrayLike
+
+
+def td_error(
+    q_tm1: ArrayLike,
+    a_tm1: ArrayLike,
+    r_t: ArrayLike,
+    discount_t: ArrayLike,
+    q_t: ArrayLike,
+) -> jax.Array:
+    """The Q-learning temporal-difference error of one transition.
+
+    ``r_t + discount_t * max_a q_t[a] - q_tm1[a_tm1]`` (Watkins 1989; Sutton &
+    Barto, 2nd ed., eq. 6.8). Same argument convention as ``rlax.q_learning``.
+
+    Args:
+      q_tm1: Q-values at the state the action was taken in, ``(num_actions,)``.
+      a_tm1: the action taken, int scalar.
+      r_t: the reward received.
+      discount_t: the discount applied to the next state's value; ``0`` cuts the
+        bootstrap (after a true termination, in the textbook handling).
+      q_t: Q-values at the next state, ``(num_actions,)``.
+
+    Returns:
+      float scalar TD error.
+    """
+    q_tm1, q_t = jnp.asarray(q_tm1), jnp.asarray(q_t)
+    chex.assert_rank([q_tm1, q_t, a_tm1, r_t, discount_t], [1, 1, 0, 0, 0])
+    target = r_t + discount_t * jnp.max(q_t)
+    return target - q_tm1[a_tm1]
+
+
+def q_update(
+    q_table: ArrayLike,
+    s_tm1: ArrayLike,
+    a_tm1: ArrayLike,
+    r_t: ArrayLike,
+    discount_t: ArrayLike,
+    s_t: ArrayLike,
+    learning_rate: ArrayLike,
+) -> jax.Array:
+    """One tabular Q-learning step on a flat Q-table.
+
+    ``Q[s, a] += learning_rate * (r + discount * max Q[s'] - Q[s, a])``, exactly
+    the article's update (which bootstraps from ``s'`` even when the step ended
+    the episode; pass ``discount_t = 0`` on termination for the textbook rule).
+
+    Args:
+      q_table: float array ``(num_states, num_actions)``.
+      s_tm1: int row of the state the action was taken in.
+      a_tm1: int action taken.
+      r_t: reward received.
+      discount_t: discount on the next state's value.
+      s_t: int row of the next state.
+      learning_rate: step size alpha.
+
+    Returns:
+      The updated Q-table (same shape and dtype).
+    """
+    q_table = jnp.asarray(q_table)
+    chex.assert_rank(q_table, 2)
+    delta = td_error(q_table[s_tm1], a_tm1, r_t, discount_t, q_table[s_t])
+    return q_table.at[s_tm1, a_tm1].add(learning_rate * delta)
