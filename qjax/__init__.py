@@ -8,16 +8,19 @@ from qjax._config import BOOTSTRAP_MODES, Config, stack_configs
 from qjax._discretize import discretize, state_index
 from qjax._envs import EnvSpec, env_ids, env_spec
 from qjax._metrics import solved_episode
-from qjax._policy import epsilon_greedy, greedy
+from qjax._policy import epsilon_greedy, epsilon_greedy_from_bits, greedy
 from qjax._q_learning import q_update, td_error
+from qjax._render import frames, render_frame, save_animation
 from qjax._rollout import Trajectory, evaluate, rollout
 from qjax._schedules import log_decay_schedule
+from qjax._study import Study, StudyProgress, study, use_cpu_cores
 from qjax._train import (
     TrainResult,
     TrainState,
     finalize,
     init_state,
-    run_steps,
+    num_episodes_done,
+    run_chunk,
     run_until_stopped,
     train,
 )
@@ -30,23 +33,32 @@ __all__ = [
     "EnvSpec",
     "TrainResult",
     "TrainState",
+    "Study",
+    "StudyProgress",
     "Trajectory",
     "discretize",
     "env_ids",
     "env_spec",
     "epsilon_greedy",
+    "epsilon_greedy_from_bits",
     "evaluate",
     "finalize",
     "greedy",
     "init_state",
+    "num_episodes_done",
     "log_decay_schedule",
     "q_update",
     "rollout",
-    "run_steps",
+    "run_chunk",
     "run_until_stopped",
     "solved_episode",
     "stack_configs",
     "state_index",
     "td_error",
+    "study",
     "train",
+    "use_cpu_cores",
+    "frames",
+    "render_frame",
+    "save_animation",
 ]

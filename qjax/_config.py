@@ -16,6 +16,7 @@ from typing import Any
 import jax
 import numpy as np
 
+from qjax._buckets import edges_for
 from qjax._envs import EnvSpec, env_ids, env_spec
 
 BOOTSTRAP_MODES = ("article", "textbook")
@@ -99,7 +100,20 @@ class Config:
         " article's (observation space, cart velocity -0.5, pole velocity -50 deg/s)",
     )
     obs_high: tuple[float, ...] | None = _leaf(
-        None, "upper discretization bound per observation dimension; None: the article's"
+        None,
+        "upper discretization bound per observation dimension; None: the article's",
+    )
+
+    bucket_edges: tuple | None = dataclasses.field(
+        default=None,
+        init=False,
+        repr=False,
+        compare=False,
+        metadata={
+            "static": False,
+            "doc": "derived: per dimension, the float32 values where the article's"
+            " bucket index steps up (see qjax._buckets); not an argument",
+        },
     )
 
     def __post_init__(self) -> None:
@@ -114,6 +128,7 @@ class Config:
             self, "obs_high", _as_bounds("obs_high", self.obs_high, spec)
         )
         _validate_leaves(self)
+        object.__setattr__(self, "bucket_edges", _edges(self))
 
     # --- derived, static ---------------------------------------------------------
     @property
@@ -206,9 +221,7 @@ def _validate_static(config: Config) -> EnvSpec:
             f" integers, one per observation dimension of {config.env_id}"
         )
     if any(b < 1 for b in buckets):
-        raise ValueError(
-            f"Config.buckets={buckets!r}: every bucket count must be >= 1"
-        )
+        raise ValueError(f"Config.buckets={buckets!r}: every bucket count must be >= 1")
     object.__setattr__(config, "buckets", tuple(int(b) for b in buckets))
 
     for name in ("max_episodes", "max_time_steps"):
@@ -291,8 +304,7 @@ def _validate_leaves(config: Config) -> None:
         lo_a, hi_a = _concrete(lo), _concrete(hi)
         if lo_a is not None and hi_a is not None and np.any(lo_a > hi_a):
             raise ValueError(
-                f"Config.{lo_name}={_show(lo)} must not exceed"
-                f" {hi_name}={_show(hi)}"
+                f"Config.{lo_name}={_show(lo)} must not exceed {hi_name}={_show(hi)}"
             )
     check("decay_constant", config.decay_constant, lambda v: v > 0, "a float > 0")
     for i, (lo, hi) in enumerate(zip(config.obs_low, config.obs_high, strict=True)):
@@ -304,6 +316,16 @@ def _validate_leaves(config: Config) -> None:
                 f"Config.obs_low[{i}]={_show(lo)} must be below"
                 f" obs_high[{i}]={_show(hi)}"
             )
+
+
+def _edges(config: Config) -> tuple | None:
+    bounds = list(zip(config.obs_low, config.obs_high, strict=True))
+    if any(_concrete(v) is None for pair in bounds for v in pair):
+        return None  # traced bounds: discretize uses the formula
+    return tuple(
+        edges_for(lo, hi, n) if n > 1 else ()
+        for (lo, hi), n in zip(bounds, config.buckets, strict=True)
+    )
 
 
 def _show(value: Any) -> str:

@@ -5,7 +5,6 @@ from __future__ import annotations
 import chex
 import jax
 import jax.numpy as jnp
-import numpy as np
 from jax.typing import ArrayLike
 
 from qjax._config import Config
@@ -23,6 +22,14 @@ def discretize(obs: ArrayLike, config: Config) -> jax.Array:
     rounding half to even (Python's ``round``). The index is clipped into
     ``[0, n - 1]``, so NaN and infinities still give a valid bucket.
 
+    The result is exactly the article's function run on Gym's float32
+    observations with NumPy 2 (``offset`` and ``scaling`` are Python floats,
+    ``scaling * x - offset`` a float32 operation): qjax finds, once per bounds,
+    the float32 values where that index steps up (``config.bucket_edges``) and
+    compares against them, so no rounding inside JAX can move a value across a
+    bucket edge. (Only a config built from traced bounds, inside a jitted
+    function, falls back to the formula in float32.)
+
     Args:
       obs: float observation of shape ``(obs_dim,)``; one observation, ``vmap``
         for a batch.
@@ -38,16 +45,36 @@ def discretize(obs: ArrayLike, config: Config) -> jax.Array:
     """
     obs = jnp.asarray(obs, jnp.float32)
     chex.assert_shape(obs, (len(config.buckets),))
-    n = jnp.asarray(np.asarray(config.buckets, np.float32))
-    lo = jnp.stack([jnp.asarray(b, jnp.float32) for b in config.obs_low])
-    hi = jnp.stack([jnp.asarray(b, jnp.float32) for b in config.obs_high])
-    width = hi - lo
-    offset = (n - 1.0) * lo / width
-    scaling = (n - 1.0) / width
-    inside = jnp.round(scaling * obs - offset)  # jnp.round is half to even.
-    index = jnp.where(obs <= lo, 0.0, jnp.where(obs >= hi, n - 1.0, inside))
-    # NaN passes neither comparison and rounds to NaN: the clip keeps it in range.
-    index = jnp.clip(jnp.nan_to_num(index, nan=0.0), 0.0, n - 1.0)
+    # One dimension at a time: under vmap each stays a contiguous array across
+    # seeds, which vectorizes better on the CPU than a (seeds, obs_dim) block.
+    return jnp.stack(
+        [
+            _bucket(obs[i], config.obs_low[i], config.obs_high[i], n, edges)
+            for i, (n, edges) in enumerate(
+                zip(config.buckets, config.bucket_edges, strict=True)
+            )
+        ]
+    )
+
+
+def _bucket(x: jax.Array, lo, hi, n: int, edges) -> jax.Array:
+    """The article's bucket index of one value (see :func:`discretize`)."""
+    if n == 1:
+        return jnp.zeros(jnp.shape(x), jnp.int32)
+    lo32, hi32 = jnp.asarray(lo, jnp.float32), jnp.asarray(hi, jnp.float32)
+    if edges is not None:  # count the edges passed (qjax._buckets)
+        inside = sum(
+            (x >= jnp.asarray(e, jnp.float32)).astype(jnp.int32) for e in edges
+        )
+    else:  # bounds that were traced when the config was built: the formula
+        width = hi32 - lo32
+        # The barrier keeps XLA from fusing the product into the difference
+        # (a fused multiply-add rounds once, the article rounds twice).
+        product = jax.lax.optimization_barrier((n - 1) / width * x)
+        value = jnp.round(product - (n - 1) * lo32 / width)
+        inside = jnp.clip(jnp.where(jnp.isnan(value), 0.0, value), 0, n - 1)
+        inside = inside.astype(jnp.int32)
+    index = jnp.where(x <= lo32, 0, jnp.where(x >= hi32, n - 1, inside))
     return index.astype(jnp.int32)
 
 
@@ -65,5 +92,9 @@ def state_index(bucket_index: ArrayLike, config: Config) -> jax.Array:
       int32 scalar in ``[0, config.num_states)``.
     """
     bucket_index = jnp.asarray(bucket_index, jnp.int32)
-    strides = np.cumprod((config.buckets[1:] + (1,))[::-1])[::-1].astype(np.int32)
-    return jnp.sum(bucket_index * jnp.asarray(strides)).astype(jnp.int32)
+    chex.assert_shape(bucket_index, (len(config.buckets),))
+    # Horner's scheme, unrolled: a sum over a short axis would not vectorize.
+    flat = bucket_index[0]
+    for i, n in enumerate(config.buckets[1:], start=1):
+        flat = flat * n + bucket_index[i]
+    return flat

@@ -12,7 +12,7 @@ import functools
 import math
 from typing import Any, NamedTuple
 
-import gymnax
+import numpy as np
 
 
 class EnvSpec(NamedTuple):
@@ -46,13 +46,18 @@ class EnvSpec(NamedTuple):
 
 
 def _cartpole(env_id: str, max_steps: int, threshold: float) -> EnvSpec:
+    # Imported here: importing gymnax starts JAX's backend, and qjax must not
+    # do that at import time (see qjax.use_cpu_cores).
+    import gymnax
+
     env, params = gymnax.make("CartPole-v1")
     params = params.replace(max_steps_in_episode=max_steps)
     # The article's bounds: the observation space for position and angle
     # (twice the termination thresholds), and hand-picked ranges for the two
     # unbounded velocities: +-0.5 for the cart and +-50 degrees/s for the pole.
-    x_high = float(params.x_threshold) * 2
-    theta_high = float(params.theta_threshold_radians) * 2
+    # Gym's observation space is float32: use its bounds exactly.
+    x_high = float(np.float32(params.x_threshold * 2))
+    theta_high = float(np.float32(params.theta_threshold_radians * 2))
     omega_high = math.radians(50)
     return EnvSpec(
         env_id=env_id,

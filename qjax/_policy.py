@@ -7,6 +7,8 @@ import jax
 import jax.numpy as jnp
 from jax.typing import ArrayLike
 
+from qjax._tables import max_and_argmax
+
 
 def greedy(q_values: ArrayLike) -> jax.Array:
     """The greedy action: ``argmax(q_values)``, ties to the lowest action.
@@ -19,10 +21,12 @@ def greedy(q_values: ArrayLike) -> jax.Array:
     """
     q_values = jnp.asarray(q_values)
     chex.assert_rank(q_values, 1)
-    return jnp.argmax(q_values).astype(jnp.int32)
+    return max_and_argmax(q_values)[1]
 
 
-def epsilon_greedy(key: jax.Array, q_values: ArrayLike, epsilon: ArrayLike) -> jax.Array:
+def epsilon_greedy(
+    key: jax.Array, q_values: ArrayLike, epsilon: ArrayLike
+) -> jax.Array:
     """Epsilon-greedy action selection, as in the article's ``select_action``.
 
     With probability ``epsilon`` the action is drawn uniformly from all actions
@@ -49,8 +53,28 @@ def epsilon_greedy(key: jax.Array, q_values: ArrayLike, epsilon: ArrayLike) -> j
     """
     q_values = jnp.asarray(q_values)
     chex.assert_rank(q_values, 1)
+    return epsilon_greedy_from_bits(
+        jax.random.bits(key, (2,), jnp.uint32), q_values, epsilon
+    )
+
+
+def epsilon_greedy_from_bits(
+    bits: ArrayLike, q_values: ArrayLike, epsilon: ArrayLike
+) -> jax.Array:
+    """:func:`epsilon_greedy` driven by two given random uint32 words.
+
+    Args:
+      bits: uint32 array of shape ``(2,)``: the first word decides exploration
+        (its top 24 bits as a uniform number in [0, 1)), the second picks the
+        random action.
+      q_values: float array of shape ``(num_actions,)``.
+      epsilon: exploration probability in ``[0, 1]``.
+
+    Returns:
+      int32 scalar action.
+    """
+    q_values = jnp.asarray(q_values)
     num_actions = q_values.shape[0]
-    bits = jax.random.bits(key, (2,), jnp.uint32)
     # A float in [0, 1) on a 2**-24 grid, exact in float32.
     uniform = (bits[0] >> 8).astype(jnp.float32) * jnp.float32(2.0**-24)
     # For the small action counts of classic control the modulo bias is at most

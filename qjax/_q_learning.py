@@ -7,6 +7,8 @@ import jax
 import jax.numpy as jnp
 from jax.typing import ArrayLike
 
+from qjax._tables import max_and_argmax, take
+
 
 def td_error(
     q_tm1: ArrayLike,
@@ -33,8 +35,8 @@ def td_error(
     """
     q_tm1, q_t = jnp.asarray(q_tm1), jnp.asarray(q_t)
     chex.assert_rank([q_tm1, q_t, a_tm1, r_t, discount_t], [1, 1, 0, 0, 0])
-    target = r_t + discount_t * jnp.max(q_t)
-    return target - q_tm1[a_tm1]
+    target = r_t + discount_t * max_and_argmax(q_t)[0]
+    return target - take(q_tm1, a_tm1)
 
 
 def q_update(

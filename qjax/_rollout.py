@@ -11,7 +11,7 @@ from jax.typing import ArrayLike
 from qjax._config import Config
 from qjax._discretize import discretize, state_index
 from qjax._policy import greedy
-from qjax._train import _as_key
+from qjax._train import as_key
 
 
 class Trajectory(NamedTuple):
@@ -49,7 +49,7 @@ def rollout(key: ArrayLike, q_table: ArrayLike, config: Config) -> Trajectory:
     """
     spec = config.env
     q_flat = _flat_q_table(q_table, config)
-    obs0, env_state = spec.env.reset_env(_as_key(key), spec.params)
+    obs0, env_state = spec.env.reset_env(as_key(key), spec.params)
 
     def step(carry, _):
         env_state, obs, done = carry
@@ -66,7 +66,12 @@ def rollout(key: ArrayLike, q_table: ArrayLike, config: Config) -> Trajectory:
         next_obs = keep(next_obs, obs)
         reward = jnp.where(done, 0.0, reward).astype(jnp.float32)
         new_done = done | now_done
-        return (next_env_state, next_obs, new_done), (next_obs, action, reward, new_done)
+        return (next_env_state, next_obs, new_done), (
+            next_obs,
+            action,
+            reward,
+            new_done,
+        )
 
     init = (env_state, obs0, jnp.bool_(False))
     _, (obs, action, reward, done) = jax.lax.scan(
@@ -97,7 +102,7 @@ def evaluate(
     """
     if not isinstance(num_episodes, int) or num_episodes < 1:
         raise ValueError(f"evaluate: num_episodes={num_episodes!r} must be an int >= 1")
-    keys = jax.random.split(_as_key(key), num_episodes)
+    keys = jax.random.split(as_key(key), num_episodes)
     trajectories = jax.vmap(rollout, in_axes=(0, None, None))(keys, q_table, config)
     return jnp.sum(trajectories.reward, axis=-1)
 

@@ -1,15 +1,29 @@
 """The article's training loop: ``train(key, config) -> TrainResult``.
 
 The loop runs one *transition* at a time, so the work grows with the steps a
-seed actually takes: ``lax.scan`` advances a fixed chunk of transitions and a
-``lax.while_loop`` repeats chunks until the seed stops (its streak exceeded
-``streak_to_end`` or it ran ``max_episodes`` episodes). A stopped seed is
-frozen, exactly as the article breaks out of its loop.
+seed actually takes: :func:`run_chunk` advances ``CHUNK_STEPS`` transitions with
+``lax.scan`` and :func:`run_until_stopped` repeats chunks in a
+``lax.while_loop`` until the seed stops (its streak exceeded ``streak_to_end``
+or it ran ``max_episodes`` episodes). A stopped seed is frozen, exactly as the
+article breaks out of its loop.
 
-The loop is split into :func:`init_state`, :func:`run_steps` and
-:func:`finalize` so that callers can drive it chunk by chunk: the seed-study
-runner compacts stopped seeds away between chunks, and the command line checkpoints
-the :class:`TrainState` to resume an interrupted run.
+Two things keep the per-transition cost low under ``vmap``, without changing
+what is computed:
+
+* Work that the article does once per episode (drawing the next initial state,
+  the episode's exploration and learning rates) is done in bulk once per chunk,
+  for the next ``RESET_POOL`` episodes. A seed that ends more episodes than that
+  within one chunk waits, idle, for the next chunk; since every random draw is
+  keyed by the seed's own step or episode counter, waiting changes nothing but
+  time.
+* The random bits of each transition are drawn in bulk per chunk, keyed by the
+  seed's transition counter, and per-episode records are written once per chunk.
+
+So the result depends only on the key and the config, never on chunking,
+batching or where a run was checkpointed. The loop is split into
+:func:`init_state`, :func:`run_chunk` and :func:`finalize` so that callers can
+drive it chunk by chunk: the seed-study runner compacts stopped seeds away
+between chunks, and the command line checkpoints the :class:`TrainState`.
 """
 
 from __future__ import annotations
@@ -22,13 +36,16 @@ from jax.typing import ArrayLike
 
 from qjax._config import Config
 from qjax._discretize import discretize, state_index
-from qjax._metrics import solved_episode
-from qjax._policy import epsilon_greedy
-from qjax._q_learning import q_update
+from qjax._policy import epsilon_greedy_from_bits
+from qjax._q_learning import td_error
 from qjax._schedules import log_decay_schedule
 
-# Transitions per lax.scan chunk; a stopped seed wastes at most this many.
-CHUNK_STEPS = 128
+# Transitions per lax.scan chunk: a seed wastes at most this many after it stops.
+CHUNK_STEPS = 64
+# Episode starts prepared per chunk (see the module docstring).
+RESET_POOL = 4
+# Transitions per iteration of the compiled scan loop.
+SCAN_UNROLL = 1
 
 
 class TrainState(NamedTuple):
@@ -37,34 +54,45 @@ class TrainState(NamedTuple):
     Attributes:
       q_table: float32 ``(num_states, num_actions)``, flat over buckets.
       env_state: the gymnax environment state of the running episode.
-      state: int32 scalar, Q-table row of the current observation.
-      episode: int32 scalar, index of the running episode.
-      time_step: int32 scalar, steps taken in the running episode.
-      episode_return: float32 scalar, return so far in the running episode.
-      streak: int32 scalar, consecutive episodes that reached ``solved_time``.
-      num_steps: int32 scalar, transitions taken so far.
-      stopped: bool scalar, the seed has finished and is frozen.
-      act_key: PRNG key for action selection (folded with ``num_steps``).
-      reset_key: PRNG key for episode starts (folded with the episode index).
-      episode_length: int32 ``(max_episodes,)``, 0 for episodes not yet ended.
-      episode_returns: float32 ``(max_episodes,)``.
-      episode_streak: int32 ``(max_episodes,)``, the streak after each episode.
+      state: int32, Q-table row of the current observation.
+      explore_rate: float32, epsilon of the running episode.
+      learning_rate: float32, alpha of the running episode.
+      episode: int32, index of the running episode (or of the one that just
+        ended, while ``waiting``).
+      time_step: int32, steps taken in the running episode.
+      episode_return: float32, return so far in the running episode.
+      streak: int32, consecutive episodes that reached ``solved_time``.
+      num_steps: int32, transitions taken so far.
+      stopped: bool, the seed has finished and is frozen.
+      waiting: bool, an episode ended and the next one starts with the next chunk.
+      act_key: PRNG key of the action draws (folded with ``num_steps``).
+      reset_key: PRNG key of the episode starts (folded with the episode index).
+      recent_returns: float32 ``(window,)``, ring buffer of the last returns.
+      solved_episode: int32, Gym's episodes-before-solve so far, -1 if not yet.
+      episode_length: int32 ``(max_episodes,)`` or None (summary-only runs).
+      episode_returns: float32 ``(max_episodes,)`` or None.
+      episode_streak: int32 ``(max_episodes,)`` or None.
     """
 
     q_table: jax.Array
     env_state: Any
     state: jax.Array
+    explore_rate: jax.Array
+    learning_rate: jax.Array
     episode: jax.Array
     time_step: jax.Array
     episode_return: jax.Array
     streak: jax.Array
     num_steps: jax.Array
     stopped: jax.Array
+    waiting: jax.Array
     act_key: jax.Array
     reset_key: jax.Array
-    episode_length: jax.Array
-    episode_returns: jax.Array
-    episode_streak: jax.Array
+    recent_returns: jax.Array
+    solved_episode: jax.Array
+    episode_length: jax.Array | None
+    episode_returns: jax.Array | None
+    episode_streak: jax.Array | None
 
 
 class TrainResult(NamedTuple):
@@ -82,14 +110,16 @@ class TrainResult(NamedTuple):
       solved_episode: int32 scalar, Gym's "episodes before solve": the first
         episode ``e`` such that episodes ``e .. e + 99`` average at least the
         task's threshold (195 for CartPole-v0); -1 if never.
+
+    In a summary-only study the five per-episode fields are None.
     """
 
     q_table: jax.Array
-    episode_length: jax.Array
-    episode_return: jax.Array
-    explore_rate: jax.Array
-    learning_rate: jax.Array
-    streak: jax.Array
+    episode_length: jax.Array | None
+    episode_return: jax.Array | None
+    explore_rate: jax.Array | None
+    learning_rate: jax.Array | None
+    streak: jax.Array | None
     num_episodes: jax.Array
     num_steps: jax.Array
     solved_episode: jax.Array
@@ -106,183 +136,304 @@ def schedules(config: Config):
     return explore, learn
 
 
-def _start_episode(config: Config, reset_key: jax.Array, episode: jax.Array):
+class _EpisodeStart(NamedTuple):
+    env_state: Any
+    state: jax.Array
+    explore_rate: jax.Array
+    learning_rate: jax.Array
+
+
+def _episode_start(config: Config, reset_key: jax.Array, episode) -> _EpisodeStart:
+    """Initial state and rates of ``episode`` (a pure function of its index)."""
     spec = config.env
+    explore, learn = schedules(config)
     obs, env_state = spec.env.reset_env(
         jax.random.fold_in(reset_key, episode), spec.params
     )
-    return env_state, state_index(discretize(obs, config), config)
+    return _EpisodeStart(
+        env_state=env_state,
+        state=state_index(discretize(obs, config), config),
+        explore_rate=jnp.asarray(explore(episode), jnp.float32),
+        learning_rate=jnp.asarray(learn(episode), jnp.float32),
+    )
 
 
-def init_state(key: ArrayLike, config: Config) -> TrainState:
-    """The loop state before the first transition of one seed.
+def init_state(
+    key: ArrayLike, config: Config, *, record_episodes: bool = True
+) -> TrainState:
+    """The loop state of one seed before its first transition.
 
     Args:
       key: PRNG key of the seed.
       config: the :class:`~qjax.Config`.
+      record_episodes: keep per-episode arrays; False keeps only per-seed
+        scalars (for studies of very many seeds).
 
     Returns:
       A :class:`TrainState`.
     """
-    act_key, reset_key = jax.random.split(_as_key(key))
-    episode = jnp.int32(0)
-    env_state, state = _start_episode(config, reset_key, episode)
-    zeros_i = jnp.zeros((config.max_episodes,), jnp.int32)
+    act_key, reset_key = jax.random.split(as_key(key))
+    start = _episode_start(config, reset_key, jnp.int32(0))
+
+    def per_episode(dtype):
+        return jnp.zeros((config.max_episodes,), dtype) if record_episodes else None
+
     return TrainState(
         q_table=jnp.zeros((config.num_states, config.num_actions), jnp.float32),
-        env_state=env_state,
-        state=state,
-        episode=episode,
+        env_state=start.env_state,
+        state=start.state,
+        explore_rate=start.explore_rate,
+        learning_rate=start.learning_rate,
+        episode=jnp.int32(0),
         time_step=jnp.int32(0),
         episode_return=jnp.float32(0.0),
         streak=jnp.int32(0),
         num_steps=jnp.int32(0),
         stopped=jnp.bool_(False),
+        waiting=jnp.bool_(False),
         act_key=act_key,
         reset_key=reset_key,
-        episode_length=zeros_i,
-        episode_returns=jnp.zeros((config.max_episodes,), jnp.float32),
-        episode_streak=zeros_i,
+        recent_returns=jnp.zeros((config.env.window,), jnp.float32),
+        solved_episode=jnp.int32(-1),
+        episode_length=per_episode(jnp.int32),
+        episode_returns=per_episode(jnp.float32),
+        episode_streak=per_episode(jnp.int32),
     )
 
 
-def _transition(config: Config, ts: TrainState) -> TrainState:
-    """One transition of the article's loop; a no-op once the seed has stopped."""
+# --- one chunk -----------------------------------------------------------------------
+
+
+class _Chunk(NamedTuple):
+    """Per-chunk bookkeeping carried through the scan next to the TrainState.
+
+    Tuples hold one scalar per slot, so that under ``vmap`` every slot is a
+    contiguous array across seeds (see ``qjax._tables``).
+    """
+
+    first_episode: jax.Array  # int32: the episode that log slot 0 describes
+    used: jax.Array  # int32: pool entries taken so far
+    log_length: tuple  # RESET_POOL + 1 int32: episodes ended in the chunk
+    log_return: tuple  # RESET_POOL + 1 float32
+    log_streak: tuple  # RESET_POOL + 1 int32
+
+
+def _pick(pool: tuple, slot: jax.Array) -> Any:
+    """``pool[slot]`` for a tuple of equal pytrees, as an elementwise select."""
+    index = jnp.clip(slot, 0, len(pool) - 1).astype(jnp.int32)
+    return jax.tree.map(lambda *leaves: jax.lax.select_n(index, *leaves), *pool)
+
+
+def _transition(config: Config, pool: tuple, carry, bits):
+    """One transition of the article's loop; a no-op for a stopped or waiting seed.
+
+    ``carry`` is ``(ts, chunk)``.
+    """
+    ts, chunk = carry
     spec = config.env
-    explore_schedule, learning_schedule = schedules(config)
-    active = jnp.logical_not(ts.stopped)
+    active = jnp.logical_not(ts.stopped | ts.waiting)
 
-    explore_rate = explore_schedule(ts.episode)
-    learning_rate = learning_schedule(ts.episode)
-    step_key = jax.random.fold_in(ts.act_key, ts.num_steps)
-    action = epsilon_greedy(step_key, ts.q_table[ts.state], explore_rate)
-
-    # gymnax's step_env is the bare physics; the time limit is checked here so
-    # that termination and truncation stay apart (gymnax's step would auto-reset).
+    q_values = ts.q_table[ts.state]
+    action = epsilon_greedy_from_bits(bits, q_values, ts.explore_rate)
+    # gymnax's step_env is the bare physics (CartPole's ignores its key); the time
+    # limit is checked here so that termination and truncation stay apart.
     obs, env_state, reward, terminated, _ = spec.env.step_env(
-        step_key, ts.env_state, action, spec.params
+        ts.reset_key, ts.env_state, action, spec.params
     )
+    reward = jnp.asarray(reward, jnp.float32)
     truncated = env_state.time >= spec.params.max_steps_in_episode
-    done = jnp.logical_or(terminated, truncated)
+    done = terminated | truncated
     next_state = state_index(discretize(obs, config), config)
 
-    if config.bootstrap == "article":
-        discount = config.discount
-    else:  # "textbook": no bootstrap from a terminal state.
-        discount = jnp.where(terminated, 0.0, config.discount)
-    # A stopped seed learns nothing: its step size is zero.
-    q_table = q_update(
-        ts.q_table,
-        ts.state,
-        action,
-        reward,
-        jnp.asarray(discount, jnp.float32),
-        next_state,
-        jnp.where(active, learning_rate, 0.0),
-    )
+    discount = jnp.asarray(config.discount, jnp.float32)
+    if config.bootstrap == "textbook":  # no bootstrap from a terminal state
+        discount = jnp.where(terminated, 0.0, discount)
+    # The article's target: bootstrap from the next state, even a terminal one.
+    td = td_error(q_values, action, reward, discount, ts.q_table[next_state])
+    learning_rate = jnp.where(active, ts.learning_rate, 0.0)
+    q_table = ts.q_table.at[ts.state, action].add(learning_rate * td)
 
     length = ts.time_step + 1
     episode_return = ts.episode_return + reward
-    # The article's episode ends when the env says done, or when the loop over
+    # The episode ends when the env says done, or when the article's loop over
     # max_time_steps runs out (then the streak is left as it was).
-    episode_over = jnp.logical_or(done, length >= config.max_time_steps)
+    over = active & (done | (length >= config.max_time_steps))
     streak = jnp.where(
-        done, jnp.where(ts.time_step >= config.solved_time, ts.streak + 1, 0), ts.streak
+        active & done,
+        jnp.where(ts.time_step >= config.solved_time, ts.streak + 1, 0),
+        ts.streak,
     )
-    last_episode = ts.episode + 1 >= config.max_episodes
+    last = ts.episode + 1 >= config.max_episodes
     if config.streak_to_end is not None:
-        last_episode = jnp.logical_or(last_episode, streak > config.streak_to_end)
-    stopped = jnp.logical_or(ts.stopped, jnp.logical_and(episode_over, last_episode))
+        last = last | (streak > config.streak_to_end)
+    stopped = ts.stopped | (over & last)
+    begin = over & ~last & (chunk.used < RESET_POOL)
+    waiting = ts.waiting | (over & ~last & (chunk.used >= RESET_POOL))
+    fresh = _pick(pool, chunk.used)
+    slot = ts.episode - chunk.first_episode
 
-    # Record the running episode (index past the end drops the write once stopped).
-    slot = jnp.where(active, ts.episode, config.max_episodes)
-    episode_length = ts.episode_length.at[slot].set(length, mode="drop")
-    episode_returns = ts.episode_returns.at[slot].set(episode_return, mode="drop")
-    episode_streak = ts.episode_streak.at[slot].set(streak, mode="drop")
+    def log(buffer, value):
+        return tuple(
+            jnp.where(over & (slot == i), value, old) for i, old in enumerate(buffer)
+        )
 
-    new_episode = jnp.logical_and(episode_over, jnp.logical_not(stopped))
-    next_episode = ts.episode + 1
-    reset_env_state, reset_state = _start_episode(config, ts.reset_key, next_episode)
+    chunk = chunk._replace(
+        used=chunk.used + begin,
+        log_length=log(chunk.log_length, length),
+        log_return=log(chunk.log_return, episode_return),
+        log_streak=log(chunk.log_streak, streak),
+    )
 
-    def pick(if_new, if_same):
-        return jnp.where(new_episode, if_new, if_same)
-
-    def freeze(new, old):
+    def advance(new, old):  # the running episode goes on
         return jnp.where(active, new, old)
 
-    return TrainState(
+    def restart(fresh_value, new, old):  # ... or the next one begins
+        return jnp.where(begin, fresh_value, advance(new, old))
+
+    ts = ts._replace(
         q_table=q_table,
-        env_state=jax.tree.map(
-            lambda r, n, o: freeze(pick(r, n), o),
-            reset_env_state,
-            env_state,
-            ts.env_state,
-        ),
-        state=freeze(pick(reset_state, next_state), ts.state),
-        episode=freeze(pick(next_episode, ts.episode), ts.episode),
-        time_step=freeze(pick(0, length), ts.time_step),
-        episode_return=freeze(pick(0.0, episode_return), ts.episode_return),
-        streak=freeze(streak, ts.streak),
-        num_steps=freeze(ts.num_steps + 1, ts.num_steps),
+        env_state=jax.tree.map(restart, fresh.env_state, env_state, ts.env_state),
+        state=restart(fresh.state, next_state, ts.state),
+        explore_rate=jnp.where(begin, fresh.explore_rate, ts.explore_rate),
+        learning_rate=jnp.where(begin, fresh.learning_rate, ts.learning_rate),
+        episode=ts.episode + begin,
+        time_step=restart(0, length, ts.time_step),
+        episode_return=restart(0.0, episode_return, ts.episode_return),
+        streak=streak,
+        num_steps=ts.num_steps + active,
         stopped=stopped,
-        act_key=ts.act_key,
-        reset_key=ts.reset_key,
-        episode_length=episode_length,
-        episode_returns=episode_returns,
-        episode_streak=episode_streak,
+        waiting=waiting,
     )
+    return (ts, chunk), None
 
 
-def run_steps(ts: TrainState, config: Config, num_steps: int = CHUNK_STEPS) -> TrainState:
-    """Advances one seed by ``num_steps`` transitions (fewer if it stops).
+def run_chunk(ts: TrainState, config: Config) -> TrainState:
+    """Advances one seed by ``CHUNK_STEPS`` transitions (fewer if it stops).
 
     Args:
       ts: the :class:`TrainState` of one seed.
       config: the :class:`~qjax.Config`.
-      num_steps: static number of transitions (the length of the ``lax.scan``).
 
     Returns:
       The advanced :class:`TrainState`.
     """
+    # Episode starts for the next RESET_POOL episodes; a waiting seed takes the
+    # first one right away.
+    pool = tuple(
+        _episode_start(config, ts.reset_key, ts.episode + 1 + i)
+        for i in range(RESET_POOL)
+    )
+    begin = ts.waiting & ~ts.stopped
+    first = pool[0]
+    ts = ts._replace(
+        env_state=jax.tree.map(
+            lambda f, o: jnp.where(begin, f, o), first.env_state, ts.env_state
+        ),
+        state=jnp.where(begin, first.state, ts.state),
+        explore_rate=jnp.where(begin, first.explore_rate, ts.explore_rate),
+        learning_rate=jnp.where(begin, first.learning_rate, ts.learning_rate),
+        episode=ts.episode + begin,
+        time_step=jnp.where(begin, 0, ts.time_step),
+        episode_return=jnp.where(begin, 0.0, ts.episode_return),
+        waiting=jnp.zeros_like(ts.waiting),
+    )
 
-    def body(carry, _):
-        return _transition(config, carry), None
+    # The random bits of transition n are threefry(act_key, n): one block each.
+    steps = ts.num_steps + jnp.arange(CHUNK_STEPS, dtype=jnp.int32)
+    bits = jax.vmap(lambda n: _key_bits(jax.random.fold_in(ts.act_key, n)))(steps)
 
-    ts, _ = jax.lax.scan(body, ts, None, length=num_steps)
-    return ts
+    def empty(like):  # zeros that vary with the seed (also under shard_map)
+        return (jnp.zeros_like(like),) * (RESET_POOL + 1)
+
+    chunk = _Chunk(
+        first_episode=ts.episode,
+        used=begin.astype(jnp.int32),
+        log_length=empty(ts.time_step),
+        log_return=empty(ts.episode_return),
+        log_streak=empty(ts.streak),
+    )
+    was_stopped = ts.stopped
+    (ts, chunk), _ = jax.lax.scan(
+        lambda carry, b: _transition(config, pool, carry, b),
+        (ts, chunk),
+        (bits[:, 0], bits[:, 1]),
+        unroll=SCAN_UNROLL,
+    )
+    return _record(ts, chunk, was_stopped, config)
+
+
+def _record(ts: TrainState, chunk: _Chunk, was_stopped, config: Config) -> TrainState:
+    """Writes the episodes that ended during a chunk into the per-seed records."""
+    spec = config.env
+    window = spec.window
+    threshold = spec.threshold if spec.threshold is not None else jnp.inf
+    # Log slots 0 .. num_ended-1 hold episodes first_episode, first_episode+1, ...
+    first_episode = chunk.first_episode
+    ended_last = (ts.stopped & ~was_stopped) | ts.waiting
+    num_ended = ts.episode - first_episode + ended_last
+    recent, solved = ts.recent_returns, ts.solved_episode
+    for slot in range(RESET_POOL + 1):
+        episode = first_episode + slot
+        ended = slot < num_ended
+        recent = jnp.where(
+            ended, recent.at[episode % window].set(chunk.log_return[slot]), recent
+        )
+        reached = (episode + 1 >= window) & (jnp.sum(recent) / window >= threshold)
+        solved = jnp.where(ended & (solved < 0) & reached, episode + 1 - window, solved)
+    ts = ts._replace(recent_returns=recent, solved_episode=solved)
+    if ts.episode_length is None:
+        return ts
+    slots = jnp.arange(RESET_POOL + 1)
+    index = jnp.where(slots < num_ended, first_episode + slots, config.max_episodes)
+
+    def write(buffer, values):
+        return buffer.at[index].set(jnp.stack(values), mode="drop")
+
+    return ts._replace(
+        episode_length=write(ts.episode_length, chunk.log_length),
+        episode_returns=write(ts.episode_returns, chunk.log_return),
+        episode_streak=write(ts.episode_streak, chunk.log_streak),
+    )
 
 
 def run_until_stopped(ts: TrainState, config: Config) -> TrainState:
-    """Runs chunks of :func:`run_steps` until the seed has stopped."""
+    """Runs chunks of :func:`run_chunk` until the seed has stopped."""
     return jax.lax.while_loop(
-        lambda s: jnp.logical_not(s.stopped), lambda s: run_steps(s, config), ts
+        lambda s: jnp.logical_not(s.stopped), lambda s: run_chunk(s, config), ts
     )
+
+
+def num_episodes_done(ts: TrainState) -> jax.Array:
+    """Episodes completed so far (all episodes run, once the seed has stopped)."""
+    return (ts.episode + (ts.stopped | ts.waiting)).astype(jnp.int32)
 
 
 def finalize(ts: TrainState, config: Config) -> TrainResult:
     """Turns the loop state of one seed into its :class:`TrainResult`."""
-    explore_schedule, learning_schedule = schedules(config)
-    num_episodes = jnp.where(ts.stopped, ts.episode + 1, ts.episode).astype(jnp.int32)
+    num_episodes = num_episodes_done(ts)
+    q_table = ts.q_table.reshape(config.buckets + (config.num_actions,))
+    if ts.episode_length is None:
+        return TrainResult(
+            q_table, None, None, None, None, None,
+            num_episodes, ts.num_steps, ts.solved_episode,
+        )  # fmt: skip
+    explore, learn = schedules(config)
     episodes = jnp.arange(config.max_episodes)
     ran = episodes < num_episodes
-    spec = config.env
-    threshold = spec.threshold if spec.threshold is not None else jnp.inf
+
+    def per_episode(values, dtype):
+        return jnp.where(ran, values, 0).astype(dtype)
+
     return TrainResult(
-        q_table=ts.q_table.reshape(config.buckets + (config.num_actions,)),
-        episode_length=jnp.where(ran, ts.episode_length, 0),
-        episode_return=jnp.where(ran, ts.episode_returns, 0.0),
-        explore_rate=jnp.where(ran, explore_schedule(episodes), 0.0).astype(
-            jnp.float32
-        ),
-        learning_rate=jnp.where(ran, learning_schedule(episodes), 0.0).astype(
-            jnp.float32
-        ),
-        streak=jnp.where(ran, ts.episode_streak, 0),
+        q_table=q_table,
+        episode_length=per_episode(ts.episode_length, jnp.int32),
+        episode_return=per_episode(ts.episode_returns, jnp.float32),
+        explore_rate=per_episode(explore(episodes), jnp.float32),
+        learning_rate=per_episode(learn(episodes), jnp.float32),
+        streak=per_episode(ts.episode_streak, jnp.int32),
         num_episodes=num_episodes,
         num_steps=ts.num_steps,
-        solved_episode=solved_episode(
-            ts.episode_returns, num_episodes, threshold, spec.window
-        ),
+        solved_episode=ts.solved_episode,
     )
 
 
@@ -292,9 +443,10 @@ def train(key: ArrayLike, config: Config) -> TrainResult:
     Follows "Balancing CartPole with Machine Learning" (Sean Saito): per
     episode, epsilon and alpha come from the schedules; each step picks an
     epsilon-greedy action, steps gymnax's CartPole, discretizes the next
-    observation and applies the Q-learning update (Watkins 1989); an episode
-    that lasts past ``solved_time`` extends the streak, a shorter one resets
-    it; training stops once the streak exceeds ``streak_to_end``.
+    observation and applies the Q-learning update (Watkins 1989; Sutton &
+    Barto, 2nd ed., section 6.5); an episode that lasts past ``solved_time``
+    extends the streak, a shorter one resets it; training stops once the streak
+    exceeds ``streak_to_end`` or after ``max_episodes`` episodes.
 
     Pure and jittable; ``vmap`` over keys for seeds and over a stacked config
     (:func:`~qjax.stack_configs`) for hyperparameters.
@@ -312,14 +464,25 @@ def train(key: ArrayLike, config: Config) -> TrainResult:
       >>> bool(result.num_episodes <= 1000)
       True
     """
-    if not isinstance(config, Config):
-        raise TypeError(f"train: config must be a qjax.Config, got {type(config)}")
+    check_config(config, "train")
     ts = run_until_stopped(init_state(key, config), config)
     return finalize(ts, config)
 
 
-def _as_key(key: ArrayLike) -> jax.Array:
-    """Accepts new-style typed keys and legacy uint32[2] keys."""
+def check_config(config: Any, where: str) -> None:
+    if not isinstance(config, Config):
+        raise TypeError(
+            f"{where}: config must be a qjax.Config, got {type(config).__name__}"
+        )
+
+
+def _key_bits(key: jax.Array) -> jax.Array:
+    """Two uint32 words of a key's data (a threefry block's output)."""
+    return jax.random.key_data(key).reshape(-1)[:2]
+
+
+def as_key(key: ArrayLike) -> jax.Array:
+    """Accepts typed keys (``jax.random.key``) and legacy ``uint32[2]`` keys."""
     if isinstance(key, jax.Array) and jax.dtypes.issubdtype(
         key.dtype, jax.dtypes.prng_key
     ):
@@ -330,9 +493,11 @@ def _as_key(key: ArrayLike) -> jax.Array:
             )
         return key
     shape = getattr(key, "shape", None)
-    if shape != (2,):
+    dtype = getattr(key, "dtype", None)
+    if shape != (2,) or dtype is None or not jnp.issubdtype(dtype, jnp.unsignedinteger):
         raise ValueError(
-            f"key must be a jax.random.key(...) or a legacy PRNGKey of shape (2,),"
-            f" got {type(key).__name__} with shape {shape}"
+            "key must be a jax.random.key(...) or a legacy jax.random.PRNGKey"
+            f" (uint32, shape (2,)); got {type(key).__name__} with shape {shape}"
+            f" and dtype {dtype}"
         )
     return jax.random.wrap_key_data(jnp.asarray(key, jnp.uint32))

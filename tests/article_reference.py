@@ -57,9 +57,13 @@ def bucketize(
 ) -> tuple[int, ...]:
     """Map a continuous observation to a tuple of bucket indices.
 
-    This is the article's ``bucketize_state_value``. Every value is converted
-    to a Python float first, and rounding uses Python's built-in ``round``
-    (round half to even).
+    This is the article's ``bucketize_state_value``, line for line, run the way
+    the article runs it: on Gym's float32 observations (``np.float32``
+    scalars) with the bounds as Python floats. Under NumPy 2 (NEP 50) every
+    Python-float operand then meets the float32 value as float32, so the final
+    ``scaling * value - offset`` is computed in float32, while ``bound_width``,
+    ``offset`` and ``scaling`` themselves are Python (double) floats. Rounding
+    uses Python's built-in ``round`` (half to even).
 
     Args:
         state_value: the observation, one value per dimension.
@@ -71,7 +75,7 @@ def bucketize(
     """
     bucket_indexes = []
     for i in range(len(state_value)):
-        value = float(state_value[i])
+        value = np.float32(state_value[i])
         low = float(bounds[i][0])
         high = float(bounds[i][1])
         if value <= low:
@@ -82,7 +86,7 @@ def bucketize(
             bound_width = high - low
             offset = (buckets[i] - 1) * low / bound_width
             scaling = (buckets[i] - 1) / bound_width
-            bucket_index = round(scaling * value - offset)  # int; half to even
+            bucket_index = int(round(scaling * value - offset))  # half to even
         bucket_indexes.append(bucket_index)
     return tuple(bucket_indexes)
 

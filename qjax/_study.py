@@ -1,0 +1,365 @@
+"""Seed studies: many seeds of one config, sharded over devices, without waste.
+
+``jax.vmap(qjax.train)`` runs every seed until the *slowest* one stops: in the
+article's setup the median seed stops after about 290 episodes but one in a
+hundred never solves and runs all 1,000, so most of such a batch is spent
+stepping frozen seeds. :func:`study` instead keeps the seeds' loop states on
+the devices and advances them block by block, visiting only blocks that still
+hold running seeds; between calls the host moves the running seeds to the
+front. The seed axis is sharded over all devices with ``jax.shard_map``, each
+device working through its own shard.
+
+Every seed follows exactly the computation of ``qjax.train(keys[i], config)``
+with ``keys = jax.random.split(key, num_seeds)``: the loop's randomness is keyed
+by each seed's own counters, so how seeds are grouped, padded or scheduled
+changes nothing but time.
+
+On a CPU, JAX exposes one device unless told otherwise; call
+:func:`use_cpu_cores` (or set ``XLA_FLAGS=--xla_force_host_platform_device_count=N``)
+before JAX starts to get one device per core. On several hosts, call
+``jax.distributed.initialize()`` first: the mesh then spans the devices of all
+processes and each process drives the same program.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import os
+import time
+from collections.abc import Callable
+from typing import Any
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+from jax.sharding import Mesh, NamedSharding
+from jax.sharding import PartitionSpec as P
+from jax.typing import ArrayLike
+
+from qjax._config import Config
+from qjax._train import (
+    CHUNK_STEPS,
+    TrainResult,
+    TrainState,
+    as_key,
+    check_config,
+    finalize,
+    init_state,
+    num_episodes_done,
+    run_chunk,
+)
+
+# Seeds advanced together on one device (one vmap batch). About 512 keeps a
+# block's loop state in the CPU caches.
+BLOCK_SEEDS = 512
+# Wall time one device call aims at (so that progress and checkpoints flow).
+TARGET_CALL_SECONDS = 0.5
+
+
+def use_cpu_cores(count: int | None = None) -> int:
+    """Makes JAX expose ``count`` CPU devices (default: one per core).
+
+    Must run before JAX initializes its backend (before the first computation);
+    afterwards it has no effect and returns the number of devices JAX has.
+
+    Args:
+      count: number of CPU devices; ``None`` uses ``os.cpu_count()``.
+
+    Returns:
+      The number of CPU devices JAX will use.
+    """
+    count = count or os.cpu_count() or 1
+    try:
+        jax.config.update("jax_num_cpu_devices", count)
+    except RuntimeError:  # the backend already started
+        return len(jax.devices("cpu"))
+    return count
+
+
+@dataclasses.dataclass(frozen=True)
+class StudyProgress:
+    """What a running study reports after each device call."""
+
+    num_seeds: int
+    seeds_stopped: int
+    episodes_done: int
+    steps_done: int
+    elapsed: float  # seconds since the study started running
+    steps_per_second: float  # learned transitions per second, so far
+    wasted_fraction: float  # share of lane-steps spent on stopped seeds
+
+
+class Study:
+    """A seed study in progress: the host-side driver behind :func:`study`.
+
+    Use it directly to watch progress, checkpoint and resume::
+
+        s = qjax.Study(key, config, num_seeds=1000)
+        while not s.done:
+            s.advance()
+            print(s.progress())
+        result = s.result()
+
+    Args:
+      key: PRNG key; seed ``i`` trains on ``jax.random.split(key, num_seeds)[i]``.
+      config: the :class:`~qjax.Config`, shared by all seeds.
+      num_seeds: number of seeds (>= 1).
+      summary_only: keep only per-seed scalars (``num_episodes``, ``num_steps``,
+        ``solved_episode``, the Q-table), not per-episode arrays; for studies of
+        millions of seeds.
+      devices: devices to shard over (default: all of ``jax.devices()``).
+      block_seeds: seeds per vmap block on one device.
+    """
+
+    def __init__(
+        self,
+        key: ArrayLike,
+        config: Config,
+        num_seeds: int,
+        *,
+        summary_only: bool = False,
+        devices: list[Any] | None = None,
+        block_seeds: int = BLOCK_SEEDS,
+    ) -> None:
+        check_config(config, "Study")
+        if not isinstance(num_seeds, int | np.integer) or num_seeds < 1:
+            raise ValueError(f"num_seeds={num_seeds!r} must be an integer >= 1")
+        if not isinstance(block_seeds, int) or block_seeds < 1:
+            raise ValueError(f"block_seeds={block_seeds!r} must be an integer >= 1")
+        self.config = config
+        self.num_seeds = int(num_seeds)
+        self.summary_only = summary_only
+        devices = list(devices) if devices is not None else jax.devices()
+        self.mesh = Mesh(np.array(devices), ("seeds",))
+        self.num_devices = len(devices)
+        per_device = math.ceil(self.num_seeds / self.num_devices)
+        self.block = min(block_seeds, per_device)
+        self.per_device = math.ceil(per_device / self.block) * self.block
+        self.padded = self.per_device * self.num_devices
+        self._sharding = NamedSharding(self.mesh, P("seeds"))
+        self._advance = _compile_advance(self.mesh, self.block)
+        self._key = as_key(key)
+        self.states = self._init_states()
+        self.elapsed = 0.0
+        self.lane_steps = 0
+        self._chunks = 1
+        self._refresh()
+
+    # --- setup -----------------------------------------------------------------
+    def _init_states(self) -> TrainState:
+        keys = jax.random.split(self._key, self.num_seeds)
+        pad = self.padded - self.num_seeds
+        if pad:
+            keys = jnp.concatenate([keys, jnp.broadcast_to(keys[:1], (pad,))])
+        keys = jax.device_put(keys, self._sharding)
+        record = not self.summary_only
+        init = jax.jit(
+            jax.vmap(lambda k, c: init_state(k, c, record_episodes=record), (0, None)),
+            out_shardings=self._sharding,
+        )
+        states = init(keys, self.config)
+        # Padding slots start stopped, so they never run.
+        is_pad = np.arange(self.padded) >= self.num_seeds
+        return states._replace(
+            stopped=jax.device_put(jnp.asarray(is_pad), self._sharding)
+        )
+
+    def _refresh(self) -> None:
+        """Reads the stop flags and puts each device's running seeds first."""
+        stopped = np.asarray(self.states.stopped).reshape(self.num_devices, -1)
+        running = ~stopped
+        self._num_active = running.sum(axis=1).astype(np.int32)
+        # Stable: running seeds first, in index order, then the stopped ones.
+        order = np.argsort(stopped, axis=1, kind="stable").astype(np.int32)
+        self._order = jax.device_put(order.reshape(-1), self._sharding)
+        self._active = jax.device_put(self._num_active, self._sharding)
+
+    # --- running ----------------------------------------------------------------
+    @property
+    def done(self) -> bool:
+        """True once every seed has stopped."""
+        return int(self._num_active.sum()) == 0
+
+    def advance(self) -> None:
+        """One device call: every running seed advances by some chunks."""
+        if self.done:
+            return
+        steps_before = self._steps_done()
+        start = time.perf_counter()
+        self.states = self._advance(
+            self.states, self._order, self._active, self.config, jnp.int32(self._chunks)
+        )
+        blocks = np.ceil(self._num_active / self.block).sum()
+        self.lane_steps += int(blocks) * self.block * self._chunks * CHUNK_STEPS
+        self._refresh()  # waits for the call to finish
+        seconds = time.perf_counter() - start
+        self.elapsed += seconds
+        # Aim the next call at TARGET_CALL_SECONDS of work.
+        steps = max(self._steps_done() - steps_before, 1)
+        per_chunk = seconds / self._chunks
+        if seconds > 0 and steps > 0:
+            self._chunks = int(np.clip(TARGET_CALL_SECONDS / per_chunk, 1, 64))
+
+    def run(
+        self,
+        progress: Callable[[StudyProgress], None] | None = None,
+        *,
+        checkpoint: Callable[[Study], None] | None = None,
+        checkpoint_every: float = 30.0,
+    ) -> TrainResult:
+        """Advances until every seed has stopped; returns :meth:`result`.
+
+        Args:
+          progress: called with a :class:`StudyProgress` after each call.
+          checkpoint: called with this study every ``checkpoint_every`` seconds
+            (for example ``lambda s: s.save(path)``).
+          checkpoint_every: seconds between checkpoints.
+        """
+        last_checkpoint = time.perf_counter()
+        while not self.done:
+            self.advance()
+            if progress is not None:
+                progress(self.progress())
+            now = time.perf_counter()
+            if checkpoint is not None and now - last_checkpoint >= checkpoint_every:
+                checkpoint(self)
+                last_checkpoint = now
+        return self.result()
+
+    def _steps_done(self) -> int:
+        return int(np.asarray(self.states.num_steps, np.int64).sum())
+
+    def progress(self) -> StudyProgress:
+        """Where the study stands now."""
+        steps = self._steps_done()
+        episodes = int(
+            np.asarray(jax.jit(jax.vmap(num_episodes_done))(self.states), np.int64)[
+                : self.num_seeds
+            ].sum()
+        )
+        stopped = self.num_seeds - int(self._num_active.sum())
+        wasted = 1.0 - steps / self.lane_steps if self.lane_steps else 0.0
+        return StudyProgress(
+            num_seeds=self.num_seeds,
+            seeds_stopped=stopped,
+            episodes_done=episodes,
+            steps_done=steps,
+            elapsed=self.elapsed,
+            steps_per_second=steps / self.elapsed if self.elapsed else 0.0,
+            wasted_fraction=max(wasted, 0.0),
+        )
+
+    def result(self) -> TrainResult:
+        """The :class:`~qjax.TrainResult` of every seed (leading axis: seeds).
+
+        Seeds still running are reported as they stand.
+        """
+        out = jax.jit(jax.vmap(finalize, in_axes=(0, None)))(self.states, self.config)
+        return jax.tree.map(lambda x: x[: self.num_seeds], out)
+
+    # --- checkpoints -------------------------------------------------------------
+    def state_arrays(self) -> dict[str, np.ndarray]:
+        """The loop states as named NumPy arrays (see :meth:`load_state_arrays`)."""
+        leaves = jax.tree_util.tree_leaves_with_path(_raw_keys(self.states))
+        arrays = {jax.tree_util.keystr(path): np.asarray(x) for path, x in leaves}
+        arrays["__lane_steps__"] = np.asarray(self.lane_steps, np.int64)
+        arrays["__elapsed__"] = np.asarray(self.elapsed, np.float64)
+        return arrays
+
+    def load_state_arrays(self, arrays: dict[str, np.ndarray]) -> None:
+        """Restores loop states saved by :meth:`state_arrays`.
+
+        Raises:
+          ValueError: if the arrays do not fit this study's config and seeds.
+        """
+        template = _raw_keys(self.states)
+        paths, treedef = jax.tree_util.tree_flatten_with_path(template)
+        leaves = []
+        for path, like in paths:
+            name = jax.tree_util.keystr(path)
+            if name not in arrays:
+                raise ValueError(f"checkpoint lacks the array {name!r}")
+            value = np.asarray(arrays[name])
+            if value.shape != like.shape or value.dtype != like.dtype:
+                raise ValueError(
+                    f"checkpoint array {name!r} has shape {value.shape} and dtype"
+                    f" {value.dtype}; this study needs {like.shape} {like.dtype}"
+                )
+            leaves.append(jax.device_put(value, self._sharding))
+        states = jax.tree_util.tree_unflatten(treedef, leaves)
+        self.states = states._replace(
+            act_key=jax.random.wrap_key_data(states.act_key),
+            reset_key=jax.random.wrap_key_data(states.reset_key),
+        )
+        self.lane_steps = int(arrays.get("__lane_steps__", 0))
+        self.elapsed = float(arrays.get("__elapsed__", 0.0))
+        self._refresh()
+
+
+def _raw_keys(states: TrainState) -> TrainState:
+    return states._replace(
+        act_key=jax.random.key_data(states.act_key),
+        reset_key=jax.random.key_data(states.reset_key),
+    )
+
+
+def _compile_advance(mesh: Mesh, block: int):
+    """The jitted device call: each device advances its running blocks."""
+
+    def local(states, order, num_active, config, chunks):
+        num_blocks = (num_active[0] + block - 1) // block
+        step = jax.vmap(run_chunk, in_axes=(0, None))
+
+        def visit(j, states):
+            index = jax.lax.dynamic_slice(order, (j * block,), (block,))
+            seeds = jax.tree.map(lambda x: x[index], states)
+            seeds = jax.lax.fori_loop(0, chunks, lambda _, s: step(s, config), seeds)
+            return jax.tree.map(lambda x, y: x.at[index].set(y), states, seeds)
+
+        return jax.lax.fori_loop(0, num_blocks, visit, states)
+
+    sharded = jax.shard_map(
+        local,
+        mesh=mesh,
+        in_specs=(P("seeds"), P("seeds"), P("seeds"), P(), P()),
+        out_specs=P("seeds"),
+    )
+    return jax.jit(sharded, donate_argnums=(0,))
+
+
+def study(
+    key: ArrayLike,
+    config: Config,
+    num_seeds: int,
+    *,
+    summary_only: bool = False,
+    progress: Callable[[StudyProgress], None] | None = None,
+    devices: list[Any] | None = None,
+) -> TrainResult:
+    """Trains ``num_seeds`` seeds of ``config``, sharded over all devices.
+
+    Seed ``i`` reproduces ``qjax.train(jax.random.split(key, num_seeds)[i],
+    config)``, but seeds that have stopped cost (almost) nothing: see
+    :class:`Study` for the scheduling and for checkpoints.
+
+    Args:
+      key: PRNG key of the study.
+      config: the :class:`~qjax.Config` shared by all seeds.
+      num_seeds: number of seeds (>= 1).
+      summary_only: keep only per-seed scalars and Q-tables (the per-episode
+        fields of the result are None).
+      progress: optional callback with a :class:`StudyProgress` after each call.
+      devices: devices to shard over (default: all).
+
+    Returns:
+      A :class:`~qjax.TrainResult` with a leading seed axis.
+
+    Example:
+      >>> import jax, qjax
+      >>> result = qjax.study(jax.random.key(0), qjax.Config(), 8)
+      >>> result.num_episodes.shape
+      (8,)
+    """
+    runner = Study(key, config, num_seeds, summary_only=summary_only, devices=devices)
+    return runner.run(progress)

@@ -1,0 +1,48 @@
+"""Test-wide settings: strict JAX ranks, quiet Gymnasium, JAX-friendly hypothesis."""
+
+from __future__ import annotations
+
+import os
+import sys
+import warnings
+
+import hypothesis
+import jax
+
+# As equinox's tests do: an implicit rank promotion (e.g. adding a (4,) array
+# to a (4, 1) one) is an error, so shape mistakes cannot hide behind
+# broadcasting.
+jax.config.update("jax_numpy_rank_promotion", "raise")
+
+# `import article_reference` from the test modules, however pytest is invoked.
+TESTS_DIR = os.path.dirname(os.path.abspath(__file__))
+if TESTS_DIR not in sys.path:
+    sys.path.insert(0, TESTS_DIR)
+
+# Gymnasium warns that CartPole-v0 is out of date; the article uses it on purpose.
+CARTPOLE_V0_WARNING = r"ignore:.*CartPole-v0 is out of date.*:DeprecationWarning"
+# rlax imports tensorflow_probability, which still touches a deprecated JAX API.
+TFP_WARNING = r"ignore:jax.core.pytype_aval_mappings is deprecated:DeprecationWarning"
+warnings.filterwarnings(
+    "ignore", message=r".*CartPole-v0 is out of date.*", category=DeprecationWarning
+)
+
+# JAX compiles on the first call of each shape, which can take longer than
+# hypothesis' default 200 ms deadline; the number of examples stays modest
+# so that every test file runs in seconds.
+hypothesis.settings.register_profile(
+    "qjax",
+    deadline=None,
+    max_examples=200,
+    suppress_health_check=[hypothesis.HealthCheck.too_slow],
+)
+hypothesis.settings.register_profile(
+    "qjax-thorough", parent=hypothesis.settings.get_profile("qjax"), max_examples=2000
+)
+hypothesis.settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "qjax"))
+
+
+def pytest_configure(config) -> None:
+    # pytest resets warning filters around every test; register this one with it.
+    config.addinivalue_line("filterwarnings", CARTPOLE_V0_WARNING)
+    config.addinivalue_line("filterwarnings", TFP_WARNING)

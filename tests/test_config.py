@@ -1,0 +1,321 @@
+"""qjax.Config: the article's defaults, immutability, pytree layout, validation."""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+import inspect
+import math
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import optax
+import pytest
+from article_reference import article_bounds, make_env, run_article
+
+import qjax
+
+FLOAT_FIELDS = (
+    "discount",
+    "min_explore_rate",
+    "max_explore_rate",
+    "min_learning_rate",
+    "max_learning_rate",
+    "decay_constant",
+)
+
+
+def test_defaults_are_the_articles_setup():
+    config = qjax.Config()
+    # The plain reference loop's defaults are the article's constants.
+    reference = {
+        name: p.default
+        for name, p in inspect.signature(run_article).parameters.items()
+        if p.default is not inspect.Parameter.empty
+    }
+    assert reference  # the signature has the constants as keyword defaults
+    for name, value in reference.items():
+        assert getattr(config, name) == value, name
+    # ... and spelled out.
+    assert config.env_id == "CartPole-v0"
+    assert config.buckets == (1, 1, 6, 3)
+    assert (config.max_episodes, config.max_time_steps) == (1000, 250)
+    assert (config.streak_to_end, config.solved_time) == (120, 199)
+    assert config.discount == 0.99
+    assert (config.min_explore_rate, config.max_explore_rate) == (0.01, 1.0)
+    assert (config.min_learning_rate, config.max_learning_rate) == (0.1, 0.5)
+    assert config.decay_constant == 25.0
+    assert config.bootstrap == "article"
+    assert config.explore_schedule is None and config.learning_schedule is None
+    assert (config.num_states, config.num_actions, config.horizon) == (18, 2, 200)
+
+
+@pytest.mark.parametrize("env_id", ["CartPole-v0", "CartPole-v1"])
+def test_default_bounds_are_the_articles(env_id):
+    config = qjax.Config(env_id=env_id)
+    bounds = article_bounds(make_env(env_id).unwrapped)
+    # Gymnasium's observation space is float32: agree to float32 precision.
+    np.testing.assert_allclose(config.obs_low, [lo for lo, _ in bounds], rtol=1e-7)
+    np.testing.assert_allclose(config.obs_high, [hi for _, hi in bounds], rtol=1e-7)
+    np.testing.assert_array_equal(
+        np.float32(config.obs_low), np.float32([lo for lo, _ in bounds])
+    )
+    # x: twice the 2.4 threshold; theta: twice 12 degrees; the velocities are
+    # the article's own +-0.5 and +-50 degrees/s.
+    np.testing.assert_allclose(
+        config.obs_high, [4.8, 0.5, math.radians(24), math.radians(50)], rtol=1e-7
+    )
+    assert isinstance(config.obs_low, tuple) and len(config.obs_low) == 4
+
+
+def test_frozen():
+    config = qjax.Config()
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        config.discount = 0.5
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        config.buckets = (1, 1, 1, 1)
+    assert config.discount == 0.99 and config.buckets == (1, 1, 6, 3)
+
+
+def test_replace_returns_a_validated_copy():
+    config = qjax.Config()
+    changed = config.replace(discount=0.5, buckets=(3, 3, 6, 5))
+    assert (changed.discount, changed.buckets) == (0.5, (3, 3, 6, 5))
+    assert (config.discount, config.buckets) == (0.99, (1, 1, 6, 3))
+    assert changed.obs_low == config.obs_low
+    assert changed == qjax.Config(discount=0.5, buckets=(3, 3, 6, 5))
+    with pytest.raises(ValueError, match="discount"):
+        config.replace(discount=1.5)
+    with pytest.raises(ValueError, match="buckets"):
+        config.replace(buckets=(1, 1, 6))
+
+
+def test_lists_and_numpy_values_are_accepted():
+    config = qjax.Config(
+        buckets=[np.int64(1), 1, 6, 3], obs_low=np.array([-1.0, -1, -1, -1])
+    )
+    assert config.buckets == (1, 1, 6, 3)
+    assert all(type(b) is int for b in config.buckets)
+    assert len(config.obs_low) == 4
+    np.testing.assert_array_equal(config.obs_low, -1.0)
+
+
+# --- pytree ----------------------------------------------------------------------
+
+
+def test_leaves_are_the_float_fields():
+    config = qjax.Config()
+    leaves = jax.tree.leaves(config)
+    want = [getattr(config, n) for n in FLOAT_FIELDS]
+    want += list(config.obs_low) + list(config.obs_high)
+    # ... and the bucket edges derived from the bounds (5 for theta, 2 for omega).
+    want += [edge for dim in config.bucket_edges for edge in dim]
+    assert len(leaves) == len(want) == 14 + 7
+    assert leaves == want
+    assert all(isinstance(leaf, float) for leaf in leaves)
+
+    # Round trip through flatten / unflatten.
+    values, treedef = jax.tree.flatten(config)
+    assert jax.tree.unflatten(treedef, values) == config
+
+
+def test_static_fields_live_in_the_treedef():
+    base = jax.tree.structure(qjax.Config())
+    # Changing a float leaves the treedef alone ...
+    for name in FLOAT_FIELDS:
+        other = qjax.Config(**{name: 0.3})
+        assert getattr(other, name) == 0.3
+        assert jax.tree.structure(other) == base, name
+    narrow = qjax.Config(obs_low=(-1.0,) * 4, obs_high=(1.0,) * 4)
+    assert jax.tree.structure(narrow) == base
+    # ... changing a static field changes it.
+    for changes in (
+        {"env_id": "CartPole-v1"},
+        {"buckets": (1, 1, 6, 4)},
+        {"max_episodes": 10},
+        {"max_time_steps": 100},
+        {"streak_to_end": None},
+        {"solved_time": 150},
+        {"bootstrap": "textbook"},
+        {"explore_schedule": optax.constant_schedule(0.1)},
+        {"learning_schedule": optax.constant_schedule(0.1)},
+    ):
+        assert jax.tree.structure(qjax.Config(**changes)) != base, changes
+
+
+def test_jit_traces_floats_and_specializes_on_static_fields():
+    traces = []
+
+    @jax.jit
+    def f(config):
+        traces.append(config.buckets)
+        assert isinstance(config.discount, jax.core.Tracer)
+        return config.discount * config.num_states + config.obs_high[1]
+
+    assert float(f(qjax.Config())) == pytest.approx(0.99 * 18 + 0.5, rel=1e-6)
+    assert float(f(qjax.Config(discount=0.5))) == pytest.approx(9.5, rel=1e-6)
+    assert len(traces) == 1  # a new float does not retrace
+    assert float(f(qjax.Config(buckets=(1, 1, 6, 4)))) == pytest.approx(24.26)
+    assert traces == [(1, 1, 6, 3), (1, 1, 6, 4)]
+
+
+def test_a_config_can_be_built_under_jit_from_traced_floats():
+    @jax.jit
+    def f(discount, low):
+        config = qjax.Config(discount=discount, obs_low=(low, -0.5, -0.4, -0.8))
+        return config.discount + config.obs_low[0]
+
+    assert float(f(0.5, -1.0)) == pytest.approx(-0.5)
+
+
+# --- stacking configs for vmap ---------------------------------------------------
+
+
+@functools.cache
+def _sweep():
+    configs = [
+        qjax.Config(max_episodes=20, discount=0.9),
+        qjax.Config(max_episodes=20, discount=0.99, max_learning_rate=0.3),
+    ]
+    stacked = qjax.stack_configs(configs)
+    key = jax.random.key(3)
+    batched = jax.jit(jax.vmap(qjax.train, in_axes=(None, 0)))(key, stacked)
+    train = jax.jit(qjax.train)
+    singles = [train(key, c) for c in configs]
+    return configs, stacked, jax.device_get(batched), jax.device_get(singles)
+
+
+def test_stack_configs_stacks_the_leaves():
+    configs, stacked, _, _ = _sweep()
+    assert isinstance(stacked, qjax.Config)
+    assert jax.tree.structure(stacked) == jax.tree.structure(configs[0])
+    np.testing.assert_allclose(stacked.discount, [0.9, 0.99])
+    np.testing.assert_allclose(stacked.max_learning_rate, [0.5, 0.3])
+    for leaf in jax.tree.leaves(stacked):
+        assert np.shape(leaf) == (2,)
+
+
+def test_vmap_over_stacked_configs_equals_separate_runs():
+    _, _, batched, singles = _sweep()
+    for i, single in enumerate(singles):
+        for name, value in single._asdict().items():
+            np.testing.assert_allclose(
+                getattr(batched, name)[i], value, rtol=1e-6, atol=1e-7, err_msg=name
+            )
+        assert int(single.num_episodes) == 20
+    # The sweep changed something: different Q-tables and learning rates.
+    assert not np.allclose(singles[0].q_table, singles[1].q_table)
+    np.testing.assert_allclose(batched.learning_rate[:, 0], [0.5, 0.3])
+
+
+@pytest.mark.parametrize(
+    ("changes", "field"),
+    [
+        ({"buckets": (1, 1, 6, 4)}, "buckets"),
+        ({"max_episodes": 10}, "max_episodes"),
+        ({"env_id": "CartPole-v1"}, "env_id"),
+        ({"bootstrap": "textbook"}, "bootstrap"),
+        ({"streak_to_end": None}, "streak_to_end"),
+        ({"explore_schedule": optax.constant_schedule(0.1)}, "explore_schedule"),
+    ],
+)
+def test_stack_configs_rejects_differing_static_fields(changes, field):
+    with pytest.raises(ValueError, match=field):
+        qjax.stack_configs([qjax.Config(), qjax.Config(**changes)])
+
+
+def test_stack_configs_rejects_empty_and_non_configs():
+    with pytest.raises(ValueError):
+        qjax.stack_configs([])
+    with pytest.raises(ValueError):
+        qjax.stack_configs([qjax.Config(), {"discount": 0.5}])
+
+
+# --- validation ------------------------------------------------------------------
+
+NAN = float("nan")
+
+
+@pytest.mark.parametrize(
+    ("field", "value", "extra"),
+    [
+        ("buckets", (1, 0, 6, 3), {}),
+        ("buckets", (0, 0, 0, 0), {}),
+        ("buckets", (1, 1, 6), {}),
+        ("buckets", (1, 1, 6, 3, 1), {}),
+        ("buckets", (1, 1, 6.0, 3), {}),
+        ("buckets", (1, 1, "6", 3), {}),
+        ("buckets", (1, 1, True, 3), {}),
+        ("buckets", 6, {}),
+        ("max_episodes", 0, {}),
+        ("max_episodes", -1, {}),
+        ("max_episodes", 1.5, {}),
+        ("max_episodes", True, {}),
+        ("max_time_steps", 0, {}),
+        ("max_time_steps", 2.0, {}),
+        ("streak_to_end", -1, {}),
+        ("streak_to_end", 1.5, {}),
+        ("solved_time", -1, {}),
+        ("solved_time", 1.5, {}),
+        ("discount", -0.1, {}),
+        ("discount", 1.5, {}),
+        ("discount", NAN, {}),
+        ("discount", "0.9", {}),
+        ("discount", None, {}),
+        ("min_explore_rate", 0.5, {"max_explore_rate": 0.2}),
+        ("min_learning_rate", 0.4, {"max_learning_rate": 0.3}),
+        ("min_explore_rate", -0.01, {}),
+        ("max_explore_rate", 1.5, {}),
+        ("min_learning_rate", -0.1, {}),
+        ("max_learning_rate", 2.0, {}),
+        ("max_learning_rate", NAN, {}),
+        ("decay_constant", 0.0, {}),
+        ("decay_constant", -25.0, {}),
+        ("obs_low", (1.0, 2.0, 3.0), {}),
+        ("obs_high", (1.0, 2.0, 3.0, 4.0, 5.0), {}),
+        ("obs_low", (0.0, -0.5, -0.4, -0.8), {"obs_high": (0.0, 0.5, 0.4, 0.8)}),
+        ("obs_low", (1.0, -0.5, -0.4, -0.8), {"obs_high": (0.0, 0.5, 0.4, 0.8)}),
+        ("obs_low", (NAN, -0.5, -0.4, -0.8), {}),
+        ("obs_high", (4.8, float("inf"), 0.4, 0.8), {}),
+        ("env_id", "CartPole-v9", {}),
+        ("env_id", "MountainCar-v0", {}),
+        ("env_id", None, {}),
+        ("bootstrap", "foo", {}),
+        ("explore_schedule", 0.5, {}),
+        ("learning_schedule", "fast", {}),
+    ],
+)
+def test_invalid_values_raise_naming_field_and_value(field, value, extra):
+    with pytest.raises(ValueError) as excinfo:
+        qjax.Config(**{field: value}, **extra)
+    message = str(excinfo.value)
+    assert field in message
+    # The bad value: for a bound, the offending entry is enough.
+    shown = [repr(value), str(value)]
+    if field.startswith("obs_") and len(value) == 4:
+        shown += [repr(v) for v in value]
+    assert any(s in message for s in shown), message
+
+
+@pytest.mark.parametrize(
+    "changes",
+    [
+        {"buckets": (1, 1, 1, 1)},
+        {"max_episodes": 1, "max_time_steps": 1},
+        {"streak_to_end": 0, "solved_time": 0},
+        {"streak_to_end": None},
+        {"discount": 0.0},
+        {"discount": 1.0},
+        {"min_explore_rate": 0.3, "max_explore_rate": 0.3},
+        {"min_learning_rate": 0.0, "max_learning_rate": 1.0},
+        {"decay_constant": 1e-3},
+        {"bootstrap": "textbook"},
+        {"explore_schedule": optax.linear_schedule(1.0, 0.0, 10)},
+        {"learning_schedule": lambda episode: 0.1 * jnp.ones_like(episode)},
+    ],
+)
+def test_edge_values_are_accepted(changes):
+    config = qjax.Config(**changes)
+    for name, value in changes.items():
+        assert getattr(config, name) == value

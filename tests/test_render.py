@@ -1,0 +1,368 @@
+"""Tests for the CartPole renderer: pixels, file formats, validation, atomic writes."""
+
+from __future__ import annotations
+
+import importlib.util
+import os
+import sys
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+from PIL import Image
+
+import qjax
+from qjax import _render
+from qjax._render import frames, render_frame, save_animation
+
+WIDTH, HEIGHT = 400, 300
+# World x in [-2.9, 2.9] fills the frame's width.
+PX_PER_METRE = WIDTH / (2 * (2.4 + 0.5))
+
+# imageio-ffmpeg starts ffmpeg with subprocess (fork + exec), which JAX warns
+# about; exec follows at once, so the warning does not apply.
+FORK_WARNING = "ignore:os.fork\\(\\) was called:RuntimeWarning"
+
+HAS_FFMPEG = (
+    importlib.util.find_spec("imageio") is not None
+    and importlib.util.find_spec("imageio_ffmpeg") is not None
+)
+
+
+def _hex_rgb(color: str) -> np.ndarray:
+    return np.array([int(color[i : i + 2], 16) for i in (1, 3, 5)])
+
+
+def _mask(frame: np.ndarray, color: str, tol: int = 12) -> np.ndarray:
+    """Pixels within ``tol`` of ``color`` in every channel."""
+    diff = np.abs(frame.astype(int) - _hex_rgb(color))
+    return np.all(diff <= tol, axis=-1)
+
+
+def _single(x: float = 0.0, theta: float = 0.0) -> np.ndarray:
+    return frames([[x, 0.0, theta, 0.0]], size=(WIDTH, HEIGHT))[0]
+
+
+@pytest.fixture(scope="module")
+def episode_obs() -> np.ndarray:
+    q_table = jnp.zeros((1, 1, 6, 3, 2))
+    trajectory = qjax.rollout(jax.random.key(0), q_table, qjax.Config())
+    return np.asarray(trajectory.obs[: int(trajectory.length) + 1])
+
+
+# --- frames ------------------------------------------------------------------
+
+
+def test_frames_shape_and_dtype(episode_obs):
+    out = frames(episode_obs, title="greedy")
+    assert out.shape == (len(episode_obs), HEIGHT, WIDTH, 3)
+    assert out.dtype == np.uint8
+
+
+@pytest.mark.parametrize("size", [(200, 150), (333, 217), (640, 480)])
+def test_frames_size_is_width_height(size):
+    out = frames(np.zeros((2, 4)), size=size)
+    assert out.shape == (2, size[1], size[0], 3)
+
+
+def test_frames_accepts_jax_arrays_and_lists(episode_obs):
+    from_jax = frames(jnp.asarray(episode_obs))
+    from_list = frames(episode_obs.tolist())
+    np.testing.assert_array_equal(from_jax, from_list)
+
+
+def test_pole_tip_follows_theta():
+    for theta, side in [(-0.2, "left"), (0.2, "right")]:
+        pole = _mask(_single(theta=theta), _render._POLE_COLOR)
+        rows, cols = np.nonzero(pole)
+        assert len(rows) > 100, "pole not found"
+        tip_col = cols[rows == rows.min()].mean()
+        # sin(0.2) m of lean is ~14 px at this scale; the tip is clearly off-centre.
+        expected = WIDTH / 2 + np.sin(theta) * 1.0 * PX_PER_METRE
+        assert abs(tip_col - expected) < 4
+        assert (tip_col < WIDTH / 2) == (side == "left")
+
+
+def test_upright_pole_is_vertical_and_one_metre_long():
+    pole = _mask(_single(theta=0.0), _render._POLE_COLOR)
+    rows, cols = np.nonzero(pole)
+    assert abs(cols.mean() - WIDTH / 2) < 1.5
+    # The axle circle covers the pole's foot, so the visible pole is a bit shorter.
+    height_px = rows.max() - rows.min() + 1
+    assert 0.9 * PX_PER_METRE < height_px < 1.05 * PX_PER_METRE
+
+
+def test_mirrored_theta_gives_mirrored_pole():
+    left = _mask(_single(theta=-0.2), _render._POLE_COLOR)
+    right = _mask(_single(theta=0.2), _render._POLE_COLOR)
+    overlap = np.sum(left & right[:, ::-1]) / np.sum(left)
+    assert overlap > 0.8
+
+
+@pytest.mark.parametrize("x", [-2.0, -0.5, 0.0, 1.0, 2.4])
+def test_cart_centre_follows_x(x):
+    cart = _mask(_single(x=x), _render._CART_COLOR)
+    _, cols = np.nonzero(cart)
+    assert len(cols) > 100, "cart not found"
+    assert abs(cols.mean() - (WIDTH / 2 + x * PX_PER_METRE)) < 1.5
+    assert abs(cols.max() - cols.min() + 1 - 0.4 * PX_PER_METRE) < 2
+
+
+def test_track_spans_the_frame():
+    frame = _single(x=0.0)
+    dark_rows = np.nonzero(np.all(frame < 40, axis=-1).sum(axis=1) > 0.9 * WIDTH)[0]
+    assert len(dark_rows) >= 1
+    cart_rows, _ = np.nonzero(_mask(frame, _render._CART_COLOR))
+    # The cart sits on the track.
+    assert abs(cart_rows.max() - dark_rows.min()) <= 2
+
+
+def test_track_limits_are_marked():
+    limit = _mask(_single(x=0.0), _render._LIMIT_COLOR, tol=20)
+    _, cols = np.nonzero(limit)
+    for x in (-2.4, 2.4):
+        assert np.any(np.abs(cols - (WIDTH / 2 + x * PX_PER_METRE)) < 2)
+
+
+def test_step_text_changes_between_frames():
+    out = frames(np.zeros((3, 4)))
+    assert not np.array_equal(out[0], out[1])
+    assert not np.array_equal(out[1], out[2])
+    # Only the step counter in the top-left corner differs.
+    changed_rows, changed_cols = np.nonzero(np.any(out[0] != out[1], axis=-1))
+    assert changed_rows.max() < HEIGHT / 4 and changed_cols.max() < WIDTH / 3
+
+
+def test_title_is_drawn():
+    plain = frames(np.zeros((1, 4)))[0]
+    titled = frames(np.zeros((1, 4)), title="greedy policy")[0]
+    rows, cols = np.nonzero(np.any(plain != titled, axis=-1))
+    assert len(rows) > 0
+    assert rows.max() < HEIGHT / 4
+    assert abs((cols.min() + cols.max()) / 2 - WIDTH / 2) < 10
+
+
+def test_frame_iterator_yields_independent_arrays():
+    obs = np.array([[-1.0, 0.0, -0.2, 0.0], [1.0, 0.0, 0.2, 0.0]])
+    first, second = _render._iter_frames(obs, None, (WIDTH, HEIGHT))
+    assert not np.shares_memory(first, second)
+    assert not np.array_equal(first, second)
+
+
+def test_blitted_frames_match_full_redraws(episode_obs):
+    out = frames(episode_obs[:4])
+    for t in range(4):
+        figure = Figure(figsize=(WIDTH / 100, HEIGHT / 100), dpi=100)
+        canvas = FigureCanvasAgg(figure)
+        render_frame(episode_obs[t], t, ax=figure.add_axes((0, 0, 1, 1)))
+        canvas.draw()
+        full = np.asarray(canvas.buffer_rgba())[..., :3]
+        assert np.mean(np.any(full != out[t], axis=-1)) < 0.002
+
+
+# --- render_frame --------------------------------------------------------------
+
+
+def test_render_frame_new_figure():
+    ax = render_frame([0.5, 0.0, 0.1, 0.0], 3, title="t")
+    ax.figure.canvas.draw()
+    image = np.asarray(ax.figure.canvas.buffer_rgba())
+    assert image.shape == (300, 400, 4)
+    texts = [text.get_text() for text in ax.texts]
+    assert "step 3" in texts and "t" in texts
+
+
+def test_render_frame_on_given_axes_clears_them():
+    figure = Figure(figsize=(6, 3))
+    FigureCanvasAgg(figure)
+    ax = figure.add_subplot()
+    ax.plot([0, 1], [0, 1], label="old")
+    assert render_frame(np.zeros(4), 0, ax=ax) is ax
+    assert all(line.get_label() != "old" for line in ax.lines)
+    assert ax.get_aspect() == 1.0
+
+
+@pytest.mark.parametrize("obs", [np.zeros(3), np.zeros((1, 4)), np.zeros(5)])
+def test_render_frame_rejects_bad_obs(obs):
+    with pytest.raises(ValueError, match=r"obs has shape .*expected \(4,\)"):
+        render_frame(obs, 0)
+
+
+# --- save_animation -------------------------------------------------------------
+
+
+def test_gif_has_one_frame_per_row_and_loops(tmp_path, episode_obs):
+    path = save_animation(tmp_path / "episode.gif", episode_obs, fps=50)
+    assert path == tmp_path / "episode.gif"
+    with Image.open(path) as gif:
+        assert gif.format == "GIF"
+        assert gif.n_frames == len(episode_obs)
+        assert gif.size == (WIDTH, HEIGHT)
+        assert gif.info["loop"] == 0
+        assert gif.info["duration"] == 20
+    assert os.listdir(tmp_path) == ["episode.gif"]
+
+
+def test_gif_frames_match_rendered_frames(tmp_path, episode_obs):
+    path = save_animation(tmp_path / "episode.gif", episode_obs[:3], title="x")
+    expected = frames(episode_obs[:3], title="x")
+    with Image.open(path) as gif:
+        for t in range(3):
+            gif.seek(t)
+            decoded = np.asarray(gif.convert("RGB"), dtype=int)
+            # GIF quantizes to a 256-colour palette.
+            assert np.mean(np.abs(decoded - expected[t])) < 3
+
+
+def test_single_row_gif(tmp_path):
+    path = save_animation(tmp_path / "one.gif", [[0.0, 0.0, 0.0, 0.0]])
+    with Image.open(path) as gif:
+        assert gif.n_frames == 1
+
+
+def test_str_path_and_upper_case_suffix(tmp_path):
+    path = save_animation(str(tmp_path / "EP.GIF"), np.zeros((2, 4)))
+    assert path == tmp_path / "EP.GIF"
+    with Image.open(path) as gif:
+        assert gif.n_frames == 2
+
+
+@pytest.mark.filterwarnings(FORK_WARNING)
+@pytest.mark.skipif(not HAS_FFMPEG, reason="imageio-ffmpeg is not installed")
+def test_mp4_has_one_frame_per_row(tmp_path, episode_obs):
+    import imageio.v3 as iio
+
+    path = save_animation(tmp_path / "episode.mp4", episode_obs, fps=50)
+    decoded = list(iio.imiter(path, plugin="FFMPEG"))
+    assert len(decoded) == len(episode_obs)
+    assert decoded[0].shape == (HEIGHT, WIDTH, 3)
+    assert iio.immeta(path, plugin="FFMPEG")["fps"] == pytest.approx(50)
+    assert os.listdir(tmp_path) == ["episode.mp4"]
+
+
+def test_mp4_without_ffmpeg_raises_runtime_error(tmp_path, monkeypatch):
+    monkeypatch.setitem(sys.modules, "imageio_ffmpeg", None)
+    with pytest.raises(RuntimeError, match="pip install imageio-ffmpeg"):
+        save_animation(tmp_path / "episode.mp4", np.zeros((2, 4)))
+    assert os.listdir(tmp_path) == []
+
+
+@pytest.mark.parametrize("name", ["episode.png", "episode", "episode.gif.bak"])
+def test_bad_suffix_raises(tmp_path, name):
+    with pytest.raises(ValueError, match=r"suffix .*allowed suffixes are .gif, .mp4"):
+        save_animation(tmp_path / name, np.zeros((2, 4)))
+    assert os.listdir(tmp_path) == []
+
+
+@pytest.mark.parametrize(
+    "obs_sequence",
+    [np.zeros((5, 3)), np.zeros(4), np.zeros((2, 5, 4)), np.float32(1.0)],
+    ids=["wrong-dim", "1d", "3d", "scalar"],
+)
+def test_bad_shapes_raise(tmp_path, obs_sequence):
+    match = r"obs_sequence has shape .*expected \(T, 4\)"
+    with pytest.raises(ValueError, match=match):
+        frames(obs_sequence)
+    with pytest.raises(ValueError, match=match):
+        save_animation(tmp_path / "x.gif", obs_sequence)
+    assert os.listdir(tmp_path) == []
+
+
+@pytest.mark.parametrize("obs_sequence", [np.zeros((0, 4)), []])
+def test_empty_sequence_raises(tmp_path, obs_sequence):
+    with pytest.raises(ValueError, match="obs_sequence"):
+        frames(obs_sequence)
+    with pytest.raises(ValueError, match="obs_sequence"):
+        save_animation(tmp_path / "x.gif", obs_sequence)
+
+
+def test_non_finite_and_ragged_raise():
+    with pytest.raises(ValueError, match="non-finite"):
+        frames([[0.0, 0.0, np.nan, 0.0]])
+    with pytest.raises(ValueError, match="obs_sequence"):
+        frames([[0.0, 0.0, 0.0, 0.0], [0.0, 0.0]])
+
+
+@pytest.mark.parametrize("fps", [0, -5, float("nan"), "50"])
+def test_bad_fps_raises(tmp_path, fps):
+    with pytest.raises(ValueError, match="fps"):
+        save_animation(tmp_path / "x.gif", np.zeros((2, 4)), fps=fps)
+
+
+@pytest.mark.parametrize("size", [(400,), (400, 0), (400.0, 300), "400x300"])
+def test_bad_size_raises(size):
+    with pytest.raises(ValueError, match="size"):
+        frames(np.zeros((2, 4)), size=size)
+
+
+# --- atomic writes --------------------------------------------------------------
+
+
+def _fail_on_third_frame(monkeypatch):
+    update = _render._update_scene
+    calls = []
+
+    def failing(scene, obs, step):
+        calls.append(step)
+        if len(calls) == 3:
+            raise KeyboardInterrupt("simulated interruption")
+        update(scene, obs, step)
+
+    monkeypatch.setattr(_render, "_update_scene", failing)
+    return calls
+
+
+@pytest.mark.filterwarnings(FORK_WARNING)
+@pytest.mark.parametrize(
+    "suffix",
+    [
+        ".gif",
+        pytest.param(
+            ".mp4", marks=pytest.mark.skipif(not HAS_FFMPEG, reason="no ffmpeg")
+        ),
+    ],
+)
+def test_failed_render_keeps_existing_file(tmp_path, monkeypatch, suffix):
+    path = tmp_path / f"episode{suffix}"
+    path.write_bytes(b"previous animation")
+    calls = _fail_on_third_frame(monkeypatch)
+    with pytest.raises(KeyboardInterrupt):
+        save_animation(path, np.zeros((10, 4)))
+    assert len(calls) == 3
+    assert path.read_bytes() == b"previous animation"
+    assert os.listdir(tmp_path) == [path.name]
+
+
+def test_failed_render_leaves_no_file(tmp_path, monkeypatch):
+    _fail_on_third_frame(monkeypatch)
+    with pytest.raises(KeyboardInterrupt):
+        save_animation(tmp_path / "episode.gif", np.zeros((10, 4)))
+    assert os.listdir(tmp_path) == []
+
+
+def test_success_replaces_existing_file(tmp_path):
+    path = tmp_path / "episode.gif"
+    path.write_bytes(b"previous animation")
+    save_animation(path, np.zeros((4, 4)))
+    with Image.open(path) as gif:
+        assert gif.n_frames == 4
+    assert os.listdir(tmp_path) == ["episode.gif"]
+
+
+@pytest.mark.skipif(os.name != "posix", reason="POSIX permissions")
+def test_written_file_has_umask_permissions(tmp_path):
+    mask = os.umask(0o022)
+    try:
+        path = save_animation(tmp_path / "episode.gif", np.zeros((2, 4)))
+    finally:
+        os.umask(mask)
+    assert path.stat().st_mode & 0o777 == 0o644
+
+
+def test_missing_directory_raises_and_creates_nothing(tmp_path):
+    with pytest.raises(FileNotFoundError):
+        save_animation(tmp_path / "missing" / "episode.gif", np.zeros((2, 4)))
+    assert os.listdir(tmp_path) == []
