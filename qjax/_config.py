@@ -74,6 +74,17 @@ class Config:
         "'article': bootstrap from every next state, terminal ones included;"
         " 'textbook': no bootstrap after termination, bootstrap after truncation",
     )
+    num_actions: int | None = _static(
+        None,
+        "number of discrete actions; None: the task's own (Pendulum-v1: 5 torques"
+        " evenly spaced over [-2, 2]; only Pendulum-v1 accepts other counts)",
+    )
+    streak_return: float | None = _static(
+        None,
+        "if set, an episode extends the streak when its return reaches this"
+        " value, instead of the article's solved_time rule (for tasks where"
+        " shorter episodes are better)",
+    )
     explore_schedule: Callable[[Any], Any] | None = _static(
         None,
         "optax-style schedule episode -> exploration rate; None: the article's"
@@ -135,11 +146,6 @@ class Config:
     def env(self) -> EnvSpec:
         """The :class:`~qjax.EnvSpec` of ``env_id``."""
         return env_spec(self.env_id)
-
-    @property
-    def num_actions(self) -> int:
-        """Number of discrete actions."""
-        return self.env.num_actions
 
     @property
     def num_states(self) -> int:
@@ -243,6 +249,32 @@ def _validate_static(config: Config) -> EnvSpec:
         raise ValueError(
             f"Config.bootstrap={config.bootstrap!r} is not supported; allowed:"
             f" {', '.join(repr(m) for m in BOOTSTRAP_MODES)}"
+        )
+    if config.num_actions is None:
+        object.__setattr__(config, "num_actions", spec.num_actions)
+    elif not _is_int(config.num_actions) or (
+        config.num_actions < 2
+        if spec.continuous_action
+        else config.num_actions != spec.num_actions
+    ):
+        allowed = (
+            "an integer >= 2 (torques evenly spaced over the torque range)"
+            if spec.continuous_action
+            else f"{spec.num_actions} (the task's discrete actions) or None"
+        )
+        raise ValueError(
+            f"Config.num_actions={config.num_actions!r} is not allowed for"
+            f" {config.env_id}; allowed: {allowed}"
+        )
+    object.__setattr__(config, "num_actions", int(config.num_actions))
+    if config.streak_return is not None and (
+        isinstance(config.streak_return, bool)
+        or not isinstance(config.streak_return, int | float)
+        or not math.isfinite(config.streak_return)
+    ):
+        raise ValueError(
+            f"Config.streak_return={config.streak_return!r} must be a finite float"
+            " or None"
         )
     for name in ("explore_schedule", "learning_schedule"):
         value = getattr(config, name)

@@ -18,8 +18,9 @@ class Trajectory(NamedTuple):
     """One greedy episode, padded to the config's horizon ``T``.
 
     Attributes:
-      obs: float32 ``(T + 1, obs_dim)``; row ``t`` is the observation before
-        step ``t``. Rows after the episode's end repeat its last observation.
+      obs: float32 ``(T + 1, obs_dim)``; row ``t`` holds the features before
+        step ``t`` (the observation itself for CartPole and MountainCar, see
+        :class:`~qjax.EnvSpec`). Rows after the episode's end repeat the last.
       action: int32 ``(T,)``.
       reward: float32 ``(T,)``; 0 after the episode's end.
       done: bool ``(T,)``; True from the step that ended the episode on.
@@ -49,16 +50,15 @@ def rollout(key: ArrayLike, q_table: ArrayLike, config: Config) -> Trajectory:
     """
     spec = config.env
     q_flat = _flat_q_table(q_table, config)
-    obs0, env_state = spec.env.reset_env(as_key(key), spec.params)
+    obs0, env_state = spec.reset(as_key(key))
 
     def step(carry, _):
         env_state, obs, done = carry
         q_values = q_flat[state_index(discretize(obs, config), config)]
         action = greedy(q_values)
-        next_obs, next_env_state, reward, terminated, _ = spec.env.step_env(
-            key, env_state, action, spec.params
+        next_obs, next_env_state, reward, terminated, truncated = spec.step(
+            key, env_state, action, config.num_actions
         )
-        truncated = next_env_state.time >= spec.params.max_steps_in_episode
         cut = next_env_state.time >= config.max_time_steps
         now_done = terminated | truncated | cut
         keep = lambda new, old: jnp.where(done, old, new)  # noqa: E731

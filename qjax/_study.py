@@ -53,6 +53,9 @@ from qjax._train import (
 # Seeds advanced together on one device (one vmap batch). About 512 keeps a
 # block's loop state in the CPU caches.
 BLOCK_SEEDS = 512
+# Block size for the tail, once few seeds still run on a device.
+TAIL_BLOCK_SEEDS = 16
+COMPILER_OPTIONS = {"xla_backend_optimization_level": 1}
 # Wall time one device call aims at (so that progress and checkpoints flow).
 TARGET_CALL_SECONDS = 0.5
 
@@ -138,8 +141,11 @@ class Study:
         self.per_device = math.ceil(per_device / self.block) * self.block
         self.padded = self.per_device * self.num_devices
         self._sharding = NamedSharding(self.mesh, P("seeds"))
-        self._advance = _compile_advance(self.mesh, self.block)
+        self._advance = _compile_advance(
+            self.mesh, self.block, min(TAIL_BLOCK_SEEDS, self.block)
+        )
         self._key = as_key(key)
+        self._compiled = None
         self.states = self._init_states()
         self.elapsed = 0.0
         self.lane_steps = 0
@@ -176,6 +182,18 @@ class Study:
         self._active = jax.device_put(self._num_active, self._sharding)
 
     # --- running ----------------------------------------------------------------
+    def compile(self) -> float:
+        """Compiles the device call ahead of time; returns the seconds it took.
+
+        Optional: :meth:`advance` compiles on first use otherwise.
+        """
+        start = time.perf_counter()
+        if self._compiled is None:
+            self._compiled = self._advance.lower(
+                self.states, self._order, self._active, self.config, jnp.int32(1)
+            ).compile()
+        return time.perf_counter() - start
+
     @property
     def done(self) -> bool:
         """True once every seed has stopped."""
@@ -187,11 +205,14 @@ class Study:
             return
         steps_before = self._steps_done()
         start = time.perf_counter()
-        self.states = self._advance(
+        call = self._compiled if self._compiled is not None else self._advance
+        self.states = call(
             self.states, self._order, self._active, self.config, jnp.int32(self._chunks)
         )
-        blocks = np.ceil(self._num_active / self.block).sum()
-        self.lane_steps += int(blocks) * self.block * self._chunks * CHUNK_STEPS
+        small = min(TAIL_BLOCK_SEEDS, self.block)
+        size = np.where(self._num_active > small, self.block, small)
+        lanes = (np.ceil(self._num_active / size) * size).sum()
+        self.lane_steps += int(lanes) * self._chunks * CHUNK_STEPS
         self._refresh()  # waits for the call to finish
         seconds = time.perf_counter() - start
         self.elapsed += seconds
@@ -304,20 +325,35 @@ def _raw_keys(states: TrainState) -> TrainState:
     )
 
 
-def _compile_advance(mesh: Mesh, block: int):
-    """The jitted device call: each device advances its running blocks."""
+def _compile_advance(mesh: Mesh, block: int, small: int):
+    """The jitted device call: each device advances its running blocks.
 
-    def local(states, order, num_active, config, chunks):
-        num_blocks = (num_active[0] + block - 1) // block
+    Blocks of ``block`` seeds while many run; once no more than ``small`` run on
+    a device (the long tail of slow seeds), blocks of ``small`` seeds, so that
+    the last stragglers do not drag a whole block of frozen seeds along.
+    """
+
+    def visit_all(size, states, order, count, config, chunks):
         step = jax.vmap(run_chunk, in_axes=(0, None))
 
         def visit(j, states):
-            index = jax.lax.dynamic_slice(order, (j * block,), (block,))
+            index = jax.lax.dynamic_slice(order, (j * size,), (size,))
             seeds = jax.tree.map(lambda x: x[index], states)
             seeds = jax.lax.fori_loop(0, chunks, lambda _, s: step(s, config), seeds)
             return jax.tree.map(lambda x, y: x.at[index].set(y), states, seeds)
 
-        return jax.lax.fori_loop(0, num_blocks, visit, states)
+        return jax.lax.fori_loop(0, (count + size - 1) // size, visit, states)
+
+    def local(states, order, num_active, config, chunks):
+        count = num_active[0]
+        if small >= block:
+            return visit_all(block, states, order, count, config, chunks)
+        return jax.lax.cond(
+            count > small,
+            lambda s: visit_all(block, s, order, count, config, chunks),
+            lambda s: visit_all(small, s, order, count, config, chunks),
+            states,
+        )
 
     sharded = jax.shard_map(
         local,
@@ -325,7 +361,9 @@ def _compile_advance(mesh: Mesh, block: int):
         in_specs=(P("seeds"), P("seeds"), P("seeds"), P(), P()),
         out_specs=P("seeds"),
     )
-    return jax.jit(sharded, donate_argnums=(0,))
+    # LLVM's optimization level 1 compiles this loop in about half the time of
+    # the default (3) and runs it as fast (benchmarks/bench.py).
+    return jax.jit(sharded, donate_argnums=(0,), compiler_options=COMPILER_OPTIONS)
 
 
 def study(

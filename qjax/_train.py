@@ -145,14 +145,11 @@ class _EpisodeStart(NamedTuple):
 
 def _episode_start(config: Config, reset_key: jax.Array, episode) -> _EpisodeStart:
     """Initial state and rates of ``episode`` (a pure function of its index)."""
-    spec = config.env
     explore, learn = schedules(config)
-    obs, env_state = spec.env.reset_env(
-        jax.random.fold_in(reset_key, episode), spec.params
-    )
+    features, env_state = config.env.reset(jax.random.fold_in(reset_key, episode))
     return _EpisodeStart(
         env_state=env_state,
-        state=state_index(discretize(obs, config), config),
+        state=state_index(discretize(features, config), config),
         explore_rate=jnp.asarray(explore(episode), jnp.float32),
         learning_rate=jnp.asarray(learn(episode), jnp.float32),
     )
@@ -235,15 +232,12 @@ def _transition(config: Config, pool: tuple, carry, bits):
 
     q_values = ts.q_table[ts.state]
     action = epsilon_greedy_from_bits(bits, q_values, ts.explore_rate)
-    # gymnax's step_env is the bare physics (CartPole's ignores its key); the time
-    # limit is checked here so that termination and truncation stay apart.
-    obs, env_state, reward, terminated, _ = spec.env.step_env(
-        ts.reset_key, ts.env_state, action, spec.params
+    # The classic-control dynamics are deterministic: the step key is unused.
+    features, env_state, reward, terminated, truncated = spec.step(
+        ts.reset_key, ts.env_state, action, config.num_actions
     )
-    reward = jnp.asarray(reward, jnp.float32)
-    truncated = env_state.time >= spec.params.max_steps_in_episode
     done = terminated | truncated
-    next_state = state_index(discretize(obs, config), config)
+    next_state = state_index(discretize(features, config), config)
 
     discount = jnp.asarray(config.discount, jnp.float32)
     if config.bootstrap == "textbook":  # no bootstrap from a terminal state
@@ -258,11 +252,11 @@ def _transition(config: Config, pool: tuple, carry, bits):
     # The episode ends when the env says done, or when the article's loop over
     # max_time_steps runs out (then the streak is left as it was).
     over = active & (done | (length >= config.max_time_steps))
-    streak = jnp.where(
-        active & done,
-        jnp.where(ts.time_step >= config.solved_time, ts.streak + 1, 0),
-        ts.streak,
-    )
+    if config.streak_return is None:  # the article: the episode lasted long
+        counts = ts.time_step >= config.solved_time
+    else:
+        counts = episode_return >= config.streak_return
+    streak = jnp.where(active & done, jnp.where(counts, ts.streak + 1, 0), ts.streak)
     last = ts.episode + 1 >= config.max_episodes
     if config.streak_to_end is not None:
         last = last | (streak > config.streak_to_end)

@@ -279,7 +279,7 @@ NAN = float("nan")
         ("obs_low", (NAN, -0.5, -0.4, -0.8), {}),
         ("obs_high", (4.8, float("inf"), 0.4, 0.8), {}),
         ("env_id", "CartPole-v9", {}),
-        ("env_id", "MountainCar-v0", {}),
+        ("env_id", "LunarLander-v3", {}),
         ("env_id", None, {}),
         ("bootstrap", "foo", {}),
         ("explore_schedule", 0.5, {}),

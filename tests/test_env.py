@@ -12,7 +12,7 @@ from article_reference import make_env
 
 import qjax
 
-ENV_IDS = ("CartPole-v0", "CartPole-v1")
+ENV_IDS = ("CartPole-v0", "CartPole-v1", "MountainCar-v0", "Acrobot-v1", "Pendulum-v1")
 NUM_TRANSITIONS = 10_000
 # A realistic range of CartPole states: every one is inside the termination
 # thresholds (|x| <= 2.4, |theta| <= 12 degrees), so the step from it is a

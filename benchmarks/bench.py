@@ -1,0 +1,320 @@
+"""qjax's speed and memory benchmark, with its baselines measured in the same run.
+
+Run from the repository root (after the README's install command)::
+
+    .venv/bin/python benchmarks/bench.py              # the full table (minutes)
+    .venv/bin/python benchmarks/bench.py --smoke      # a tiny run, as CI does
+    .venv/bin/python benchmarks/bench.py --million    # adds 1,000,000 seeds
+
+Every measurement runs in a fresh subprocess (so that compile times are cold
+and peak memory is that measurement's own) and is repeated ``--repeats`` times;
+the table shows medians. It prints, for ``qjax.Config()`` at 1, 64, 1,024 and
+16,384 seeds through ``qjax.study``: compile time, run time after compile,
+learned transitions per second (the sum of episode lengths over the run time),
+the share of work spent on stopped seeds, and peak resident memory; and, as
+baselines, the article's Python loop on Gymnasium (a few seeds), gymnax's
+CartPole stepped by a random policy vmapped over 1,024 seeds, and a plain
+``jax.vmap(qjax.train)`` over 1,024 seeds. Figures go to a JSON file too.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import resource
+import statistics
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _peak_rss_mib() -> float:
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+
+
+# --- workers: each runs in its own process and prints one JSON line -----------------
+
+
+def worker_study(num_seeds: int, summary_only: bool, max_episodes: int | None) -> dict:
+    import qjax
+
+    devices = qjax.use_cpu_cores()
+    import jax
+
+    config = (
+        qjax.Config()
+        if max_episodes is None
+        else qjax.Config(max_episodes=max_episodes)
+    )
+    start = time.perf_counter()
+    study = qjax.Study(jax.random.key(0), config, num_seeds, summary_only=summary_only)
+    jax.block_until_ready(study.states)
+    setup = time.perf_counter() - start
+    compile_seconds = study.compile()
+    rss_before_run = _peak_rss_mib()
+    run_start = time.perf_counter()
+    while not study.done:
+        study.advance()
+    run = time.perf_counter() - run_start
+    result = study.result()
+    jax.block_until_ready(result)
+    total = time.perf_counter() - start
+    steps = int(result.num_steps.sum())
+    progress = study.progress()
+    return {
+        "num_seeds": num_seeds,
+        "summary_only": summary_only,
+        "devices": devices,
+        "setup_s": setup,
+        "compile_s": compile_seconds,
+        "run_s": run,
+        "end_to_end_s": total,
+        "transitions": steps,
+        "transitions_per_s": steps / run,
+        "wasted_fraction": progress.wasted_fraction,
+        "peak_rss_mib": _peak_rss_mib(),
+        "rss_before_run_mib": rss_before_run,
+        "solved": float((result.solved_episode >= 0).mean()),
+    }
+
+
+def worker_vmap_train(num_seeds: int) -> dict:
+    import jax
+
+    import qjax
+
+    config = qjax.Config()
+    keys = jax.random.split(jax.random.key(0), num_seeds)
+    train = jax.jit(jax.vmap(qjax.train, in_axes=(0, None)))
+    start = time.perf_counter()
+    compiled = train.lower(keys, config).compile()
+    compile_seconds = time.perf_counter() - start
+    start = time.perf_counter()
+    result = jax.block_until_ready(compiled(keys, config))
+    run = time.perf_counter() - start
+    steps = int(result.num_steps.sum())
+    lane_steps = num_seeds * int(result.num_steps.max())
+    return {
+        "num_seeds": num_seeds,
+        "compile_s": compile_seconds,
+        "run_s": run,
+        "transitions": steps,
+        "transitions_per_s": steps / run,
+        "wasted_fraction": 1 - steps / lane_steps,
+        "peak_rss_mib": _peak_rss_mib(),
+    }
+
+
+def worker_gymnax_random(num_seeds: int, num_steps: int) -> dict:
+    import gymnax
+    import jax
+    import jax.numpy as jnp
+
+    env, params = gymnax.make("CartPole-v1")
+
+    def run(key):
+        key, reset_key = jax.random.split(key)
+        obs, state = env.reset(reset_key, params)
+
+        def step(carry, key):
+            state = carry
+            act_key, step_key = jax.random.split(key)
+            action = jax.random.randint(act_key, (), 0, 2)
+            _, state, reward, _, _, _ = env.step(step_key, state, action, params)
+            return state, reward
+
+        _, rewards = jax.lax.scan(step, state, jax.random.split(key, num_steps))
+        return jnp.sum(rewards)
+
+    keys = jax.random.split(jax.random.key(0), num_seeds)
+    fn = jax.jit(jax.vmap(run))
+    start = time.perf_counter()
+    compiled = fn.lower(keys).compile()
+    compile_seconds = time.perf_counter() - start
+    jax.block_until_ready(compiled(keys))
+    runs = []
+    for _ in range(3):
+        start = time.perf_counter()
+        jax.block_until_ready(compiled(keys))
+        runs.append(time.perf_counter() - start)
+    run = statistics.median(runs)
+    return {
+        "num_seeds": num_seeds,
+        "compile_s": compile_seconds,
+        "run_s": run,
+        "env_steps_per_s": num_seeds * num_steps / run,
+        "peak_rss_mib": _peak_rss_mib(),
+    }
+
+
+def worker_article(num_seeds: int, max_episodes: int | None) -> dict:
+    sys.path.insert(0, str(ROOT / "tests"))
+    import article_reference
+
+    kwargs = {} if max_episodes is None else {"max_episodes": max_episodes}
+    steps, seconds = 0, 0.0
+    for seed in range(num_seeds):
+        start = time.perf_counter()
+        out = article_reference.run_article(seed, **kwargs)
+        seconds += time.perf_counter() - start
+        steps += int(out["num_steps"])
+    return {
+        "num_seeds": num_seeds,
+        "run_s": seconds,
+        "transitions": steps,
+        "transitions_per_s": steps / seconds,
+        "peak_rss_mib": _peak_rss_mib(),
+    }
+
+
+WORKERS = {
+    "study": worker_study,
+    "vmap_train": worker_vmap_train,
+    "gymnax_random": worker_gymnax_random,
+    "article": worker_article,
+}
+
+
+# --- orchestration -------------------------------------------------------------------
+
+
+def _run_worker(name: str, **kwargs) -> dict:
+    cmd = [sys.executable, __file__, "--worker", name, "--kwargs", json.dumps(kwargs)]
+    out = subprocess.run(cmd, capture_output=True, text=True, cwd=ROOT, check=False)
+    if out.returncode != 0:
+        raise RuntimeError(f"benchmark worker {name} {kwargs} failed:\n{out.stderr}")
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def _median_runs(name: str, repeats: int, **kwargs) -> dict:
+    runs = [_run_worker(name, **kwargs) for _ in range(repeats)]
+    keys = [k for k, v in runs[0].items() if isinstance(v, int | float)]
+    summary = {k: statistics.median(r[k] for r in runs) for k in keys}
+    summary["runs"] = runs
+    return summary
+
+
+def _machine() -> dict:
+    import jax
+
+    return {
+        "platform": platform.platform(),
+        "processor": platform.processor() or platform.machine(),
+        "cpu_count": os.cpu_count(),
+        "python": platform.python_version(),
+        "jax": jax.__version__,
+        "date": time.strftime("%Y-%m-%d"),
+    }
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--smoke", action="store_true", help="tiny sizes, for CI")
+    parser.add_argument("--million", action="store_true", help="add 1,000,000 seeds")
+    parser.add_argument("--repeats", type=int, default=3, help="runs per figure")
+    parser.add_argument(
+        "--json", type=Path, default=ROOT / "benchmarks" / "results.json"
+    )
+    parser.add_argument("--worker", help=argparse.SUPPRESS)
+    parser.add_argument("--kwargs", default="{}", help=argparse.SUPPRESS)
+    args = parser.parse_args(argv)
+
+    if args.worker:
+        print(json.dumps(WORKERS[args.worker](**json.loads(args.kwargs))))
+        return 0
+
+    if args.smoke:
+        sizes, repeats, max_episodes = (1, 8), 1, 40
+        article_seeds, gymnax_steps = 1, 100
+    else:
+        sizes, repeats, max_episodes = (1, 64, 1024, 16384), args.repeats, None
+        article_seeds, gymnax_steps = 3, 1000
+
+    report: dict = {"machine": _machine(), "config": "qjax.Config()", "study": []}
+    if max_episodes is not None:
+        report["config"] = f"qjax.Config(max_episodes={max_episodes})"
+    for n in sizes:
+        row = _median_runs(
+            "study", repeats, num_seeds=n, summary_only=False, max_episodes=max_episodes
+        )
+        report["study"].append(row)
+        print(_study_line(row), flush=True)
+    if args.million:
+        row = _median_runs(
+            "study", 1, num_seeds=1_000_000, summary_only=True, max_episodes=None
+        )
+        report["million_summary_only"] = row
+        print(_study_line(row), flush=True)
+    report["article"] = _median_runs(
+        "article", repeats, num_seeds=article_seeds, max_episodes=max_episodes
+    )
+    report["gymnax_random"] = _median_runs(
+        "gymnax_random", repeats, num_seeds=1024 if not args.smoke else 8,
+        num_steps=gymnax_steps,
+    )  # fmt: skip
+    report["vmap_train"] = _median_runs(
+        "vmap_train",
+        1 if args.smoke else repeats,
+        num_seeds=1024 if not args.smoke else 8,
+    )
+    at = {row["num_seeds"]: row for row in report["study"]}
+    reference = at.get(1024, report["study"][-1])
+    article_rate = report["article"]["transitions_per_s"]
+    report["ratios"] = {
+        "study_1024_over_article": reference["transitions_per_s"] / article_rate,
+        "study_1024_over_gymnax_random": reference["transitions_per_s"]
+        / report["gymnax_random"]["env_steps_per_s"],
+        "study_1024_over_vmap_train": reference["transitions_per_s"]
+        / report["vmap_train"]["transitions_per_s"],
+    }
+    print(_baseline_lines(report), flush=True)
+    args.json.parent.mkdir(parents=True, exist_ok=True)
+    tmp = args.json.with_suffix(".json.tmp")
+    tmp.write_text(json.dumps(report, indent=2) + "\n")
+    os.replace(tmp, args.json)
+    print(f"wrote {args.json}")
+    return 0
+
+
+def _study_line(row: dict) -> str:
+    mode = "summary" if row.get("summary_only") else "full"
+    return (
+        f"study {int(row['num_seeds']):>9,} seeds ({mode}, {int(row['devices'])} dev):"
+        f" compile {row['compile_s']:.2f} s, setup {row['setup_s']:.2f} s,"
+        f" run {row['run_s']:.2f} s, end-to-end {row['end_to_end_s']:.2f} s,"
+        f" {row['transitions_per_s'] / 1e6:.1f} M transitions/s,"
+        f" wasted {100 * row['wasted_fraction']:.1f}%,"
+        f" peak RSS {row['peak_rss_mib']:.0f} MiB"
+    )
+
+
+def _baseline_lines(report: dict) -> str:
+    a, g, v, r = (
+        report["article"],
+        report["gymnax_random"],
+        report["vmap_train"],
+        report["ratios"],
+    )
+    return "\n".join(
+        [
+            f"article loop on Gymnasium ({int(a['num_seeds'])} seeds):"
+            f" {a['transitions_per_s'] / 1e3:.0f} k transitions/s",
+            f"gymnax random policy, vmap over {int(g['num_seeds'])}:"
+            f" {g['env_steps_per_s'] / 1e6:.1f} M env steps/s",
+            f"jax.vmap(qjax.train) over {int(v['num_seeds'])}:"
+            f" {v['transitions_per_s'] / 1e6:.1f} M transitions/s,"
+            f" wasted {100 * v['wasted_fraction']:.0f}%",
+            f"ratios: study/article {r['study_1024_over_article']:.0f}x,"
+            f" study/gymnax-random {r['study_1024_over_gymnax_random']:.1f}x,"
+            f" study/vmap(train) {r['study_1024_over_vmap_train']:.1f}x",
+        ]
+    )
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,408 @@
+"""Learning curves and solve-time histograms of seed studies, drawn with matplotlib.
+
+The curves summarize seeds the way rliable recommends for few-run studies
+(Agarwal et al., 2021): a robust centre (the median over seeds) with its
+spread (the interquartile band), never a lone "best seed". Only the Agg canvas
+is used (no pyplot, no display), and matplotlib is imported when a function
+first needs it, so ``import qjax`` works without it.
+"""
+
+from __future__ import annotations
+
+import os
+import pathlib
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from qjax._render import _create_temp
+from qjax._stats import _solved_array
+
+if TYPE_CHECKING:
+    from matplotlib.axes import Axes
+    from matplotlib.figure import Figure
+
+# CartPole-v0's "solved" average return (= average episode length).
+CARTPOLE_V0_THRESHOLD = 195.0
+
+_FIGSIZE = (7.0, 4.0)
+_DPI = 100
+_SUFFIXES = (".png", ".svg", ".pdf")
+
+# gids of the artists, so that callers and tests can find them on an Axes.
+MEDIAN_GID = "median"
+BAND_GID = "interquartile"
+SEED_GID = "seed"
+THRESHOLD_GID = "threshold"
+UNSOLVED_GID = "unsolved"
+
+
+def plot_learning_curve(
+    episode_length: Any,
+    *,
+    num_episodes: ArrayLike | None = None,
+    threshold: float | None = CARTPOLE_V0_THRESHOLD,
+    ax: Axes | None = None,
+    per_seed: bool = False,
+    label: str | None = None,
+    title: str | None = None,
+) -> Axes:
+    """Episode length per episode: the median over seeds and its 25-75% band.
+
+    At each episode the statistics run over the seeds *still training* at that
+    episode. Seeds stop once their streak of long episodes is long enough, so
+    late episodes are summarized over the slow seeds only, and the curve's
+    tail is the slow seeds' story (the x axis ends at the longest run).
+    Episodes that a seed never ran hold 0 in a :class:`~qjax.TrainResult`;
+    they are masked with ``num_episodes`` when given, else a seed's trailing
+    zeros count as not run (an episode that ran lasted at least one step).
+
+    Args:
+      episode_length: int ``(num_seeds, max_episodes)`` (a batched
+        ``TrainResult.episode_length``) or ``(max_episodes,)`` for one seed; a
+        :class:`~qjax.TrainResult` also works and brings its ``num_episodes``.
+      num_episodes: episodes each seed ran, ``(num_seeds,)`` (a scalar for one
+        seed); None infers them from the trailing zeros.
+      threshold: the dashed "solved" line (195: CartPole-v0's average over 100
+        episodes); None draws none.
+      ax: Axes to draw on; None makes a new figure (``ax.figure``).
+      per_seed: also draw each seed's curve as a thin line.
+      label: legend label of the median line (to compare studies on one Axes).
+      title: Axes title.
+
+    Returns:
+      The Axes. Its artists carry gids: ``"median"`` (the median line),
+      ``"interquartile"`` (the band), ``"seed"`` (per-seed lines) and
+      ``"threshold"``.
+
+    Raises:
+      ValueError: for input of the wrong shape, negative lengths, bad
+        ``num_episodes``, or no episode that ran.
+
+    Example:
+      >>> import jax, qjax
+      >>> result = qjax.study(jax.random.key(0), qjax.Config(max_episodes=400), 8)
+      >>> ax = qjax.plot_learning_curve(result.episode_length,
+      ...                               num_episodes=result.num_episodes)
+      >>> qjax.save_figure(ax.figure, "learning_curve.png")  # doctest: +SKIP
+    """
+    where = "plot_learning_curve"
+    if hasattr(episode_length, "episode_length"):  # a TrainResult
+        result = episode_length
+        if result.episode_length is None:
+            raise ValueError(
+                f"{where}: the TrainResult has no per-episode records (a"
+                " summary-only study); run the study without summary_only"
+            )
+        episode_length = result.episode_length
+        if num_episodes is None:
+            num_episodes = result.num_episodes
+    lengths = _lengths_2d(episode_length, where)
+    ran = _ran_mask(lengths, num_episodes, where)
+    horizon = int(ran.sum(axis=1).max())
+    if horizon == 0:
+        raise ValueError(f"{where}: no seed ran any episode")
+    lengths, ran = lengths[:, :horizon], ran[:, :horizon]
+    episodes = np.arange(horizon)
+
+    masked = np.where(ran, lengths, np.nan)
+    # Every column has at least one running seed: a seed that ran episode e
+    # also ran every earlier episode.
+    median = np.nanmedian(masked, axis=0)
+    q25, q75 = np.nanpercentile(masked, [25.0, 75.0], axis=0)
+
+    ax = ax if ax is not None else _new_axes()
+    num_seeds = lengths.shape[0]
+    default_label = f"median of {num_seeds} seed{'s' if num_seeds != 1 else ''}"
+    (line,) = ax.plot(
+        episodes,
+        median,
+        label=label if label is not None else default_label,
+        linewidth=1.8,
+        zorder=3,
+        gid=MEDIAN_GID,
+    )
+    color = line.get_color()
+    band = ax.fill_between(
+        episodes,
+        q25,
+        q75,
+        color=color,
+        alpha=0.25,
+        linewidth=0,
+        label="25-75% of seeds" if label is None else f"{label}: 25-75%",
+        zorder=2,
+    )
+    band.set_gid(BAND_GID)
+    if per_seed:
+        # Fainter as seeds multiply, so that the median and band stay readable.
+        alpha = float(np.clip(3.0 / num_seeds, 0.06, 0.4))
+        for seed_lengths, seed_ran in zip(lengths, ran, strict=True):
+            count = int(seed_ran.sum())
+            ax.plot(
+                episodes[:count],
+                seed_lengths[:count],
+                color=color,
+                alpha=alpha,
+                linewidth=0.6,
+                zorder=1,
+                gid=SEED_GID,
+                label="_seed",
+            )
+    if threshold is not None:
+        _threshold_line(ax, float(threshold))
+
+    ax.set_xlabel("episode")
+    ax.set_ylabel("episode length (steps)")
+    ax.set_xlim(0, max(horizon - 1, 1))
+    ax.set_ylim(bottom=0)
+    if title is not None:
+        ax.set_title(title)
+    ax.grid(True, alpha=0.3)
+    ax.legend(loc="lower right", fontsize="small")
+    return ax
+
+
+def plot_solve_histogram(
+    solved_episode: Any,
+    *,
+    ax: Axes | None = None,
+    max_episodes: int | None = None,
+    bins: int | str = "auto",
+    label: str | None = None,
+    title: str | None = None,
+) -> Axes:
+    """The distribution over seeds of Gym's "episodes before solve".
+
+    A histogram of ``solved_episode`` over the seeds that solved, with a dashed
+    line at their median. Unsolved seeds (-1) are not given a made-up
+    episode: with ``max_episodes`` they appear as a separate hatched bar just
+    right of ``max_episodes`` ("unsolved"), otherwise only in the legend count.
+
+    Args:
+      solved_episode: int ``(num_seeds,)``, -1 for unsolved seeds, or a
+        batched :class:`~qjax.TrainResult`.
+      ax: Axes to draw on; None makes a new figure.
+      max_episodes: the config's ``max_episodes``, to place the unsolved bar.
+      bins: histogram bins, as for ``numpy.histogram``.
+      label: legend label of the histogram.
+      title: Axes title.
+
+    Returns:
+      The Axes; the median line has gid ``"median"``, the unsolved bar
+      ``"unsolved"``.
+
+    Raises:
+      ValueError: as :func:`~qjax.episodes_before_solve`, or for a solved
+        episode at or beyond ``max_episodes``.
+
+    Example:
+      >>> import numpy as np, qjax
+      >>> ax = qjax.plot_solve_histogram(np.array([120, 95, -1, 130]),
+      ...                                max_episodes=1000)
+    """
+    where = "plot_solve_histogram"
+    solved = _solved_array(solved_episode, where)
+    if max_episodes is not None:
+        if not isinstance(max_episodes, int | np.integer) or max_episodes < 1:
+            raise ValueError(
+                f"{where}: max_episodes={max_episodes!r} must be an integer >= 1"
+            )
+        if solved.max() >= max_episodes:
+            raise ValueError(
+                f"{where}: a seed solved at episode {int(solved.max())}, beyond"
+                f" max_episodes={max_episodes}"
+            )
+    done = solved[solved >= 0]
+    num_unsolved = int(solved.size - done.size)
+
+    ax = ax if ax is not None else _new_axes()
+    if done.size:
+        counts, edges = np.histogram(done, bins=bins)
+        ax.stairs(
+            counts,
+            edges,
+            fill=True,
+            alpha=0.7,
+            label=label or f"solved: {done.size} of {solved.size} seeds",
+        )
+        median = float(np.median(done))
+        ax.axvline(
+            median,
+            color="black",
+            linestyle="--",
+            linewidth=1.2,
+            label=f"median {median:g}",
+            gid=MEDIAN_GID,
+        )
+        width = float(np.diff(edges).mean())
+    else:
+        width = max(1.0, (max_episodes or 1) / 50)
+    if num_unsolved:
+        unsolved_label = f"unsolved: {num_unsolved} of {solved.size} seeds"
+        if max_episodes is not None:
+            bars = ax.bar(
+                max_episodes + width / 2,
+                num_unsolved,
+                width=width,
+                color="none",
+                edgecolor="#c0392b",
+                hatch="//",
+                label=unsolved_label,
+            )
+            for patch in bars:
+                patch.set_gid(UNSOLVED_GID)
+            if not done.size:
+                ax.set_xlim(0, max_episodes + 2 * width)
+        else:
+            ax.plot([], [], " ", label=unsolved_label)
+    from matplotlib.ticker import MaxNLocator
+
+    ax.yaxis.set_major_locator(MaxNLocator(integer=True))
+    ax.set_xlabel("episodes before solve")
+    ax.set_ylabel("seeds")
+    if title is not None:
+        ax.set_title(title)
+    ax.legend(fontsize="small")
+    return ax
+
+
+def save_figure(
+    fig: Figure | Axes, path: str | os.PathLike[str], *, dpi: float | None = None
+) -> pathlib.Path:
+    """Writes a figure to ``path`` atomically (PNG, or SVG/PDF by suffix).
+
+    The file is written under a temporary name in the same directory and moved
+    into place with ``os.replace``, so an interrupted write leaves no partial
+    file and an existing file is only replaced by a complete one.
+
+    Args:
+      fig: a matplotlib Figure (an Axes means its figure).
+      path: output file ending in ``.png``, ``.svg`` or ``.pdf``; its directory
+        must exist.
+      dpi: resolution; None uses the figure's.
+
+    Returns:
+      The path written, as a ``pathlib.Path``.
+
+    Raises:
+      ValueError: for an unsupported suffix.
+
+    Example:
+      >>> import numpy as np, qjax
+      >>> ax = qjax.plot_learning_curve(np.array([[10, 20, 30], [15, 25, 0]]))
+      >>> qjax.save_figure(ax.figure, "curve.png")  # doctest: +SKIP
+      PosixPath('curve.png')
+    """
+    path = pathlib.Path(path)
+    suffix = path.suffix.lower()
+    if suffix not in _SUFFIXES:
+        raise ValueError(
+            f"save_figure: path {str(path)!r} has suffix {path.suffix!r}; "
+            f"allowed suffixes are {', '.join(_SUFFIXES)}"
+        )
+    figure = fig if _is_figure(fig) else fig.figure
+    tmp = _create_temp(path)
+    try:
+        figure.savefig(tmp, format=suffix[1:], dpi=dpi or "figure")
+        os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+    return path
+
+
+# --- helpers -------------------------------------------------------------------------
+
+
+def _new_axes() -> Axes:
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    figure = Figure(figsize=_FIGSIZE, dpi=_DPI, layout="constrained")
+    FigureCanvasAgg(figure)
+    return figure.add_subplot()
+
+
+def _is_figure(value: Any) -> bool:
+    from matplotlib.figure import Figure
+
+    return isinstance(value, Figure)
+
+
+def _threshold_line(ax: Axes, threshold: float) -> None:
+    """The dashed "solved" line, drawn once per Axes and threshold."""
+    for line in ax.lines:
+        if line.get_gid() == THRESHOLD_GID and line.get_ydata()[0] == threshold:
+            return
+    ax.axhline(
+        threshold,
+        color="#c0392b",
+        linestyle="--",
+        linewidth=1.0,
+        label=f"solved threshold ({threshold:g})",
+        gid=THRESHOLD_GID,
+        zorder=2.5,
+    )
+
+
+def _lengths_2d(episode_length: ArrayLike, where: str) -> np.ndarray:
+    lengths = np.asarray(episode_length)
+    if lengths.ndim == 1:
+        lengths = lengths[None]
+    if lengths.ndim != 2 or lengths.size == 0:
+        raise ValueError(
+            f"{where}: episode_length must have shape (num_seeds, max_episodes)"
+            f" or (max_episodes,), non-empty; got {np.shape(episode_length)}"
+        )
+    if not np.issubdtype(lengths.dtype, np.number):
+        raise ValueError(
+            f"{where}: episode_length must be numeric, got dtype {lengths.dtype}"
+        )
+    lengths = lengths.astype(np.float64)
+    if not np.all(np.isfinite(lengths)) or lengths.min() < 0:
+        raise ValueError(
+            f"{where}: episode_length must hold finite values >= 0 (0: not run)"
+        )
+    return lengths
+
+
+def _ran_mask(
+    lengths: np.ndarray, num_episodes: ArrayLike | None, where: str
+) -> np.ndarray:
+    """bool ``(num_seeds, max_episodes)``: episode e of seed s ran."""
+    num_seeds, max_episodes = lengths.shape
+    if num_episodes is None:
+        nonzero = lengths > 0
+        # One past the last non-zero entry of each row (0 for an all-zero row).
+        count = np.where(
+            nonzero.any(axis=1), max_episodes - np.argmax(nonzero[:, ::-1], axis=1), 0
+        )
+    else:
+        count = np.asarray(num_episodes)
+        if count.ndim == 0:
+            count = count.reshape(1)
+        if count.shape != (num_seeds,):
+            raise ValueError(
+                f"{where}: num_episodes must have shape ({num_seeds},), one per"
+                f" seed of episode_length; got {np.shape(num_episodes)}"
+            )
+        if not np.issubdtype(count.dtype, np.integer):
+            raise ValueError(
+                f"{where}: num_episodes must be integers, got dtype {count.dtype}"
+            )
+        if count.min() < 0 or count.max() > max_episodes:
+            raise ValueError(
+                f"{where}: num_episodes must lie in [0, {max_episodes}] (the"
+                f" recorded episodes), got values in [{int(count.min())},"
+                f" {int(count.max())}]"
+            )
+    return np.arange(max_episodes)[None, :] < np.asarray(count)[:, None]
+
+
+__all__ = [
+    "plot_learning_curve",
+    "plot_solve_histogram",
+    "save_figure",
+]

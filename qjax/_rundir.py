@@ -1,0 +1,464 @@
+"""Run directories: the files ``qjax train`` writes, atomically, and reads back.
+
+A run directory holds:
+
+* ``config.json``: every :class:`~qjax.Config` field by name;
+  ``qjax.Config(**json.load(f))`` rebuilds an equal config.
+* ``run.json``: the number of seeds, the PRNG seed and provenance.
+* ``checkpoint.npz``: the loop states of an unfinished run (removed once the
+  run is finished).
+* ``results.npz``: the :class:`~qjax.TrainResult` of every seed (leading axis:
+  seeds), the PRNG seed and each seed's key.
+* ``summary.json``, ``learning_curve.png``, ``policy.gif``: derived from the
+  results.
+
+Every file is written under a temporary name in the same directory and moved
+into place with ``os.replace``, so a crash leaves either the old file or the
+new one, never a partial one. Every reader turns a missing, corrupt, truncated
+or mismatched file into a :class:`RunDirError` with a one-line message.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import dataclasses
+import datetime
+import json
+import os
+import pathlib
+import tempfile
+from collections.abc import Iterator
+from typing import IO, Any
+
+import numpy as np
+
+from qjax._config import Config
+from qjax._train import TrainResult
+
+CONFIG_FILE = "config.json"
+RUN_FILE = "run.json"
+CHECKPOINT_FILE = "checkpoint.npz"
+RESULTS_FILE = "results.npz"
+SUMMARY_FILE = "summary.json"
+CURVE_FILE = "learning_curve.png"
+POLICY_FILE = "policy.gif"
+RUN_FILES = (
+    CONFIG_FILE,
+    RUN_FILE,
+    CHECKPOINT_FILE,
+    RESULTS_FILE,
+    SUMMARY_FILE,
+    CURVE_FILE,
+    POLICY_FILE,
+)
+
+FORMAT = "qjax-run"
+FORMAT_VERSION = 1
+# Checkpoint entries that are not loop-state arrays.
+_META_PREFIX = "__qjax_"
+# Per-seed result fields and their dtypes; the per-episode ones have a second
+# axis of max_episodes.
+_PER_EPISODE = {
+    "episode_length": np.int32,
+    "episode_return": np.float32,
+    "explore_rate": np.float32,
+    "learning_rate": np.float32,
+    "streak": np.int32,
+}
+_PER_SEED = {
+    "num_episodes": np.int32,
+    "num_steps": np.int32,
+    "solved_episode": np.int32,
+}
+
+
+class RunDirError(Exception):
+    """A run directory, or one of its files, cannot be used (one-line message)."""
+
+
+@dataclasses.dataclass(frozen=True)
+class RunInfo:
+    """What a run directory records besides the config.
+
+    Attributes:
+      num_seeds: number of seeds trained.
+      seed: the PRNG seed; seed ``i`` trains on
+        ``jax.random.split(jax.random.key(seed), num_seeds)[i]``.
+    """
+
+    num_seeds: int
+    seed: int
+
+
+# --- atomic writes ---------------------------------------------------------------
+
+
+@contextlib.contextmanager
+def atomic_file(path: str | os.PathLike[str]) -> Iterator[IO[bytes]]:
+    """Opens a temporary sibling of ``path`` for writing; moves it into place on exit.
+
+    On an exception (``KeyboardInterrupt`` included) the temporary file is
+    removed and ``path`` is left as it was.
+    """
+    path = pathlib.Path(path)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        # mkstemp makes the file private (0o600); give it open()'s usual mode.
+        os.fchmod(fd, 0o666 & ~_umask())
+        with os.fdopen(fd, "wb") as handle:
+            yield handle
+            handle.flush()
+            os.fsync(handle.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        with contextlib.suppress(FileNotFoundError):
+            os.unlink(tmp)
+        raise
+    _fsync_dir(path.parent)
+
+
+def _umask() -> int:
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
+
+
+def _fsync_dir(directory: pathlib.Path) -> None:
+    # Makes the rename itself durable; not every platform allows it.
+    with contextlib.suppress(OSError):
+        fd = os.open(directory, os.O_RDONLY)
+        try:
+            os.fsync(fd)
+        finally:
+            os.close(fd)
+
+
+def write_json(path: str | os.PathLike[str], data: Any) -> None:
+    """Writes ``data`` as indented JSON, atomically."""
+    text = json.dumps(data, indent=2, allow_nan=False) + "\n"
+    with atomic_file(path) as f:
+        f.write(text.encode())
+
+
+def write_npz(
+    path: str | os.PathLike[str], arrays: dict[str, Any], *, compress: bool
+) -> None:
+    """Writes named arrays as ``.npz``, atomically."""
+    save = np.savez_compressed if compress else np.savez
+    with atomic_file(path) as f:
+        save(f, **arrays)
+
+
+def read_json(path: pathlib.Path) -> Any:
+    try:
+        text = path.read_text()
+    except FileNotFoundError:
+        raise RunDirError(f"{path} is missing") from None
+    except (OSError, UnicodeDecodeError) as error:
+        raise RunDirError(f"cannot read {path}: {_first_line(error)}") from None
+    try:
+        return json.loads(text)
+    except json.JSONDecodeError as error:
+        raise RunDirError(f"{path} is not valid JSON ({error})") from None
+
+
+def read_npz(path: pathlib.Path) -> dict[str, np.ndarray]:
+    """Reads every array of an ``.npz`` file (so that a truncated one fails here)."""
+    if not path.exists():
+        raise RunDirError(f"{path} is missing")
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            return {name: data[name] for name in data.files}
+    except Exception as error:  # noqa: BLE001 - zip, zlib, format and OS errors
+        raise RunDirError(
+            f"{path} is corrupt or truncated ({type(error).__name__}:"
+            f" {_first_line(error)})"
+        ) from None
+
+
+def _first_line(error: BaseException) -> str:
+    text = str(error).strip()
+    return text.splitlines()[0] if text else type(error).__name__
+
+
+# --- config.json and run.json ------------------------------------------------------
+
+
+def config_fields() -> tuple[dataclasses.Field, ...]:
+    """The :class:`~qjax.Config` fields a config is built from (``init=True``)."""
+    return tuple(f for f in dataclasses.fields(Config) if f.init)
+
+
+def config_to_json(config: Config) -> dict[str, Any]:
+    """Every init field of ``config`` as JSON values (tuples become lists).
+
+    Raises:
+      ValueError: if the config holds a schedule function, which JSON cannot hold.
+    """
+    data = {}
+    for field in config_fields():
+        value = getattr(config, field.name)
+        if callable(value):
+            raise ValueError(
+                f"Config.{field.name} is a function; a run directory can only"
+                " record the article's schedules (None)"
+            )
+        if isinstance(value, tuple):
+            value = [_scalar(v) for v in value]
+        data[field.name] = _scalar(value)
+    return data
+
+
+def _scalar(value: Any) -> Any:
+    return value.item() if isinstance(value, np.generic | np.ndarray) else value
+
+
+def config_from_json(data: Any, where: str) -> Config:
+    """Rebuilds a :class:`~qjax.Config` from :func:`config_to_json`'s output."""
+    if not isinstance(data, dict):
+        raise RunDirError(f"{where} must hold a JSON object of Config fields")
+    names = [f.name for f in config_fields()]
+    missing = [n for n in names if n not in data]
+    unknown = sorted(set(data) - set(names))
+    if missing or unknown:
+        parts = []
+        if missing:
+            parts.append(f"lacks {', '.join(missing)}")
+        if unknown:
+            parts.append(f"has unknown fields {', '.join(unknown)}")
+        raise RunDirError(f"{where} {' and '.join(parts)}")
+    kwargs = {n: tuple(v) if isinstance(v, list) else v for n, v in data.items()}
+    try:
+        return Config(**kwargs)
+    except (ValueError, TypeError) as error:
+        raise RunDirError(f"{where}: {_first_line(error)}") from None
+
+
+def write_config(run_dir: pathlib.Path, config: Config) -> None:
+    write_json(run_dir / CONFIG_FILE, config_to_json(config))
+
+
+def read_config(run_dir: pathlib.Path) -> Config:
+    path = run_dir / CONFIG_FILE
+    return config_from_json(read_json(path), str(path))
+
+
+def write_run_info(run_dir: pathlib.Path, info: RunInfo, argv: list[str]) -> None:
+    from qjax import __version__
+
+    write_json(
+        run_dir / RUN_FILE,
+        {
+            "format": FORMAT,
+            "format_version": FORMAT_VERSION,
+            "num_seeds": info.num_seeds,
+            "seed": info.seed,
+            "qjax_version": __version__,
+            "created": datetime.datetime.now().astimezone().isoformat(),
+            "argv": list(argv),
+        },
+    )
+
+
+def read_run_info(run_dir: pathlib.Path) -> RunInfo:
+    path = run_dir / RUN_FILE
+    data = read_json(path)
+    if not isinstance(data, dict) or data.get("format") != FORMAT:
+        raise RunDirError(f"{path} is not a qjax run file")
+    if data.get("format_version") != FORMAT_VERSION:
+        raise RunDirError(
+            f"{path} has format_version {data.get('format_version')!r}; this qjax"
+            f" reads {FORMAT_VERSION}"
+        )
+    num_seeds, seed = data.get("num_seeds"), data.get("seed")
+    if not _is_int(num_seeds) or num_seeds < 1 or not _is_int(seed) or seed < 0:
+        raise RunDirError(
+            f"{path}: num_seeds={num_seeds!r} must be an integer >= 1 and"
+            f" seed={seed!r} an integer >= 0"
+        )
+    return RunInfo(num_seeds=num_seeds, seed=seed)
+
+
+def _is_int(value: Any) -> bool:
+    return isinstance(value, int) and not isinstance(value, bool)
+
+
+def read_run(run_dir: pathlib.Path) -> tuple[Config, RunInfo]:
+    """The config and run info of an existing run directory."""
+    if not run_dir.is_dir():
+        raise RunDirError(f"{run_dir} is not a directory")
+    if not (run_dir / CONFIG_FILE).exists():
+        raise RunDirError(f"{run_dir} is not a qjax run directory (no {CONFIG_FILE})")
+    return read_config(run_dir), read_run_info(run_dir)
+
+
+# --- checkpoint.npz ----------------------------------------------------------------
+
+
+def _meta(config: Config, info: RunInfo) -> dict[str, np.ndarray]:
+    return {
+        f"{_META_PREFIX}config__": np.asarray(json.dumps(config_to_json(config))),
+        f"{_META_PREFIX}num_seeds__": np.asarray(info.num_seeds, np.int64),
+        f"{_META_PREFIX}seed__": np.asarray(info.seed, np.int64),
+    }
+
+
+def write_checkpoint(
+    run_dir: pathlib.Path,
+    state_arrays: dict[str, np.ndarray],
+    config: Config,
+    info: RunInfo,
+) -> None:
+    """Writes a study's loop states (from ``Study.state_arrays()``), atomically.
+
+    Only the rows of the ``info.num_seeds`` real seeds are kept (a study pads
+    its seed axis to a multiple of the device count), so that a checkpoint can
+    be resumed on a machine with another number of devices.
+    """
+    arrays = {
+        name: value if name.startswith("__") else value[: info.num_seeds]
+        for name, value in state_arrays.items()
+    }
+    write_npz(
+        run_dir / CHECKPOINT_FILE, {**arrays, **_meta(config, info)}, compress=False
+    )
+
+
+def read_checkpoint(
+    run_dir: pathlib.Path,
+    config: Config,
+    info: RunInfo,
+    template: dict[str, np.ndarray],
+) -> dict[str, np.ndarray]:
+    """Reads a checkpoint into the layout of ``template`` (a fresh study's arrays).
+
+    Returns:
+      Arrays for ``Study.load_state_arrays``: the template with the real seeds'
+      rows replaced by the checkpoint's.
+
+    Raises:
+      RunDirError: if the file is corrupt or belongs to another config or seeds.
+    """
+    path = run_dir / CHECKPOINT_FILE
+    arrays = read_npz(path)
+    expected = _meta(config, info)
+    for name, value in expected.items():
+        if name not in arrays:
+            raise RunDirError(f"{path} is not a qjax checkpoint (no {name})")
+        if arrays[name].shape != () or arrays[name].item() != value.item():
+            what = name.removeprefix(_META_PREFIX).strip("_")
+            raise RunDirError(
+                f"{path} belongs to another run: its {what} differs from"
+                f" {run_dir / (CONFIG_FILE if what == 'config' else RUN_FILE)}"
+            )
+    out = {}
+    for name, like in template.items():
+        if name.startswith("__"):
+            out[name] = arrays.get(name, like)
+            continue
+        if name not in arrays:
+            raise RunDirError(f"{path} lacks the loop-state array {name!r}")
+        value = arrays[name]
+        want = (info.num_seeds,) + like.shape[1:]
+        if value.shape != want or value.dtype != like.dtype:
+            raise RunDirError(
+                f"{path}: array {name!r} has shape {value.shape} and dtype"
+                f" {value.dtype}; this run needs {want} {like.dtype}"
+            )
+        merged = np.array(like)
+        merged[: info.num_seeds] = value
+        out[name] = merged
+    return out
+
+
+# --- results.npz -----------------------------------------------------------------
+
+
+def write_results(
+    run_dir: pathlib.Path,
+    result: TrainResult,
+    info: RunInfo,
+    key_data: np.ndarray,
+    train_seconds: float,
+) -> None:
+    """Writes every seed's :class:`~qjax.TrainResult`, atomically.
+
+    Besides the result's fields, the file holds ``seed`` (the PRNG seed),
+    ``seed_index`` (``0 .. num_seeds - 1``), ``key_data`` (each seed's key,
+    ``jax.random.key_data`` of ``jax.random.split(jax.random.key(seed), n)``)
+    and ``train_seconds`` (device time spent training, over all sessions).
+    """
+    arrays = {name: np.asarray(value) for name, value in result._asdict().items()}
+    arrays.update(
+        seed=np.asarray(info.seed, np.int64),
+        seed_index=np.arange(info.num_seeds, dtype=np.int32),
+        key_data=np.asarray(key_data),
+        train_seconds=np.asarray(train_seconds, np.float64),
+    )
+    write_npz(run_dir / RESULTS_FILE, arrays, compress=True)
+
+
+def read_results(
+    run_dir: pathlib.Path, config: Config, info: RunInfo
+) -> tuple[TrainResult, float]:
+    """Reads ``results.npz`` and checks it against the run's config and seeds.
+
+    Returns:
+      The :class:`~qjax.TrainResult` (NumPy arrays, leading axis: seeds) and the
+      training time in seconds.
+    """
+    path = run_dir / RESULTS_FILE
+    arrays = read_npz(path)
+    n, episodes = info.num_seeds, config.max_episodes
+    expected = {"q_table": ((n, *config.buckets, config.num_actions), np.float32)}
+    expected.update({k: ((n, episodes), t) for k, t in _PER_EPISODE.items()})
+    expected.update({k: ((n,), t) for k, t in _PER_SEED.items()})
+    expected["seed"] = ((), np.int64)
+    for name, (shape, dtype) in expected.items():
+        if name not in arrays:
+            raise RunDirError(f"{path} lacks the array {name!r}")
+        value = arrays[name]
+        if value.shape != shape or value.dtype != dtype:
+            raise RunDirError(
+                f"{path}: {name!r} has shape {value.shape} and dtype {value.dtype};"
+                f" {run_dir / CONFIG_FILE} with {n} seeds needs"
+                f" {shape} {np.dtype(dtype)}"
+            )
+    if int(arrays["seed"]) != info.seed:
+        raise RunDirError(
+            f"{path} has seed {int(arrays['seed'])}, {run_dir / RUN_FILE} {info.seed}"
+        )
+    result = TrainResult(**{name: arrays[name] for name in TrainResult._fields})
+    lengths = result.episode_length.astype(np.int64)
+    if (
+        np.any(result.num_episodes < 1)
+        or np.any(result.num_episodes > episodes)
+        or np.any(lengths.sum(axis=1) != result.num_steps)
+        or not np.all(np.isfinite(result.q_table))
+    ):
+        raise RunDirError(
+            f"{path} is inconsistent: episode counts, lengths and step totals"
+            " disagree (or the Q-tables are not finite)"
+        )
+    seconds = float(arrays["train_seconds"]) if "train_seconds" in arrays else 0.0
+    return result, seconds
+
+
+# --- the state of a directory ---------------------------------------------------------
+
+
+def is_empty(run_dir: pathlib.Path) -> bool:
+    return not run_dir.exists() or (run_dir.is_dir() and not any(run_dir.iterdir()))
+
+
+def remove_run_files(run_dir: pathlib.Path) -> None:
+    """Deletes the files a run writes (and nothing else) from ``run_dir``."""
+    for name in RUN_FILES:
+        with contextlib.suppress(FileNotFoundError):
+            (run_dir / name).unlink()
+
+
+def remove_file(path: pathlib.Path) -> None:
+    with contextlib.suppress(FileNotFoundError):
+        path.unlink()
+    _fsync_dir(path.parent)

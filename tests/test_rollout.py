@@ -1,0 +1,192 @@
+"""qjax.rollout and qjax.evaluate: greedy episodes of a Q-table, against Gymnasium."""
+
+from __future__ import annotations
+
+import functools
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+from article_reference import article_bounds, bucketize, make_env
+
+import qjax
+
+CONFIG = qjax.Config()
+TABLE_SHAPE = CONFIG.buckets + (CONFIG.num_actions,)
+# Steps over which float32 (gymnax) and float64 (Gymnasium) physics agree to ATOL.
+EXACT_STEPS = 50
+ATOL = 1e-5
+
+rollout_jit = jax.jit(qjax.rollout)
+evaluate_jit = jax.jit(qjax.evaluate, static_argnums=3)
+
+
+def _np(tree):
+    return jax.tree.map(np.asarray, jax.device_get(tree))
+
+
+def _random_table(seed: int) -> jax.Array:
+    return jax.random.normal(jax.random.key(seed), TABLE_SHAPE, jnp.float32)
+
+
+@pytest.fixture(scope="module")
+def trained_table():
+    """The Q-table of a default-config seed that solved CartPole-v0."""
+    result = jax.jit(qjax.train)(jax.random.key(0), CONFIG)
+    assert int(result.solved_episode) >= 0
+    return result.q_table
+
+
+@pytest.fixture(scope="module")
+def bounds():
+    return article_bounds(make_env("CartPole-v0"))
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_trajectory_shapes_and_padding(seed):
+    traj = _np(rollout_jit(jax.random.key(seed), _random_table(seed), CONFIG))
+    horizon = CONFIG.horizon
+    assert horizon == 200
+    assert traj.obs.shape == (horizon + 1, 4) and traj.obs.dtype == np.float32
+    assert traj.action.shape == (horizon,) and traj.action.dtype == np.int32
+    assert traj.reward.shape == (horizon,) and traj.reward.dtype == np.float32
+    assert traj.done.shape == (horizon,) and traj.done.dtype == np.bool_
+    assert traj.length.shape == () and traj.length.dtype == np.int32
+
+    length = int(traj.length)
+    assert 1 <= length <= horizon
+    steps = np.arange(horizon)
+    np.testing.assert_array_equal(traj.reward, np.where(steps < length, 1.0, 0.0))
+    np.testing.assert_array_equal(traj.done, steps >= length - 1)
+    # After the end, every row repeats the last observation.
+    np.testing.assert_array_equal(
+        traj.obs[length:], np.broadcast_to(traj.obs[length], (horizon + 1 - length, 4))
+    )
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_actions_are_greedy(seed, bounds, trained_table):
+    for table in (_random_table(seed), trained_table):
+        traj = _np(rollout_jit(jax.random.key(seed), table, CONFIG))
+        q = np.asarray(table)
+        for t in range(int(traj.length)):
+            state = bucketize(traj.obs[t], bounds, CONFIG.buckets)
+            assert traj.action[t] == np.argmax(q[state]), t
+
+
+def _gym_replay(obs0: np.ndarray, actions: np.ndarray, env_id: str = "CartPole-v0"):
+    """Gymnasium's observations and the first terminating step of an action list."""
+    env = make_env(env_id).unwrapped
+    env.reset(seed=0)
+    env.state = np.asarray(obs0, np.float64)
+    env.steps_beyond_terminated = None
+    observations, end = [np.asarray(obs0)], None
+    for t, action in enumerate(actions):
+        obs, _, terminated, _, _ = env.step(int(action))
+        observations.append(obs)
+        if terminated:
+            end = t
+            break
+    return np.stack(observations), end
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_replay_on_gymnasium_gives_the_same_episode(seed):
+    traj = _np(rollout_jit(jax.random.key(seed), _random_table(seed), CONFIG))
+    length = int(traj.length)
+    gym_obs, gym_end = _gym_replay(traj.obs[0], traj.action[:length])
+    exact = min(length, EXACT_STEPS)
+    np.testing.assert_allclose(
+        traj.obs[: exact + 1], gym_obs[: exact + 1], rtol=0, atol=ATOL
+    )
+    if length < CONFIG.horizon:  # terminated at the same step
+        assert gym_end == length - 1
+    else:  # truncated at the time limit, never terminated before
+        assert gym_end is None
+
+
+def test_replay_terminates_early_for_some_tables():
+    """The random tables above do produce terminations (the check has teeth)."""
+    lengths = [
+        int(rollout_jit(jax.random.key(s), _random_table(s), CONFIG).length)
+        for s in range(6)
+    ]
+    assert min(lengths) < CONFIG.horizon
+
+
+def test_trained_table_balances_the_pole(trained_table):
+    returns = np.asarray(evaluate_jit(jax.random.key(1), trained_table, CONFIG, 100))
+    assert np.mean(returns == 200.0) >= 0.9
+    assert np.mean(returns) >= 195.0
+    traj = _np(rollout_jit(jax.random.key(1), trained_table, CONFIG))
+    if traj.length == 200:
+        gym_obs, gym_end = _gym_replay(traj.obs[0], traj.action)
+        assert gym_end is None
+    # A table of zeros always pushes left and fails within a few dozen steps.
+    zero = evaluate_jit(jax.random.key(1), jnp.zeros(TABLE_SHAPE), CONFIG, 100)
+    assert np.max(np.asarray(zero)) < 50
+
+
+@pytest.mark.parametrize("num_episodes", [1, 7])
+def test_evaluate_sums_the_rollouts(num_episodes):
+    key, table = jax.random.key(3), _random_table(3)
+    returns = qjax.evaluate(key, table, CONFIG, num_episodes)
+    assert returns.shape == (num_episodes,) and returns.dtype == jnp.float32
+    keys = jax.random.split(key, num_episodes)
+    for i in range(num_episodes):
+        traj = rollout_jit(keys[i], table, CONFIG)
+        assert float(returns[i]) == float(jnp.sum(traj.reward))
+        assert float(returns[i]) == float(traj.length)
+    # jit with num_episodes static, as functools.partial or static_argnums.
+    partial = jax.jit(functools.partial(qjax.evaluate, num_episodes=num_episodes))
+    np.testing.assert_array_equal(partial(key, table, CONFIG), returns)
+    np.testing.assert_array_equal(
+        evaluate_jit(key, table, CONFIG, num_episodes), returns
+    )
+
+
+def test_evaluate_vmaps_over_q_tables(trained_table):
+    tables = jnp.stack([_random_table(0), trained_table, _random_table(1)])
+    key = jax.random.key(5)
+    run = jax.jit(jax.vmap(lambda q: qjax.evaluate(key, q, CONFIG, 8)))
+    batched = np.asarray(run(tables))
+    assert batched.shape == (3, 8)
+    for j in range(3):
+        np.testing.assert_array_equal(
+            batched[j], evaluate_jit(key, tables[j], CONFIG, 8)
+        )
+    assert not np.array_equal(batched[0], batched[1])
+
+
+def test_legacy_key_equals_typed_key():
+    table = _random_table(2)
+    legacy = qjax.rollout(jax.random.PRNGKey(4), table, CONFIG)
+    typed = qjax.rollout(jax.random.key(4), table, CONFIG)
+    for a, b in zip(legacy, typed, strict=True):
+        np.testing.assert_array_equal(a, b)
+
+
+def test_rollout_follows_max_time_steps(trained_table):
+    config = CONFIG.replace(max_time_steps=50)
+    traj = _np(rollout_jit(jax.random.key(1), trained_table, config))
+    assert config.horizon == 50
+    assert traj.obs.shape == (51, 4) and traj.action.shape == (50,)
+    assert int(traj.length) == 50 and traj.done[-1]
+
+
+@pytest.mark.parametrize(
+    "shape", [(18, 2), (1, 1, 6, 3), (1, 1, 6, 3, 3), (2, 1, 6, 3, 2)], ids=str
+)
+def test_bad_q_table_shape_raises(shape):
+    table = jnp.zeros(shape)
+    with pytest.raises(ValueError, match=r"\(1, 1, 6, 3, 2\)"):
+        qjax.rollout(jax.random.key(0), table, CONFIG)
+    with pytest.raises(ValueError, match=r"\(1, 1, 6, 3, 2\)"):
+        qjax.evaluate(jax.random.key(0), table, CONFIG, 4)
+
+
+@pytest.mark.parametrize("num_episodes", [0, -3, 2.5])
+def test_bad_num_episodes_raises(num_episodes):
+    with pytest.raises(ValueError, match="num_episodes"):
+        qjax.evaluate(jax.random.key(0), jnp.zeros(TABLE_SHAPE), CONFIG, num_episodes)
