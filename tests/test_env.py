@@ -12,7 +12,8 @@ from article_reference import make_env
 
 import qjax
 
-ENV_IDS = ("CartPole-v0", "CartPole-v1", "MountainCar-v0", "Acrobot-v1", "Pendulum-v1")
+ENV_IDS = ("CartPole-v0", "CartPole-v1")
+ALL_ENV_IDS = ENV_IDS + ("MountainCar-v0", "Acrobot-v1", "Pendulum-v1")
 NUM_TRANSITIONS = 10_000
 # A realistic range of CartPole states: every one is inside the termination
 # thresholds (|x| <= 2.4, |theta| <= 12 degrees), so the step from it is a
@@ -146,7 +147,7 @@ def test_time_limits_and_thresholds_match_gym(env_id, max_steps, threshold):
 
 
 def test_env_ids():
-    assert qjax.env_ids() == ENV_IDS
+    assert qjax.env_ids() == ALL_ENV_IDS
     with pytest.raises(ValueError, match="CartPole-v9"):
         qjax.env_spec("CartPole-v9")
 

@@ -120,9 +120,10 @@ def test_trained_table_balances_the_pole(trained_table):
     assert np.mean(returns == 200.0) >= 0.9
     assert np.mean(returns) >= 195.0
     traj = _np(rollout_jit(jax.random.key(1), trained_table, CONFIG))
-    if traj.length == 200:
-        gym_obs, gym_end = _gym_replay(traj.obs[0], traj.action)
-        assert gym_end is None
+    assert int(traj.length) == 200 and not traj.done[:-1].any()
+    # Gymnasium agrees that the pole stays up for all 200 steps.
+    _, gym_end = _gym_replay(traj.obs[0], traj.action)
+    assert gym_end is None
     # A table of zeros always pushes left and fails within a few dozen steps.
     zero = evaluate_jit(jax.random.key(1), jnp.zeros(TABLE_SHAPE), CONFIG, 100)
     assert np.max(np.asarray(zero)) < 50
