@@ -9,6 +9,7 @@ from qjax._discretize import discretize, state_index
 from qjax._envs import EnvSpec, env_ids, env_spec
 from qjax._metrics import solved_episode
 from qjax._policy import epsilon_greedy, epsilon_greedy_from_bits, greedy
+from qjax._presets import preset, preset_names
 from qjax._q_learning import q_update, td_error
 from qjax._render import frames, render_frame, save_animation
 from qjax._rollout import Trajectory, evaluate, rollout
@@ -47,6 +48,8 @@ __all__ = [
     "init_state",
     "num_episodes_done",
     "log_decay_schedule",
+    "preset",
+    "preset_names",
     "q_update",
     "rollout",
     "run_chunk",

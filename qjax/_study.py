@@ -24,6 +24,7 @@ processes and each process drives the same program.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 import os
 import time
@@ -159,12 +160,7 @@ class Study:
         if pad:
             keys = jnp.concatenate([keys, jnp.broadcast_to(keys[:1], (pad,))])
         keys = jax.device_put(keys, self._sharding)
-        record = not self.summary_only
-        init = jax.jit(
-            jax.vmap(lambda k, c: init_state(k, c, record_episodes=record), (0, None)),
-            out_shardings=self._sharding,
-        )
-        states = init(keys, self.config)
+        states = _init_fn(self._sharding, not self.summary_only)(keys, self.config)
         # Padding slots start stopped, so they never run.
         is_pad = np.arange(self.padded) >= self.num_seeds
         return states._replace(
@@ -254,11 +250,8 @@ class Study:
     def progress(self) -> StudyProgress:
         """Where the study stands now."""
         steps = self._steps_done()
-        episodes = int(
-            np.asarray(jax.jit(jax.vmap(num_episodes_done))(self.states), np.int64)[
-                : self.num_seeds
-            ].sum()
-        )
+        done = np.asarray(_episodes_done(self.states), np.int64)
+        episodes = int(done[: self.num_seeds].sum())
         stopped = self.num_seeds - int(self._num_active.sum())
         wasted = 1.0 - steps / self.lane_steps if self.lane_steps else 0.0
         return StudyProgress(
@@ -276,7 +269,7 @@ class Study:
 
         Seeds still running are reported as they stand.
         """
-        out = jax.jit(jax.vmap(finalize, in_axes=(0, None)))(self.states, self.config)
+        out = _finalize(self.states, self.config)
         return jax.tree.map(lambda x: x[: self.num_seeds], out)
 
     # --- checkpoints -------------------------------------------------------------
@@ -325,6 +318,21 @@ def _raw_keys(states: TrainState) -> TrainState:
     )
 
 
+@functools.cache
+def _init_fn(sharding: NamedSharding, record_episodes: bool):
+    def init(keys, config):
+        return jax.vmap(
+            lambda k: init_state(k, config, record_episodes=record_episodes)
+        )(keys)
+
+    return jax.jit(init, out_shardings=sharding)
+
+
+_episodes_done = jax.jit(jax.vmap(num_episodes_done))
+_finalize = jax.jit(jax.vmap(finalize, in_axes=(0, None)))
+
+
+@functools.cache
 def _compile_advance(mesh: Mesh, block: int, small: int):
     """The jitted device call: each device advances its running blocks.
 

@@ -1,0 +1,44 @@
+"""The benchmark script runs end to end on tiny sizes (no timing assertions)."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+@pytest.mark.slow
+def test_benchmark_smoke_writes_every_figure(tmp_path):
+    out = tmp_path / "bench.json"
+    proc = subprocess.run(
+        [sys.executable, "benchmarks/bench.py", "--smoke", "--json", str(out)],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=600,
+        check=False,
+    )
+    assert proc.returncode == 0, proc.stderr
+    report = json.loads(out.read_text())
+    assert [row["num_seeds"] for row in report["study"]] == [1, 8]
+    for row in report["study"]:
+        for key in ("compile_s", "run_s", "transitions_per_s", "peak_rss_mib"):
+            assert row[key] > 0, key
+        assert 0 <= row["wasted_fraction"] < 1
+        # Every transition the study reports was a learned transition.
+        assert row["transitions"] == sum(r["transitions"] for r in row["runs"]) / len(
+            row["runs"]
+        )
+    assert report["article"]["transitions_per_s"] > 0
+    assert report["gymnax_random"]["env_steps_per_s"] > 0
+    assert set(report["ratios"]) == {
+        "study_1024_over_article",
+        "study_1024_over_gymnax_random",
+        "study_1024_over_vmap_train",
+    }
+    assert "study" in proc.stdout and "ratios" in proc.stdout
