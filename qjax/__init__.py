@@ -8,12 +8,22 @@ from qjax._config import BOOTSTRAP_MODES, Config, stack_configs
 from qjax._discretize import discretize, state_index
 from qjax._envs import EnvSpec, env_ids, env_spec
 from qjax._metrics import solved_episode
+from qjax._plots import plot_learning_curve, plot_solve_histogram, save_figure
 from qjax._policy import epsilon_greedy, epsilon_greedy_from_bits, greedy
 from qjax._presets import preset, preset_names
 from qjax._q_learning import q_update, td_error
 from qjax._render import frames, render_frame, save_animation
 from qjax._rollout import Trajectory, evaluate, rollout
 from qjax._schedules import log_decay_schedule
+from qjax._stats import (
+    bootstrap_ci,
+    episodes_before_solve,
+    iqm,
+    probability_of_improvement,
+    probability_of_improvement_ci,
+    success_rate,
+    summarize,
+)
 from qjax._study import Study, StudyProgress, study, use_cpu_cores
 from qjax._train import (
     TrainResult,
@@ -32,36 +42,46 @@ __all__ = [
     "BOOTSTRAP_MODES",
     "Config",
     "EnvSpec",
-    "TrainResult",
-    "TrainState",
     "Study",
     "StudyProgress",
+    "TrainResult",
+    "TrainState",
     "Trajectory",
+    "bootstrap_ci",
     "discretize",
     "env_ids",
     "env_spec",
+    "episodes_before_solve",
     "epsilon_greedy",
     "epsilon_greedy_from_bits",
     "evaluate",
     "finalize",
+    "frames",
     "greedy",
     "init_state",
-    "num_episodes_done",
+    "iqm",
     "log_decay_schedule",
+    "num_episodes_done",
+    "plot_learning_curve",
+    "plot_solve_histogram",
     "preset",
     "preset_names",
+    "probability_of_improvement",
+    "probability_of_improvement_ci",
     "q_update",
+    "render_frame",
     "rollout",
     "run_chunk",
     "run_until_stopped",
+    "save_animation",
+    "save_figure",
     "solved_episode",
     "stack_configs",
     "state_index",
-    "td_error",
     "study",
+    "success_rate",
+    "summarize",
+    "td_error",
     "train",
     "use_cpu_cores",
-    "frames",
-    "render_frame",
-    "save_animation",
 ]

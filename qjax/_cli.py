@@ -25,6 +25,7 @@ import signal
 import sys
 import time
 import typing
+import warnings
 from collections.abc import Callable, Sequence
 from typing import Annotated, Any, Literal, TextIO
 
@@ -242,7 +243,7 @@ COMMANDS: dict[str, type] = {"train": Train, "evaluate": Evaluate, "render": Ren
 # --- parsing and errors -----------------------------------------------------------
 
 
-def _parse(argv: list[str]) -> Any:
+def _parse(argv: list[str], command: str | None) -> Any:
     """Parses ``argv`` with tyro; tyro's boxed error becomes one UsageError line."""
     captured = io.StringIO()
     try:
@@ -259,7 +260,8 @@ def _parse(argv: list[str]) -> Any:
             )
     except SystemExit as exit:
         if exit.code not in (0, None):
-            raise UsageError(_condense_tyro_error(captured.getvalue())) from None
+            message = _condense_tyro_error(captured.getvalue(), command)
+            raise UsageError(message) from None
         raise
     finally:
         # Anything but an error report (e.g. a warning) goes through unchanged.
@@ -268,26 +270,29 @@ def _parse(argv: list[str]) -> Any:
             sys.stderr.write(text)
 
 
-def _condense_tyro_error(text: str) -> str:
+def _condense_tyro_error(text: str, command: str | None) -> str:
     """The gist of tyro's boxed error message, on one line."""
-    sections: list[list[str]] = [[]]
+    sections: list[list[tuple[int, str]]] = [[]]  # (indent, text) per line
     for raw in text.splitlines():
         line = raw.strip()
         if line.startswith(("╭", "╰")):
             continue
-        line = line.strip("│").strip()
-        if line and set(line) <= {"─"}:
+        content = line.strip("│").rstrip()
+        content = content[1:] if content.startswith(" ") else content
+        stripped = content.strip()
+        if stripped and set(stripped) <= {"─"}:
             sections.append([])
         else:
-            sections[-1].append(line)
+            sections[-1].append((len(content) - len(content.lstrip()), stripped))
     main = []
-    for line in sections[0]:
+    for indent, line in sections[0]:
         if not line:
             break
-        main.append(line)
-    parts = [" ".join(main)] if main else []
+        if indent < 8:  # deeper lines repeat an argument's help text
+            main.append(line)
+    parts = [" ".join(main).rstrip(".")] if main else []
     for section in sections[1:]:
-        lines = [line for line in section if line]
+        lines = [line for _, line in section if line]
         if not lines:
             continue
         head = lines[0]
@@ -299,8 +304,10 @@ def _condense_tyro_error(text: str) -> str:
             parts.append(f"expected {lines[1]}")
         elif head.startswith("Available subcommands"):
             parts.append(head)
+        elif head.startswith("For full helptext"):
+            parts.append(f"see {' '.join(filter(None, (PROG, command)))} --help")
     if not parts:
-        stripped = [line for s in sections for line in s if line]
+        stripped = [line for s in sections for _, line in s if line]
         parts = stripped[:1] or ["invalid command line"]
     return "; ".join(parts)
 
@@ -352,7 +359,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     command = argv[0] if argv and argv[0] in COMMANDS else None
     try:
-        args = _parse(argv)
+        args = _parse(argv, command)
     except SystemExit as exit:  # --help
         return exit.code if isinstance(exit.code, int) else 0
     except UsageError as error:
@@ -385,6 +392,7 @@ class _Plan:
     info: RunInfo
     mode: Literal["fresh", "resume", "finish"]
     clear: bool = False  # remove an old run's files first (--force)
+    checkpoint: dict[str, np.ndarray] | None = None  # the saved loop states
 
 
 def _train(args: Train, argv: list[str]) -> int:
@@ -413,7 +421,7 @@ def _train(args: Train, argv: list[str]) -> int:
     if plan.mode == "finish":
         result, train_seconds = _rundir.read_results(run_dir, config, info)
     else:
-        outcome = _run_study(run_dir, config, info, args, timing)
+        outcome = _run_study(run_dir, config, info, plan.checkpoint, args, timing)
         if isinstance(outcome, int):
             return outcome
         result, train_seconds = outcome
@@ -441,7 +449,9 @@ def _plan_run(args: Train) -> _Plan:
         config, info = _rundir.read_run(run_dir)
         _check_resume_flags(args, config, info, run_dir)
         has_results = (run_dir / _rundir.RESULTS_FILE).exists()
-        return _Plan(run_dir, config, info, "finish" if has_results else "resume")
+        if has_results:
+            return _Plan(run_dir, config, info, "finish")
+        return _Plan(run_dir, config, info, "resume", checkpoint=_checkpoint(run_dir))
 
     config = _config_from_flags(args.config)
     info = RunInfo(num_seeds=args.seeds, seed=args.seed)
@@ -475,7 +485,22 @@ def _plan_run(args: Train) -> _Plan:
             f" --force to train again, or `qjax train --resume {run_dir}` to"
             " rewrite missing outputs"
         )
-    return _Plan(run_dir, old_config, old_info, "resume")
+    return _Plan(
+        run_dir, old_config, old_info, "resume", checkpoint=_checkpoint(run_dir)
+    )
+
+
+def _checkpoint(run_dir: pathlib.Path) -> dict[str, np.ndarray] | None:
+    """The checked checkpoint of an unfinished run, or None if it has none yet."""
+    if not (run_dir / _rundir.CHECKPOINT_FILE).exists():
+        return None
+    config, info = _rundir.read_run(run_dir)
+    try:
+        return _rundir.read_checkpoint(run_dir, config, info)
+    except RunDirError as error:
+        raise RunDirError(
+            f"{error}; remove it to restart this run from its first episode"
+        ) from None
 
 
 def _differences(
@@ -579,6 +604,7 @@ def _run_study(
     run_dir: pathlib.Path,
     config: Config,
     info: RunInfo,
+    saved: dict[str, np.ndarray] | None,
     args: Train,
     timing: dict[str, float],
 ):
@@ -607,9 +633,9 @@ def _run_study(
         with _Interrupts() as interrupts:
             bar.start()
             study = Study(jax.random.key(info.seed), config, info.num_seeds)
-            if checkpoint.exists():
-                arrays = _rundir.read_checkpoint(
-                    run_dir, config, info, study.state_arrays()
+            if saved is not None:
+                arrays = _rundir.fit_checkpoint(
+                    saved, study.state_arrays(), info, checkpoint
                 )
                 try:
                     study.load_state_arrays(arrays)
@@ -754,6 +780,10 @@ def _si(value: float) -> str:
     return f"{value:.0f}"
 
 
+def _secs(seconds: float) -> str:
+    return f"{seconds:.2f} s" if seconds < 10 else f"{seconds:.1f} s"
+
+
 def _duration(seconds: float) -> str:
     minutes, secs = divmod(int(seconds), 60)
     hours, minutes = divmod(minutes, 60)
@@ -789,7 +819,7 @@ def _write_outputs(
     )
     save_figure(ax.figure, run_dir / _rundir.CURVE_FILE)
     if config.env_id in RENDER_ENV_IDS:
-        obs = _policy_episode(result.q_table[0], config, POLICY_EPISODE_SEED, None)
+        obs, _ = _policy_episode(result.q_table[0], config, POLICY_EPISODE_SEED, None)
         _save_animation(
             run_dir / _rundir.POLICY_FILE, obs, 50.0, "greedy policy, seed 0"
         )
@@ -834,7 +864,8 @@ def _print_summary(run_dir: pathlib.Path, config: Config, summary: dict) -> None
         f" {max_episodes}), 95% bootstrap CI {ci_text}"
     )
     print(
-        f"wall time {timing['wall_s']:.1f} s, training {timing['train_s']:.1f} s, "
+        f"wall time {_secs(timing['wall_s'])}, training {_secs(timing['train_s'])}"
+        f" (+ compilation {_secs(timing.get('compile_s', 0.0))}), "
         + (f"{rate:,.0f} transitions/s" if rate else "- transitions/s")
         + f" ({summary['total_steps']:,} transitions)"
     )
@@ -844,24 +875,32 @@ def _print_summary(run_dir: pathlib.Path, config: Config, summary: dict) -> None
 # --- episodes and animations ------------------------------------------------------
 
 
+_FELL = "the pole fell or the cart left the track"
+
+
 def _policy_episode(
     q_table: np.ndarray, config: Config, seed: int, steps: int | None
-) -> np.ndarray:
-    """Observations of one greedy episode: ``obs[: length + 1]``."""
+) -> tuple[np.ndarray, str]:
+    """One greedy episode: its observations ``obs[: length + 1]`` and why it ended."""
     import jax
 
     from qjax._rollout import rollout
 
     trajectory = jax.jit(rollout)(jax.random.key(seed), q_table, config)
     length = int(trajectory.length)
-    if steps is not None:
-        length = min(length, steps)
-    return np.asarray(trajectory.obs[: length + 1])
+    ended = _FELL if length < config.horizon else f"{length} steps, the time limit"
+    if steps is not None and steps < length:
+        length, ended = steps, f"--steps {steps}"
+    return np.asarray(trajectory.obs[: length + 1]), ended
 
 
 @functools.cache
 def _random_episode_fn(env_id: str, num_steps: int) -> Callable:
-    """A jitted ``key -> (obs (num_steps + 1, obs_dim), length)`` of random actions."""
+    """Jitted ``key -> (obs (num_steps + 1, obs_dim), length, fell)``, random actions.
+
+    As the article's "Running an environment" loop, but the episode stops when
+    the environment terminates (``fell``) or truncates it.
+    """
     import jax
     import jax.numpy as jnp
 
@@ -883,13 +922,16 @@ def _random_episode_fn(env_id: str, num_steps: int) -> Callable:
             next_state = jax.tree.map(keep, next_state, env_state)
             next_obs = keep(next_obs, obs)
             now_done = done | terminated | truncated
-            return (next_state, next_obs, now_done), (next_obs, now_done)
+            fell = ~done & terminated
+            return (next_state, next_obs, now_done), (next_obs, now_done, fell)
 
         keys = jax.random.split(act_key, num_steps)
-        _, (obs, done) = jax.lax.scan(step, (env_state, obs0, jnp.bool_(False)), keys)
+        _, (obs, done, fell) = jax.lax.scan(
+            step, (env_state, obs0, jnp.bool_(False)), keys
+        )
         # An episode that never ends runs all num_steps steps.
         length = jnp.where(done[-1], num_steps - jnp.sum(done) + 1, num_steps)
-        return jnp.concatenate([obs0[None], obs]), length
+        return jnp.concatenate([obs0[None], obs]), length, jnp.any(fell)
 
     return jax.jit(episode)
 
@@ -899,7 +941,13 @@ def _save_animation(
 ) -> None:
     from qjax._render import save_animation
 
-    save_animation(path, obs, fps=fps, title=title)
+    with warnings.catch_warnings():
+        # MP4s go through an ffmpeg subprocess (fork + exec at once), which JAX
+        # warns about; the warning does not apply to an immediate exec.
+        warnings.filterwarnings(
+            "ignore", message=r"os\.fork\(\) was called", category=RuntimeWarning
+        )
+        save_animation(path, obs, fps=fps, title=title)
 
 
 # --- qjax render ----------------------------------------------------------------------
@@ -923,8 +971,15 @@ def _render(args: Render, argv: list[str]) -> int:
 
         env_id = args.env_id or "CartPole-v0"
         steps = args.steps if args.steps is not None else 100
-        obs, length = _random_episode_fn(env_id, steps)(jax.random.key(args.seed))
+        episode = _random_episode_fn(env_id, steps)
+        obs, length, fell = episode(jax.random.key(args.seed))
         obs = np.asarray(obs[: int(length) + 1])
+        if bool(fell):
+            ended = _FELL
+        elif int(length) < steps:
+            ended = f"{int(length)} steps, the time limit"
+        else:
+            ended = f"--steps {steps}"
         title = "random policy"
     else:
         config, info = _rundir.read_run(args.run_dir)
@@ -940,17 +995,16 @@ def _render(args: Render, argv: list[str]) -> int:
             )
         _check_seed_index(args.seed_index, info)
         result, _ = _rundir.read_results(args.run_dir, config, info)
-        obs = _policy_episode(
+        obs, ended = _policy_episode(
             result.q_table[args.seed_index], config, args.seed, args.steps
         )
         title = f"greedy policy, seed {args.seed_index}"
 
     args.out.parent.mkdir(parents=True, exist_ok=True)
     _save_animation(args.out, obs, args.fps, title)
-    steps_taken = len(obs) - 1
     print(
-        f"wrote {args.out}: {len(obs)} frames (an episode of {steps_taken} steps;"
-        " one frame per observation, the initial one included)"
+        f"wrote {args.out}: {len(obs)} frames, one per observation (the initial"
+        f" one included) of an episode of {len(obs) - 1} steps, ended by {ended}"
     )
     return 0
 

@@ -2,11 +2,11 @@
 
 from __future__ import annotations
 
-import chex
 import jax
 import jax.numpy as jnp
 from jax.typing import ArrayLike
 
+from qjax._checks import check_config, check_shape
 from qjax._config import Config
 
 
@@ -43,8 +43,15 @@ def discretize(obs: ArrayLike, config: Config) -> jax.Array:
       >>> qjax.discretize(jnp.array([0.0, 0.0, 0.05, -0.3]), qjax.Config()).tolist()
       [0, 0, 3, 1]
     """
+    check_config(config, "discretize")
     obs = jnp.asarray(obs, jnp.float32)
-    chex.assert_shape(obs, (len(config.buckets),))
+    check_shape(
+        "discretize",
+        "obs",
+        obs,
+        (len(config.buckets),),
+        f"one value per feature of {config.env_id}; vmap for a batch",
+    )
     # One dimension at a time: under vmap each stays a contiguous array across
     # seeds, which vectorizes better on the CPU than a (seeds, obs_dim) block.
     return jnp.stack(
@@ -92,7 +99,13 @@ def state_index(bucket_index: ArrayLike, config: Config) -> jax.Array:
       int32 scalar in ``[0, config.num_states)``.
     """
     bucket_index = jnp.asarray(bucket_index, jnp.int32)
-    chex.assert_shape(bucket_index, (len(config.buckets),))
+    check_shape(
+        "state_index",
+        "bucket_index",
+        bucket_index,
+        (len(config.buckets),),
+        "one bucket index per feature",
+    )
     # Horner's scheme, unrolled: a sum over a short axis would not vectorize.
     flat = bucket_index[0]
     for i, n in enumerate(config.buckets[1:], start=1):

@@ -2,11 +2,11 @@
 
 from __future__ import annotations
 
-import chex
 import jax
 import jax.numpy as jnp
 from jax.typing import ArrayLike
 
+from qjax._checks import check_rank
 from qjax._tables import max_and_argmax
 
 
@@ -20,7 +20,7 @@ def greedy(q_values: ArrayLike) -> jax.Array:
       int32 scalar action.
     """
     q_values = jnp.asarray(q_values)
-    chex.assert_rank(q_values, 1)
+    check_rank("greedy", ["q_values"], [q_values], [1])
     return max_and_argmax(q_values)[1]
 
 
@@ -52,7 +52,7 @@ def epsilon_greedy(
       1
     """
     q_values = jnp.asarray(q_values)
-    chex.assert_rank(q_values, 1)
+    check_rank("epsilon_greedy", ["q_values", "epsilon"], [q_values, epsilon], [1, 0])
     return epsilon_greedy_from_bits(
         jax.random.bits(key, (2,), jnp.uint32), q_values, epsilon
     )

@@ -2,11 +2,11 @@
 
 from __future__ import annotations
 
-import chex
 import jax
 import jax.numpy as jnp
 from jax.typing import ArrayLike
 
+from qjax._checks import check_rank
 from qjax._tables import max_and_argmax, take
 
 
@@ -34,7 +34,12 @@ def td_error(
       float scalar TD error.
     """
     q_tm1, q_t = jnp.asarray(q_tm1), jnp.asarray(q_t)
-    chex.assert_rank([q_tm1, q_t, a_tm1, r_t, discount_t], [1, 1, 0, 0, 0])
+    check_rank(
+        "td_error",
+        ["q_tm1", "q_t", "a_tm1", "r_t", "discount_t"],
+        [q_tm1, q_t, a_tm1, r_t, discount_t],
+        [1, 1, 0, 0, 0],
+    )
     target = r_t + discount_t * max_and_argmax(q_t)[0]
     return target - take(q_tm1, a_tm1)
 
@@ -67,6 +72,6 @@ def q_update(
       The updated Q-table (same shape and dtype).
     """
     q_table = jnp.asarray(q_table)
-    chex.assert_rank(q_table, 2)
+    check_rank("q_update", ["q_table"], [q_table], [2])
     delta = td_error(q_table[s_tm1], a_tm1, r_t, discount_t, q_table[s_t])
     return q_table.at[s_tm1, a_tm1].add(learning_rate * delta)

@@ -1,10 +1,21 @@
-"""CartPole pictures and animations of observation sequences, drawn with matplotlib.
+"""Pictures and animations of classic-control episodes, drawn with matplotlib.
 
-The scene follows Gym's CartPole renderer: a track spanning the termination
-limits ``x = +-2.4``, a cart centred at ``obs[0]`` and a pole of full length
-``2 * 0.5`` hinged on the cart's top at angle ``obs[2]`` from upright (positive
-leans right). Everything is drawn in world units on equal-aspect axes, so the
-angles on screen are the physical ones.
+Each task is drawn from the feature rows of :class:`~qjax.Trajectory` (see
+:class:`~qjax.EnvSpec`), as Gym's renderers draw them, in world units on
+equal-aspect axes so that angles and slopes on screen are the physical ones:
+
+* CartPole: a track spanning the termination limits ``x = +-2.4``, a cart
+  centred at ``obs[0]`` and a pole of full length ``2 * 0.5`` hinged on the
+  cart's top at angle ``obs[2]`` from upright (positive leans right).
+* MountainCar: the hill ``y = 0.45 sin(3x) + 0.55`` over ``x`` in [-1.2, 0.6],
+  the goal flag at ``x = 0.5`` and the car at position ``obs[0]``, tilted
+  along the slope.
+* Acrobot: two links of length 1 hanging from a fixed pivot, the first at
+  angle ``obs[0]`` from straight down (positive turns counterclockwise), the
+  second at ``obs[1]`` relative to the first, and the goal line one link
+  length above the pivot.
+* Pendulum: a rod of length 1 at angle ``obs[0]`` from upright (positive turns
+  counterclockwise, the direction of a positive torque).
 
 Only the Agg canvas is used (no pyplot, no display). matplotlib and Pillow are
 imported when a function first needs them, so ``import qjax`` works without
@@ -14,10 +25,11 @@ them; MP4 output also needs ``imageio`` and ``imageio-ffmpeg``.
 from __future__ import annotations
 
 import itertools
+import math
 import os
 import pathlib
 import secrets
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
@@ -27,6 +39,8 @@ if TYPE_CHECKING:
     from matplotlib.axes import Axes
     from matplotlib.patches import Circle, Polygon, Rectangle
     from matplotlib.text import Text
+
+DEFAULT_ENV_ID = "CartPole-v0"
 
 # Gym CartPole's physical constants (gymnax uses the same).
 _X_THRESHOLD = 2.4
@@ -49,13 +63,46 @@ _POLE_COLOR = "#ca9865"  # Gym's (202, 152, 101).
 _AXLE_COLOR = "#8184cb"  # Gym's (129, 132, 203).
 _TEXT_COLOR = "#333333"
 
+# MountainCar (Gym's renderer: a 600 px wide screen for the 1.8-unit track, a
+# 40x20 px car riding 10 px above the hill on wheels of radius 8 px).
+_MC_MIN_X, _MC_MAX_X, _MC_GOAL_X = -1.2, 0.6, 0.5
+_MC_CAR_WIDTH, _MC_CAR_HEIGHT = 0.12, 0.06
+_MC_CLEARANCE, _MC_WHEEL_RADIUS = 0.03, 0.024
+_MC_FLAG_HEIGHT = 0.15
+_MC_MARGIN = 0.08
+_HILL_COLOR = "#000000"
+_FLAG_COLOR = "#cccc00"  # Gym's (204, 204, 0).
+_WHEEL_COLOR = "#808080"  # Gym's (128, 128, 128).
+
+# Acrobot (Gym's renderer: links of length 1, a 4.4-unit wide view, joints
+# drawn as circles of radius 0.1).
+_LINK_LENGTH = 1.0
+_LINK_WIDTH = 0.1
+_JOINT_RADIUS = 0.1
+_ACROBOT_BOUND = 2.2
+_LINK_COLOR = "#00cccc"  # Gym's (0, 204, 204).
+_JOINT_COLOR = "#cccc00"  # Gym's (204, 204, 0).
+_GOAL_COLOR = "#000000"
+
+# Pendulum (Gym's renderer: a rod of length 1 and width 0.2 with rounded ends,
+# a black axle of radius 0.05, a 4.4-unit wide view).
+_ROD_LENGTH = 1.0
+_ROD_WIDTH = 0.2
+_PENDULUM_BOUND = 2.2
+_ROD_COLOR = "#cc4d4d"  # Gym's (204, 77, 77).
+_PIVOT_COLOR = "#000000"
+
 _DPI = 100
 _SUFFIXES = (".gif", ".mp4")
 _OBS_DIM = 4
 
 
 class _Scene(NamedTuple):
-    """The matplotlib artists of one CartPole picture; frames only move them."""
+    """The matplotlib artists of one CartPole picture; frames only move them.
+
+    Every scene holds its axes first and then its moving artists, in drawing
+    order, the step text last.
+    """
 
     ax: Axes
     cart: Rectangle
@@ -64,20 +111,67 @@ class _Scene(NamedTuple):
     step_text: Text
 
 
+class _MountainCarScene(NamedTuple):
+    ax: Axes
+    car: Polygon
+    back_wheel: Circle
+    front_wheel: Circle
+    step_text: Text
+
+
+class _AcrobotScene(NamedTuple):
+    ax: Axes
+    link1: Polygon
+    link2: Polygon
+    pivot: Circle  # fixed, but drawn over the first link as Gym does
+    joint: Circle
+    step_text: Text
+
+
+class _PendulumScene(NamedTuple):
+    ax: Axes
+    rod: Polygon
+    rod_end: Circle
+    axle: Circle
+    step_text: Text
+
+
+class _Task(NamedTuple):
+    """How one task is drawn."""
+
+    name: str  # e.g. "CartPole" (used in messages)
+    obs_names: str  # what each drawn row holds
+    obs_dim: int
+    fps: float  # Gym's render_fps for the task
+    draw: Callable[..., NamedTuple]  # (ax, aspect, animated) -> scene
+    move: Callable[[NamedTuple, np.ndarray], None]  # moves a scene to obs
+
+
+def _task(env_id: str) -> _Task:
+    if not isinstance(env_id, str) or env_id not in _TASKS:
+        raise ValueError(
+            f"env_id={env_id!r} is not supported; allowed: {', '.join(_TASKS)}"
+        )
+    return _TASKS[env_id]
+
+
 def render_frame(
     obs: ArrayLike,
     step: int,
     *,
+    env_id: str = DEFAULT_ENV_ID,
     ax: Axes | None = None,
     title: str | None = None,
 ) -> Axes:
-    """Draws one CartPole observation on matplotlib axes.
+    """Draws one observation on matplotlib axes.
 
     Args:
-      obs: float ``(4,)`` CartPole observation ``(x, x_dot, theta, theta_dot)``;
-        only ``x`` (metres) and ``theta`` (radians, 0 upright, positive leans
-        right) are drawn.
+      obs: float ``(obs_dim,)`` feature row of ``env_id`` (a row of
+        ``Trajectory.obs``). For CartPole ``(x, x_dot, theta, theta_dot)``, of
+        which ``x`` (metres) and ``theta`` (radians, 0 upright, positive leans
+        right) are drawn; see the module docstring for the other tasks.
       step: the time step shown in the picture's corner.
+      env_id: the task, one of :func:`~qjax.env_ids`.
       ax: axes to draw on; they are cleared, their limits set and their aspect
         made equal. ``None`` draws on a new 400x300 px Agg figure.
       title: optional text shown at the top, e.g. the policy's name.
@@ -88,9 +182,11 @@ def render_frame(
     Example:
       >>> import qjax
       >>> ax = qjax.render_frame([0.5, 0.0, 0.1, 0.0], 12, title="greedy")
+      >>> ax = qjax.render_frame([-0.5, 0.0], 3, env_id="MountainCar-v0")
       >>> ax.figure.savefig("frame.png")  # doctest: +SKIP
     """
-    obs = _check_obs(np.asarray(obs, np.float64), "obs", (_OBS_DIM,))
+    task = _task(env_id)
+    obs = _check_obs(np.asarray(obs, np.float64), "obs", (task.obs_dim,), task)
     if ax is None:
         ax = _new_figure((400, 300))
     else:
@@ -98,7 +194,7 @@ def render_frame(
     # Fit the world to the axes' box so that equal aspect leaves no empty band.
     width, height = ax.figure.get_size_inches() * ax.get_position().size
     aspect = height / width
-    scene = _draw_scene(ax, aspect=aspect, title=title, animated=False)
+    scene = _draw_scene(ax, aspect=aspect, title=title, animated=False, env_id=env_id)
     _update_scene(scene, obs, int(step))
     return ax
 
@@ -106,18 +202,22 @@ def render_frame(
 def frames(
     obs_sequence: ArrayLike,
     *,
+    env_id: str = DEFAULT_ENV_ID,
     title: str | None = None,
     size: tuple[int, int] = (400, 300),
 ) -> np.ndarray:
     """Renders each observation of an episode to an RGB image.
 
-    One figure is drawn once; each frame only moves the cart, the pole and the
-    step text and blits them over the cached background.
+    One figure is drawn once; each frame only moves the task's moving parts
+    (the cart and pole, the car, the links, the rod) and the step text and
+    blits them over the cached background.
 
     Args:
-      obs_sequence: float ``(T, 4)`` CartPole observations, e.g.
+      obs_sequence: float ``(T, obs_dim)`` feature rows of ``env_id``, e.g.
         ``trajectory.obs[: trajectory.length + 1]`` from :func:`~qjax.rollout`.
         Row ``t`` is shown as step ``t``.
+      env_id: the task, one of :func:`~qjax.env_ids` (see the module docstring
+        for what is drawn).
       title: optional text shown at the top of every frame.
       size: ``(width, height)`` of each frame in pixels.
 
@@ -128,11 +228,15 @@ def frames(
       >>> import qjax
       >>> qjax.frames([[0.0, 0.0, 0.1, 0.0]] * 3, size=(200, 150)).shape
       (3, 150, 200, 3)
+      >>> qjax.frames([[3.0, 0.0]], env_id="Pendulum-v1").shape
+      (1, 300, 400, 3)
     """
-    obs_sequence = _check_obs_sequence(obs_sequence)
+    task = _task(env_id)
+    obs_sequence = _check_obs_sequence(obs_sequence, task)
     width, height = _check_size(size)
     out = np.empty((len(obs_sequence), height, width, 3), np.uint8)
-    for t, frame in enumerate(_iter_frames(obs_sequence, title, (width, height))):
+    frame_iter = _iter_frames(obs_sequence, title, (width, height), env_id=env_id)
+    for t, frame in enumerate(frame_iter):
         out[t] = frame
     return out
 
@@ -141,7 +245,8 @@ def save_animation(
     path: str | os.PathLike[str],
     obs_sequence: ArrayLike,
     *,
-    fps: float = 50,
+    env_id: str = DEFAULT_ENV_ID,
+    fps: float | None = None,
     title: str | None = None,
     size: tuple[int, int] = (400, 300),
 ) -> pathlib.Path:
@@ -155,10 +260,14 @@ def save_animation(
 
     Args:
       path: output file ending in ``.gif`` or ``.mp4``; its directory must exist.
-      obs_sequence: float ``(T, 4)`` CartPole observations, one frame per row.
-      fps: frames per second; CartPole's time step is 0.02 s, so 50 is real
-        time. GIF stores delays in 10 ms units and browsers slow delays below
-        20 ms, so GIFs play at most at 50 fps.
+      obs_sequence: float ``(T, obs_dim)`` feature rows of ``env_id``, one
+        frame per row.
+      env_id: the task, one of :func:`~qjax.env_ids`.
+      fps: frames per second; ``None`` plays at Gym's ``render_fps`` for the
+        task: 50 for CartPole (its time step is 0.02 s, so real time), 30 for
+        MountainCar and Pendulum, 15 for Acrobot. GIF stores delays in 10 ms
+        units and browsers slow delays below 20 ms, so GIFs play at most at 50
+        fps.
       title: optional text shown at the top of every frame.
       size: ``(width, height)`` of each frame in pixels; MP4 (yuv420p) rounds
         odd sides up to even ones.
@@ -167,8 +276,8 @@ def save_animation(
       The path written.
 
     Raises:
-      ValueError: for an unsupported suffix, a bad ``obs_sequence``, ``fps`` or
-        ``size``.
+      ValueError: for an unsupported suffix or ``env_id``, a bad
+        ``obs_sequence``, ``fps`` or ``size``.
       RuntimeError: for ``.mp4`` when ``imageio-ffmpeg`` is not installed.
 
     Example:
@@ -185,9 +294,17 @@ def save_animation(
             f"save_animation: path {str(path)!r} has suffix {path.suffix!r}; "
             f"allowed suffixes are {', '.join(_SUFFIXES)}"
         )
-    obs_sequence = _check_obs_sequence(obs_sequence)
+    task = _task(env_id)
+    obs_sequence = _check_obs_sequence(obs_sequence, task)
     size = _check_size(size)
-    if not isinstance(fps, int | float) or not np.isfinite(fps) or fps <= 0:
+    if fps is None:
+        fps = task.fps
+    if (
+        isinstance(fps, bool)
+        or not isinstance(fps, int | float)
+        or not np.isfinite(fps)
+        or fps <= 0
+    ):
         raise ValueError(f"save_animation: fps={fps!r} must be a positive number")
     write = _write_gif if suffix == ".gif" else _write_mp4
     if suffix == ".mp4":
@@ -195,7 +312,7 @@ def save_animation(
 
     tmp = _create_temp(path)
     try:
-        write(tmp, _iter_frames(obs_sequence, title, size), fps)
+        write(tmp, _iter_frames(obs_sequence, title, size, env_id=env_id), fps)
         os.replace(tmp, path)
     except BaseException:
         tmp.unlink(missing_ok=True)
@@ -204,12 +321,18 @@ def save_animation(
 
 
 def _iter_frames(
-    obs_sequence: np.ndarray, title: str | None, size: tuple[int, int]
+    obs_sequence: np.ndarray,
+    title: str | None,
+    size: tuple[int, int],
+    *,
+    env_id: str = DEFAULT_ENV_ID,
 ) -> Iterator[np.ndarray]:
     """Yields uint8 ``(H, W, 3)`` frames, blitting the moving artists."""
     width, height = size
     ax = _new_figure(size)
-    scene = _draw_scene(ax, aspect=height / width, title=title, animated=True)
+    scene = _draw_scene(
+        ax, aspect=height / width, title=title, animated=True, env_id=env_id
+    )
     canvas = ax.figure.canvas
     canvas.draw()
     background = canvas.copy_from_bbox(ax.figure.bbox)
@@ -237,27 +360,54 @@ def _new_figure(size: tuple[int, int]) -> Axes:
     return figure.add_axes((0.0, 0.0, 1.0, 1.0))
 
 
-def _draw_scene(
-    ax: Axes, *, aspect: float, title: str | None, animated: bool
-) -> _Scene:
-    """Draws the static track and creates the moving artists on ``ax``."""
-    from matplotlib import patches
+def _world_limits(
+    env_id: str, aspect: float
+) -> tuple[tuple[float, float], tuple[float, float]]:
+    """``(xlim, ylim)`` of the world shown on axes of ``height / width = aspect``.
 
-    half_width = _X_THRESHOLD + _MARGIN
+    CartPole keeps a fixed width (the track and a margin) and centres the
+    height on the scene; the other tasks fit their whole scene, centred.
+    """
+    if env_id in _CARTPOLE_IDS:
+        half_width = _X_THRESHOLD + _MARGIN
+        half_height = half_width * aspect
+        return (-half_width, half_width), (
+            _Y_CENTRE - half_height,
+            _Y_CENTRE + half_height,
+        )
+    if env_id == "MountainCar-v0":
+        # The hill spans y in [0.1, 1.0]; the flag and the car stand above it.
+        x_range = (_MC_MIN_X - _MC_MARGIN, _MC_MAX_X + _MC_MARGIN)
+        y_range = (0.1 - _MC_MARGIN, 1.0 + _MC_FLAG_HEIGHT + _MC_MARGIN)
+    else:
+        bound = _ACROBOT_BOUND if env_id == "Acrobot-v1" else _PENDULUM_BOUND
+        x_range = y_range = (-bound, bound)
+    width, height = x_range[1] - x_range[0], y_range[1] - y_range[0]
+    half_width = max(width, height / aspect) / 2
     half_height = half_width * aspect
-    ax.set_xlim(-half_width, half_width)
-    ax.set_ylim(_Y_CENTRE - half_height, _Y_CENTRE + half_height)
+    x_mid, y_mid = sum(x_range) / 2, sum(y_range) / 2
+    return (x_mid - half_width, x_mid + half_width), (
+        y_mid - half_height,
+        y_mid + half_height,
+    )
+
+
+def _draw_scene(
+    ax: Axes,
+    *,
+    aspect: float,
+    title: str | None,
+    animated: bool,
+    env_id: str = DEFAULT_ENV_ID,
+) -> NamedTuple:
+    """Draws the static background of ``env_id`` and creates its moving artists."""
+    task = _task(env_id)
+    xlim, ylim = _world_limits(env_id, aspect)
+    ax.set_xlim(*xlim)
+    ax.set_ylim(*ylim)
     ax.set_aspect("equal")
     ax.set_axis_off()
     ax.figure.set_facecolor(_BACKGROUND)
-
-    ax.axhspan(_Y_CENTRE - half_height, 0.0, color=_GROUND_COLOR, lw=0)
-    ax.plot([-half_width, half_width], [0.0, 0.0], color=_TRACK_COLOR, lw=1.5)
-    for x in (-_X_THRESHOLD, _X_THRESHOLD):
-        ax.plot([x, x], [-0.12, 0.12], color=_LIMIT_COLOR, lw=2.0)
-        ax.text(
-            x, -0.16, f"{x:+.1f}", color=_LIMIT_COLOR, ha="center", va="top", size=8
-        )
     if title:
         ax.text(
             0.5,
@@ -269,7 +419,42 @@ def _draw_scene(
             size=11,
             color=_TEXT_COLOR,
         )
+    scene = task.draw(ax, ylim, animated)
+    step_text = ax.text(
+        0.02,
+        0.97,
+        "",
+        transform=ax.transAxes,
+        ha="left",
+        va="top",
+        size=10,
+        color=_TEXT_COLOR,
+        family="monospace",
+        animated=animated,
+    )
+    return scene._replace(step_text=step_text)
 
+
+def _update_scene(scene: NamedTuple, obs: np.ndarray, step: int) -> None:
+    """Moves a scene's artists to ``obs`` and shows ``step``."""
+    _MOVES[type(scene)](scene, obs)
+    scene.step_text.set_text(f"step {step}")
+
+
+# --- CartPole ----------------------------------------------------------------------
+
+
+def _draw_cartpole(ax: Axes, ylim: tuple[float, float], animated: bool) -> _Scene:
+    from matplotlib import patches
+
+    half_width = _X_THRESHOLD + _MARGIN
+    ax.axhspan(ylim[0], 0.0, color=_GROUND_COLOR, lw=0)
+    ax.plot([-half_width, half_width], [0.0, 0.0], color=_TRACK_COLOR, lw=1.5)
+    for x in (-_X_THRESHOLD, _X_THRESHOLD):
+        ax.plot([x, x], [-0.12, 0.12], color=_LIMIT_COLOR, lw=2.0)
+        ax.text(
+            x, -0.16, f"{x:+.1f}", color=_LIMIT_COLOR, ha="center", va="top", size=8
+        )
     cart = patches.Rectangle(
         (0.0, 0.0),
         _CART_WIDTH,
@@ -284,36 +469,226 @@ def _draw_scene(
     axle = patches.Circle(
         (0.0, 0.0), _POLE_WIDTH / 2, color=_AXLE_COLOR, lw=0, animated=animated
     )
-    step_text = ax.text(
-        0.02,
-        0.97,
-        "",
-        transform=ax.transAxes,
-        ha="left",
-        va="top",
-        size=10,
-        color=_TEXT_COLOR,
-        family="monospace",
-        animated=animated,
-    )
     for patch in (cart, pole, axle):
         ax.add_patch(patch)
-    return _Scene(ax, cart, pole, axle, step_text)
+    return _Scene(ax, cart, pole, axle, None)
 
 
-def _update_scene(scene: _Scene, obs: np.ndarray, step: int) -> None:
-    """Moves the cart and pole to ``obs`` and shows ``step``."""
+def _move_cartpole(scene: _Scene, obs: np.ndarray) -> None:
     x, theta = float(obs[0]), float(obs[2])
     scene.cart.set_xy((x - _CART_WIDTH / 2, 0.0))
     hinge = np.array([x, _CART_HEIGHT])
-    along = np.array([np.sin(theta), np.cos(theta)])
-    across = np.array([along[1], -along[0]]) * (_POLE_WIDTH / 2)
-    tip = hinge + _POLE_LENGTH * along
-    scene.pole.set_xy(
-        np.stack([hinge - across, hinge + across, tip + across, tip - across])
-    )
+    scene.pole.set_xy(_bar(hinge, theta, _POLE_LENGTH, _POLE_WIDTH))
     scene.axle.set_center(tuple(hinge))
-    scene.step_text.set_text(f"step {step}")
+
+
+def _bar(start: np.ndarray, angle: float, length: float, width: float) -> np.ndarray:
+    """Corners of a bar of ``length`` and ``width`` from ``start``.
+
+    ``angle`` is measured from straight up, positive turning clockwise (the
+    way CartPole's pole leans right).
+    """
+    along = np.array([np.sin(angle), np.cos(angle)])
+    across = np.array([along[1], -along[0]]) * (width / 2)
+    end = start + length * along
+    return np.stack([start - across, start + across, end + across, end - across])
+
+
+# --- MountainCar -------------------------------------------------------------------
+
+
+def _mountain_car_height(x: ArrayLike) -> np.ndarray:
+    """Gym's MountainCar hill: ``0.45 sin(3x) + 0.55``."""
+    return 0.45 * np.sin(3.0 * np.asarray(x, np.float64)) + 0.55
+
+
+def _draw_mountain_car(
+    ax: Axes, ylim: tuple[float, float], animated: bool
+) -> _MountainCarScene:
+    from matplotlib import patches
+
+    xs = np.linspace(_MC_MIN_X, _MC_MAX_X, 200)
+    ys = _mountain_car_height(xs)
+    ax.fill_between(xs, ylim[0], ys, color=_GROUND_COLOR, lw=0)
+    ax.plot(xs, ys, color=_HILL_COLOR, lw=1.5)
+    flag_y = float(_mountain_car_height(_MC_GOAL_X))
+    top = flag_y + _MC_FLAG_HEIGHT
+    ax.plot([_MC_GOAL_X, _MC_GOAL_X], [flag_y, top], color=_HILL_COLOR, lw=1.0)
+    ax.add_patch(
+        patches.Polygon(
+            [
+                (_MC_GOAL_X, top),
+                (_MC_GOAL_X, top - 0.04),
+                (_MC_GOAL_X + 0.1, top - 0.02),
+            ],
+            closed=True,
+            color=_FLAG_COLOR,
+            lw=0,
+        )
+    )
+    car = patches.Polygon(
+        np.zeros((4, 2)), closed=True, color=_CART_COLOR, lw=0, animated=animated
+    )
+    wheels = [
+        patches.Circle(
+            (0.0, 0.0), _MC_WHEEL_RADIUS, color=_WHEEL_COLOR, lw=0, animated=animated
+        )
+        for _ in range(2)
+    ]
+    for patch in (car, *wheels):
+        ax.add_patch(patch)
+    return _MountainCarScene(ax, car, wheels[0], wheels[1], None)
+
+
+def _move_mountain_car(scene: _MountainCarScene, obs: np.ndarray) -> None:
+    x = float(obs[0])
+    ground = np.array([x, float(_mountain_car_height(x))])
+    # The car sits on the hill's tangent: the slope of 0.45 sin(3x) is
+    # 1.35 cos(3x).
+    slope = math.atan(1.35 * math.cos(3.0 * x))
+    along = np.array([math.cos(slope), math.sin(slope)])
+    up = np.array([-along[1], along[0]])
+    bottom = ground + _MC_CLEARANCE * up
+    half = along * (_MC_CAR_WIDTH / 2)
+    height = up * _MC_CAR_HEIGHT
+    scene.car.set_xy(
+        np.stack(
+            [
+                bottom - half,
+                bottom + half,
+                bottom + half + height,
+                bottom - half + height,
+            ]
+        )
+    )
+    for wheel, side in ((scene.back_wheel, -1), (scene.front_wheel, 1)):
+        centre = bottom + side * along * (_MC_CAR_WIDTH / 4)
+        wheel.set_center(tuple(centre))
+
+
+# --- Acrobot -----------------------------------------------------------------------
+
+
+def _acrobot_points(obs: ArrayLike) -> np.ndarray:
+    """The joint and the tip of Acrobot's links for ``obs = (theta1, theta2, ...)``.
+
+    As in Gym: the pivot at the origin, ``theta1`` from straight down,
+    ``theta2`` relative to the first link; returns float ``(2, 2)``.
+    """
+    theta1, theta2 = float(obs[0]), float(obs[1])
+    joint = _LINK_LENGTH * np.array([math.sin(theta1), -math.cos(theta1)])
+    tip = joint + _LINK_LENGTH * np.array(
+        [math.sin(theta1 + theta2), -math.cos(theta1 + theta2)]
+    )
+    return np.stack([joint, tip])
+
+
+def _draw_acrobot(ax: Axes, ylim: tuple[float, float], animated: bool) -> _AcrobotScene:
+    from matplotlib import patches
+
+    del ylim
+    # The goal: the tip above the pivot by one link length.
+    ax.plot(
+        [-_ACROBOT_BOUND, _ACROBOT_BOUND], [_LINK_LENGTH] * 2, color=_GOAL_COLOR, lw=1.0
+    )
+    links = [
+        patches.Polygon(
+            np.zeros((4, 2)), closed=True, color=_LINK_COLOR, lw=0, animated=animated
+        )
+        for _ in range(2)
+    ]
+    pivot, joint = (
+        patches.Circle(
+            (0.0, 0.0), _JOINT_RADIUS, color=_JOINT_COLOR, lw=0, animated=animated
+        )
+        for _ in range(2)
+    )
+    for patch in (*links, pivot, joint):
+        ax.add_patch(patch)
+    return _AcrobotScene(ax, links[0], links[1], pivot, joint, None)
+
+
+def _move_acrobot(scene: _AcrobotScene, obs: np.ndarray) -> None:
+    joint, tip = _acrobot_points(obs)
+    origin = np.zeros(2)
+    for link, start, end in ((scene.link1, origin, joint), (scene.link2, joint, tip)):
+        direction = end - start
+        angle = math.atan2(direction[0], direction[1])
+        link.set_xy(_bar(start, angle, _LINK_LENGTH, _LINK_WIDTH))
+    scene.joint.set_center(tuple(joint))
+
+
+# --- Pendulum ----------------------------------------------------------------------
+
+
+def _draw_pendulum(
+    ax: Axes, ylim: tuple[float, float], animated: bool
+) -> _PendulumScene:
+    from matplotlib import patches
+
+    del ylim
+    rod = patches.Polygon(
+        np.zeros((4, 2)), closed=True, color=_ROD_COLOR, lw=0, animated=animated
+    )
+    rod_end = patches.Circle(
+        (0.0, _ROD_LENGTH), _ROD_WIDTH / 2, color=_ROD_COLOR, lw=0, animated=animated
+    )
+    # The rod's rounded foot stays put; the axle is drawn over the moving rod.
+    ax.add_patch(patches.Circle((0.0, 0.0), _ROD_WIDTH / 2, color=_ROD_COLOR, lw=0))
+    axle = patches.Circle((0.0, 0.0), 0.05, color=_PIVOT_COLOR, lw=0, animated=animated)
+    for patch in (rod, rod_end, axle):
+        ax.add_patch(patch)
+    return _PendulumScene(ax, rod, rod_end, axle, None)
+
+
+def _move_pendulum(scene: _PendulumScene, obs: np.ndarray) -> None:
+    theta = float(obs[0])
+    # Pendulum's angle turns counterclockwise; _bar's turns clockwise.
+    corners = _bar(np.zeros(2), -theta, _ROD_LENGTH, _ROD_WIDTH)
+    scene.rod.set_xy(corners)
+    scene.rod_end.set_center(
+        tuple(_ROD_LENGTH * np.array([-math.sin(theta), math.cos(theta)]))
+    )
+
+
+_CARTPOLE_IDS = ("CartPole-v0", "CartPole-v1")
+_CARTPOLE = _Task(
+    "CartPole", "(x, x_dot, theta, theta_dot)", 4, 50.0, _draw_cartpole, _move_cartpole
+)
+_TASKS: dict[str, _Task] = {
+    "CartPole-v0": _CARTPOLE,
+    "CartPole-v1": _CARTPOLE,
+    "MountainCar-v0": _Task(
+        "MountainCar",
+        "(position, velocity)",
+        2,
+        30.0,
+        _draw_mountain_car,
+        _move_mountain_car,
+    ),
+    "Acrobot-v1": _Task(
+        "Acrobot",
+        "(theta1, theta2, omega1, omega2): the joint angles and velocities",
+        4,
+        15.0,
+        _draw_acrobot,
+        _move_acrobot,
+    ),
+    "Pendulum-v1": _Task(
+        "Pendulum",
+        "(theta, theta_dot): the wrapped angle from upright and its velocity",
+        2,
+        30.0,
+        _draw_pendulum,
+        _move_pendulum,
+    ),
+}
+_MOVES = {
+    _Scene: _move_cartpole,
+    _MountainCarScene: _move_mountain_car,
+    _AcrobotScene: _move_acrobot,
+    _PendulumScene: _move_pendulum,
+}
 
 
 def _write_gif(path: pathlib.Path, frame_iter: Iterator[np.ndarray], fps: float):
@@ -375,32 +750,40 @@ def _create_temp(path: pathlib.Path) -> pathlib.Path:
 
 
 def _check_obs(
-    obs: np.ndarray, name: str, expected: tuple[int | None, ...]
+    obs: np.ndarray,
+    name: str,
+    expected: tuple[int | None, ...],
+    task: _Task = _CARTPOLE,
 ) -> np.ndarray:
     shape_ok = obs.ndim == len(expected) and all(
         e is None or s == e for s, e in zip(obs.shape, expected, strict=True)
     )
     if not shape_ok:
-        want = "(T, 4)" if len(expected) == 2 else "(4,)"
+        dim = task.obs_dim
+        want = f"(T, {dim})" if len(expected) == 2 else f"({dim},)"
+        kind = "observations" if task is _CARTPOLE else "feature rows"
         raise ValueError(
-            f"{name} has shape {obs.shape}; expected {want} CartPole observations "
-            "(x, x_dot, theta, theta_dot)"
+            f"{name} has shape {obs.shape}; expected {want} {task.name} {kind} "
+            f"{task.obs_names}"
         )
     if not np.all(np.isfinite(obs)):
         raise ValueError(f"{name} contains non-finite values (nan or inf)")
     return obs
 
 
-def _check_obs_sequence(obs_sequence: ArrayLike) -> np.ndarray:
+def _check_obs_sequence(obs_sequence: ArrayLike, task: _Task = _CARTPOLE) -> np.ndarray:
+    dim = task.obs_dim
     try:
         array = np.asarray(obs_sequence, np.float64)
     except (TypeError, ValueError) as error:
         raise ValueError(
-            "obs_sequence must be a float array-like of shape (T, 4)"
+            f"obs_sequence must be a float array-like of shape (T, {dim})"
         ) from error
-    array = _check_obs(array, "obs_sequence", (None, _OBS_DIM))
+    array = _check_obs(array, "obs_sequence", (None, dim), task)
     if len(array) == 0:
-        raise ValueError("obs_sequence has shape (0, 4); it needs at least one row")
+        raise ValueError(
+            f"obs_sequence has shape (0, {dim}); it needs at least one row"
+        )
     return array
 
 

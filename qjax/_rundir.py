@@ -27,6 +27,7 @@ import json
 import os
 import pathlib
 import tempfile
+import zipfile
 from collections.abc import Iterator
 from typing import IO, Any
 
@@ -166,6 +167,8 @@ def read_npz(path: pathlib.Path) -> dict[str, np.ndarray]:
     """Reads every array of an ``.npz`` file (so that a truncated one fails here)."""
     if not path.exists():
         raise RunDirError(f"{path} is missing")
+    if not zipfile.is_zipfile(path):
+        raise RunDirError(f"{path} is corrupt or truncated (not an .npz archive)")
     try:
         with np.load(path, allow_pickle=False) as data:
             return {name: data[name] for name in data.files}
@@ -285,6 +288,8 @@ def _is_int(value: Any) -> bool:
 
 def read_run(run_dir: pathlib.Path) -> tuple[Config, RunInfo]:
     """The config and run info of an existing run directory."""
+    if not run_dir.exists():
+        raise RunDirError(f"{run_dir} does not exist")
     if not run_dir.is_dir():
         raise RunDirError(f"{run_dir} is not a directory")
     if not (run_dir / CONFIG_FILE).exists():
@@ -325,32 +330,46 @@ def write_checkpoint(
 
 
 def read_checkpoint(
-    run_dir: pathlib.Path,
-    config: Config,
-    info: RunInfo,
-    template: dict[str, np.ndarray],
+    run_dir: pathlib.Path, config: Config, info: RunInfo
 ) -> dict[str, np.ndarray]:
-    """Reads a checkpoint into the layout of ``template`` (a fresh study's arrays).
+    """Reads ``checkpoint.npz`` and checks that it belongs to this config and seeds.
 
     Returns:
-      Arrays for ``Study.load_state_arrays``: the template with the real seeds'
-      rows replaced by the checkpoint's.
+      The checkpoint's arrays; :func:`fit_checkpoint` fits them to a study.
 
     Raises:
       RunDirError: if the file is corrupt or belongs to another config or seeds.
     """
     path = run_dir / CHECKPOINT_FILE
     arrays = read_npz(path)
-    expected = _meta(config, info)
-    for name, value in expected.items():
+    for name, value in _meta(config, info).items():
         if name not in arrays:
             raise RunDirError(f"{path} is not a qjax checkpoint (no {name})")
-        if arrays[name].shape != () or arrays[name].item() != value.item():
+        stored = arrays[name]
+        if stored.shape != () or stored.dtype.kind != value.dtype.kind:
+            raise RunDirError(f"{path}: the entry {name} is malformed")
+        if stored.item() != value.item():
             what = name.removeprefix(_META_PREFIX).strip("_")
+            other = CONFIG_FILE if what == "config" else RUN_FILE
             raise RunDirError(
                 f"{path} belongs to another run: its {what} differs from"
-                f" {run_dir / (CONFIG_FILE if what == 'config' else RUN_FILE)}"
+                f" {run_dir / other}"
             )
+    return arrays
+
+
+def fit_checkpoint(
+    arrays: dict[str, np.ndarray],
+    template: dict[str, np.ndarray],
+    info: RunInfo,
+    path: pathlib.Path,
+) -> dict[str, np.ndarray]:
+    """Fits checkpoint arrays to the layout of ``template`` (a fresh study's arrays).
+
+    Returns:
+      Arrays for ``Study.load_state_arrays``: the template with the real seeds'
+      rows replaced by the checkpoint's (the padding rows stay the template's).
+    """
     out = {}
     for name, like in template.items():
         if name.startswith("__"):

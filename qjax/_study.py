@@ -38,13 +38,13 @@ from jax.sharding import Mesh, NamedSharding
 from jax.sharding import PartitionSpec as P
 from jax.typing import ArrayLike
 
+from qjax._checks import check_config
 from qjax._config import Config
 from qjax._train import (
     CHUNK_STEPS,
     TrainResult,
     TrainState,
     as_key,
-    check_config,
     finalize,
     init_state,
     num_episodes_done,

@@ -34,6 +34,7 @@ import jax
 import jax.numpy as jnp
 from jax.typing import ArrayLike
 
+from qjax._checks import check_config
 from qjax._config import Config
 from qjax._discretize import discretize, state_index
 from qjax._policy import epsilon_greedy_from_bits
@@ -461,13 +462,6 @@ def train(key: ArrayLike, config: Config) -> TrainResult:
     check_config(config, "train")
     ts = run_until_stopped(init_state(key, config), config)
     return finalize(ts, config)
-
-
-def check_config(config: Any, where: str) -> None:
-    if not isinstance(config, Config):
-        raise TypeError(
-            f"{where}: config must be a qjax.Config, got {type(config).__name__}"
-        )
 
 
 def _key_bits(key: jax.Array) -> jax.Array:

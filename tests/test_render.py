@@ -366,3 +366,201 @@ def test_missing_directory_raises_and_creates_nothing(tmp_path):
     with pytest.raises(FileNotFoundError):
         save_animation(tmp_path / "missing" / "episode.gif", np.zeros((2, 4)))
     assert os.listdir(tmp_path) == []
+
+
+# --- MountainCar, Acrobot and Pendulum ---------------------------------------------
+
+NEW_ENV_IDS = ("MountainCar-v0", "Acrobot-v1", "Pendulum-v1")
+
+
+def _env_single(env_id: str, obs) -> np.ndarray:
+    return frames([obs], env_id=env_id, size=(WIDTH, HEIGHT))[0]
+
+
+def _to_pixel(env_id: str, xy) -> np.ndarray:
+    """World ``(x, y)`` to frame ``(column, row)`` for the default frame size."""
+    (x0, x1), (y0, y1) = _render._world_limits(env_id, HEIGHT / WIDTH)
+    x, y = xy
+    return np.array([(x - x0) / (x1 - x0) * WIDTH, (y1 - y) / (y1 - y0) * HEIGHT])
+
+
+def _centroid(mask: np.ndarray) -> np.ndarray:
+    rows, cols = np.nonzero(mask)
+    assert len(rows) > 20, "shape not found"
+    return np.array([cols.mean(), rows.mean()])
+
+
+def _far_end(mask: np.ndarray, origin: np.ndarray) -> np.ndarray:
+    """The pixel of ``mask`` farthest from ``origin`` (column, row)."""
+    rows, cols = np.nonzero(mask)
+    points = np.stack([cols, rows], axis=1)
+    return points[np.argmax(np.linalg.norm(points - origin, axis=1))]
+
+
+def test_render_tasks_are_qjax_envs():
+    assert set(_render._TASKS) == set(qjax.env_ids())
+
+
+@pytest.mark.parametrize("env_id", NEW_ENV_IDS)
+def test_new_env_frames_shape_and_step_text(env_id):
+    dim = qjax.env_spec(env_id).obs_dim
+    out = frames(np.zeros((3, dim)), env_id=env_id, title=env_id)
+    assert out.shape == (3, HEIGHT, WIDTH, 3) and out.dtype == np.uint8
+    changed_rows, changed_cols = np.nonzero(np.any(out[0] != out[1], axis=-1))
+    # Same features: only the step counter in the top-left corner differs.
+    assert len(changed_rows) > 0
+    assert changed_rows.max() < HEIGHT / 4 and changed_cols.max() < WIDTH / 3
+
+
+@pytest.mark.parametrize("x", [-1.1, -0.5, 0.0, 0.45])
+def test_mountain_car_sits_on_the_hill_at_its_position(x):
+    frame = _env_single("MountainCar-v0", [x, 0.0])
+    car = _centroid(_mask(frame, _render._CART_COLOR))
+    ground = _to_pixel("MountainCar-v0", (x, float(_render._mountain_car_height(x))))
+    # The car body is centred above its ground point: within its own size,
+    # along the hill's normal.
+    assert np.linalg.norm(car - ground) < 0.12 * WIDTH / 1.96
+    assert car[1] < ground[1]  # above the hill (rows grow downwards)
+    slope = 1.35 * np.cos(3 * x)
+    normal = np.array([-slope, 1.0]) / np.hypot(slope, 1.0)
+    offset = (car - ground) * np.array([1, -1])  # to world orientation
+    assert offset @ normal > 0.9 * np.linalg.norm(offset)
+
+
+def test_mountain_car_draws_the_hill_and_the_flag():
+    frame = _env_single("MountainCar-v0", [-0.5, 0.0])
+    for x in (-1.2, -np.pi / 6, 0.0, 0.5):
+        col, row = _to_pixel(
+            "MountainCar-v0", (x, float(_render._mountain_car_height(x)))
+        )
+        near = frame[int(row) - 3 : int(row) + 4, max(int(col) - 3, 0) : int(col) + 4]
+        assert np.any(np.all(near < 60, axis=-1)), f"no hill line at x={x}"
+    flag = _centroid(_mask(frame, _render._FLAG_COLOR))
+    goal = _to_pixel("MountainCar-v0", (0.5, float(_render._mountain_car_height(0.5))))
+    assert flag[1] < goal[1] and abs(flag[0] - goal[0]) < 20
+
+
+def test_mountain_car_moves_right_and_up_towards_the_goal():
+    valley = _centroid(
+        _mask(_env_single("MountainCar-v0", [-0.5, 0.0]), _render._CART_COLOR)
+    )
+    near_goal = _centroid(
+        _mask(_env_single("MountainCar-v0", [0.4, 0.0]), _render._CART_COLOR)
+    )
+    assert near_goal[0] > valley[0] + 100
+    assert near_goal[1] < valley[1] - 50
+
+
+@pytest.mark.parametrize(
+    ("theta1", "theta2"),
+    [(0.0, 0.0), (np.pi, 0.0), (np.pi / 2, 0.0), (1.0, 0.8), (-2.0, 1.5)],
+)
+def test_acrobot_links_follow_the_angles(theta1, theta2):
+    frame = _env_single("Acrobot-v1", [theta1, theta2, 0.0, 0.0])
+    pivot = _to_pixel("Acrobot-v1", (0.0, 0.0))
+    joint_world, tip_world = _render._acrobot_points([theta1, theta2])
+    np.testing.assert_allclose(joint_world, [np.sin(theta1), -np.cos(theta1)])
+    tip = _to_pixel("Acrobot-v1", tip_world)
+    links = _mask(frame, _render._LINK_COLOR)
+    # The farthest link pixel from the pivot is the tip (up to the link's width).
+    assert np.linalg.norm(_far_end(links, pivot) - tip) < 6
+    # The joint circle sits at the end of the first link.
+    joints = _mask(frame, _render._JOINT_COLOR)
+    joint = _to_pixel("Acrobot-v1", joint_world)
+    rows, cols = np.nonzero(joints)
+    near_joint = np.hypot(cols - joint[0], rows - joint[1]) < 10
+    assert near_joint.sum() > 20
+
+
+def test_acrobot_goal_line_is_one_link_above_the_pivot():
+    frame = _env_single("Acrobot-v1", [0.0, 0.0, 0.0, 0.0])
+    _, row = _to_pixel("Acrobot-v1", (0.0, 1.0))
+    dark = np.all(frame < 60, axis=-1)
+    line_rows = np.nonzero(dark.sum(axis=1) > WIDTH / 2)[0]
+    assert len(line_rows) >= 1 and np.abs(line_rows - row).min() <= 1.5
+
+
+@pytest.mark.parametrize("theta", [0.0, np.pi / 2, -np.pi / 2, np.pi, 0.7, -2.5])
+def test_pendulum_rod_follows_the_angle(theta):
+    frame = _env_single("Pendulum-v1", [theta, 0.0])
+    pivot = _to_pixel("Pendulum-v1", (0.0, 0.0))
+    rod = _mask(frame, _render._ROD_COLOR)
+    end = _far_end(rod, pivot)
+    # The rod's far end: one rod length along (-sin theta, cos theta), plus the
+    # rounded end's radius.
+    direction = np.array([-np.sin(theta), np.cos(theta)])
+    expected = _to_pixel("Pendulum-v1", (1.1 * direction[0], 1.1 * direction[1]))
+    assert np.linalg.norm(end - expected) < 4
+
+
+def test_pendulum_angle_wraps():
+    np.testing.assert_array_equal(
+        _env_single("Pendulum-v1", [0.5, 0.0]),
+        _env_single("Pendulum-v1", [0.5 + 2 * np.pi, 0.0]),
+    )
+
+
+@pytest.mark.parametrize("env_id", NEW_ENV_IDS)
+def test_new_env_blitted_frames_match_full_redraws(env_id):
+    dim = qjax.env_spec(env_id).obs_dim
+    obs = np.random.default_rng(0).uniform(-1, 1, size=(3, dim))
+    out = frames(obs, env_id=env_id)
+    for t in range(3):
+        figure = Figure(figsize=(WIDTH / 100, HEIGHT / 100), dpi=100)
+        canvas = FigureCanvasAgg(figure)
+        ax = render_frame(obs[t], t, env_id=env_id, ax=figure.add_axes((0, 0, 1, 1)))
+        assert ax.get_aspect() == 1.0
+        canvas.draw()
+        full = np.asarray(canvas.buffer_rgba())[..., :3]
+        assert np.mean(np.any(full != out[t], axis=-1)) < 0.002
+
+
+@pytest.mark.parametrize("env_id", NEW_ENV_IDS)
+def test_new_env_gif_from_a_rollout(tmp_path, env_id):
+    config = qjax.Config(env_id=env_id, buckets=(1,) * qjax.env_spec(env_id).obs_dim)
+    q_table = jnp.zeros(config.buckets + (config.num_actions,))
+    trajectory = qjax.rollout(jax.random.key(0), q_table, config)
+    obs = np.asarray(trajectory.obs[:12])
+    path = save_animation(tmp_path / "episode.gif", obs, env_id=env_id)
+    with Image.open(path) as gif:
+        assert gif.n_frames == 12
+        assert gif.size == (WIDTH, HEIGHT)
+        # Gym's render_fps for the task when fps is not given (GIF stores
+        # delays in 10 ms units).
+        fps = {"MountainCar-v0": 30, "Acrobot-v1": 15, "Pendulum-v1": 30}[env_id]
+        assert abs(gif.info["duration"] - 1000 / fps) <= 10
+
+
+def test_cartpole_default_fps_is_real_time(tmp_path):
+    path = save_animation(tmp_path / "episode.gif", np.zeros((2, 4)))
+    with Image.open(path) as gif:
+        assert gif.info["duration"] == 20
+
+
+@pytest.mark.parametrize(
+    ("env_id", "shape", "want"),
+    [
+        ("MountainCar-v0", (3, 4), r"\(T, 2\) MountainCar feature rows"),
+        ("Acrobot-v1", (3, 2), r"\(T, 4\) Acrobot feature rows"),
+        ("Pendulum-v1", (3, 3), r"\(T, 2\) Pendulum feature rows"),
+    ],
+)
+def test_new_env_bad_shapes_raise(tmp_path, env_id, shape, want):
+    with pytest.raises(ValueError, match=r"obs_sequence has shape .*expected " + want):
+        frames(np.zeros(shape), env_id=env_id)
+    with pytest.raises(ValueError, match=r"obs has shape"):
+        render_frame(np.zeros(shape[1]), 0, env_id=env_id)
+    with pytest.raises(ValueError, match="obs_sequence"):
+        save_animation(tmp_path / "x.gif", np.zeros(shape), env_id=env_id)
+    assert os.listdir(tmp_path) == []
+
+
+@pytest.mark.parametrize("env_id", ["MountainCar-v1", "cartpole", None])
+def test_unknown_env_id_raises(tmp_path, env_id):
+    with pytest.raises(ValueError, match="env_id=.*allowed: CartPole-v0"):
+        frames(np.zeros((2, 4)), env_id=env_id)
+    with pytest.raises(ValueError, match="env_id"):
+        render_frame(np.zeros(4), 0, env_id=env_id)
+    with pytest.raises(ValueError, match="env_id"):
+        save_animation(tmp_path / "x.gif", np.zeros((2, 4)), env_id=env_id)
+    assert os.listdir(tmp_path) == []

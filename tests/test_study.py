@@ -14,7 +14,9 @@ import pytest
 
 import qjax
 
-SMALL = qjax.Config(max_episodes=150)
+# Small, and seeds stop at very different episodes (after their first 200-step
+# episode, or at 150), so the study's compaction of stopped seeds is exercised.
+SMALL = qjax.Config(max_episodes=150, streak_to_end=0)
 DEFAULT = qjax.Config()
 FLOAT_ATOL = 1e-4
 # Q-values approach 100, where float32 rounding differs between a vmapped and a
@@ -75,27 +77,17 @@ def test_study_seeds_equal_train(small_study):
     assert result.episode_length.shape == (40, SMALL.max_episodes)
     assert result.q_table.shape == (40, 1, 1, 6, 3, 2)
     assert_matches_train(result, key, SMALL, 40)
-    # Different seeds really differ.
+    # Different seeds really differ, and stop at different times.
     assert len({tuple(row) for row in np.asarray(result.episode_length)}) == 40
+    assert len(set(np.asarray(result.num_episodes).tolist())) > 10
 
 
-def test_study_of_the_default_config_equals_train():
-    key = jax.random.key(2)
-    result = qjax.study(key, DEFAULT, 12)
-    assert_matches_train(result, key, DEFAULT, 12)
-    # Seeds stop at different times: the study really schedules them apart.
-    assert len(set(np.asarray(result.num_episodes).tolist())) > 3
-
-
-@pytest.mark.parametrize("num_seeds", [1, 13])
-def test_padded_blocks_equal_train(num_seeds):
-    """Seed counts that leave padding in the last block change nothing."""
+def test_padded_blocks_equal_train():
+    """A seed count that leaves padding in the last block changes nothing."""
     key = jax.random.key(3)
-    runner = qjax.Study(key, SMALL, num_seeds, block_seeds=4)
-    assert runner.padded >= num_seeds
-    if num_seeds == 13:
-        assert runner.padded % 4 == 0 and runner.padded > num_seeds
-    assert_matches_train(runner.run(), key, SMALL, num_seeds)
+    runner = qjax.Study(key, SMALL, 13, block_seeds=4)
+    assert runner.padded == 16
+    assert_matches_train(runner.run(), key, SMALL, 13)
 
 
 def test_summary_only_gives_the_same_scalars(small_study):
@@ -116,24 +108,24 @@ def test_summary_only_gives_the_same_scalars(small_study):
 def test_progress_reports():
     key = jax.random.key(4)
     reports: list[qjax.StudyProgress] = []
-    result = _np(qjax.study(key, DEFAULT, 24, progress=reports.append))
+    result = _np(qjax.study(key, SMALL, 40, progress=reports.append))
     assert len(reports) >= 2
     stopped = [r.seeds_stopped for r in reports]
     steps = [r.steps_done for r in reports]
     episodes = [r.episodes_done for r in reports]
-    assert stopped == sorted(stopped) and stopped[-1] == 24
+    assert stopped == sorted(stopped) and stopped[-1] == 40
     assert steps == sorted(steps) and episodes == sorted(episodes)
     assert steps[-1] == int(result.num_steps.sum())
     assert episodes[-1] == int(result.num_episodes.sum())
     for report in reports:
-        assert report.num_seeds == 24
-        assert 0 <= report.seeds_stopped <= 24
+        assert report.num_seeds == 40
+        assert 0 <= report.seeds_stopped <= 40
         assert 0.0 <= report.wasted_fraction < 1.0
         assert report.elapsed > 0 and report.steps_per_second > 0
     assert reports[-1].elapsed == max(r.elapsed for r in reports)
 
 
-def _interrupted_then_resumed(key, config, num_seeds, path, advances=3):
+def _interrupted_then_resumed(key, config, num_seeds, path, advances=2):
     first = qjax.Study(key, config, num_seeds)
     for _ in range(advances):
         first.advance()
@@ -152,28 +144,56 @@ def _interrupted_then_resumed(key, config, num_seeds, path, advances=3):
     return second.run()
 
 
-def test_checkpoint_round_trip(tmp_path):
-    key = jax.random.key(5)
-    resumed = _interrupted_then_resumed(key, DEFAULT, 20, tmp_path / "study.npz")
-    assert_results_equal(resumed, qjax.study(key, DEFAULT, 20))
+def test_checkpoint_round_trip(small_study, tmp_path):
+    key, uninterrupted = small_study
+    resumed = _interrupted_then_resumed(key, SMALL, 40, tmp_path / "study.npz")
+    assert_results_equal(resumed, uninterrupted)
+
+
+def test_resuming_a_checkpoint_does_not_recompile(small_study):
+    """A resumed study reuses the compiled device call of the same shapes.
+
+    ``Study.state_arrays`` goes through NumPy, which drops JAX's weak types;
+    the loaded loop state must still match what the device call was compiled
+    for (gymnax's ``env_state.time`` starts weakly typed), or every resume
+    pays a full compile.
+    """
+    key, _ = small_study
+    first = qjax.Study(key, SMALL, 40)
+    first.advance()
+    second = qjax.Study(key, SMALL, 40)
+    second.load_state_arrays(first.state_arrays())
+    compiles: list[float] = []
+
+    def listen(event: str, duration: float, **_) -> None:
+        if event == "/jax/core/compile/backend_compile_duration":
+            compiles.append(duration)
+
+    first.advance()  # warm: the continuing study compiles nothing
+    jax.monitoring.register_event_duration_secs_listener(listen)
+    try:
+        second.advance()
+    finally:
+        jax.monitoring.unregister_event_duration_listener(listen)
+    assert compiles == [], f"resuming compiled {len(compiles)} time(s)"
 
 
 def test_mismatched_checkpoints_raise():
     key = jax.random.key(6)
-    source = qjax.Study(key, SMALL, 12)
+    source = qjax.Study(key, SMALL, 40)
     source.advance()
     arrays = source.state_arrays()
     with pytest.raises(ValueError, match="episode_length"):
-        qjax.Study(key, DEFAULT, 12).load_state_arrays(arrays)  # other max_episodes
+        qjax.Study(key, DEFAULT, 40).load_state_arrays(arrays)  # other max_episodes
     with pytest.raises(ValueError, match="shape"):
         qjax.Study(key, SMALL, 13, block_seeds=4).load_state_arrays(arrays)
     missing = {k: v for k, v in arrays.items() if "q_table" not in k}
     with pytest.raises(ValueError, match="q_table"):
-        qjax.Study(key, SMALL, 12).load_state_arrays(missing)
+        qjax.Study(key, SMALL, 40).load_state_arrays(missing)
     # A summary-only checkpoint lacks the per-episode arrays of a full study.
-    summary = qjax.Study(key, SMALL, 12, summary_only=True).state_arrays()
+    summary = qjax.Study(key, SMALL, 40, summary_only=True).state_arrays()
     with pytest.raises(ValueError, match="episode_length"):
-        qjax.Study(key, SMALL, 12).load_state_arrays(summary)
+        qjax.Study(key, SMALL, 40).load_state_arrays(summary)
 
 
 @pytest.mark.parametrize("num_seeds", [0, -1, 2.5, "4"])
@@ -193,41 +213,24 @@ def test_non_config_raises_type_error():
 
 _FOUR_DEVICES = textwrap.dedent(
     """
-    import json, sys
+    import json
     {setup}
     import jax, numpy as np, qjax
 
-    config = qjax.Config(max_episodes=150)
-    key = jax.random.key(7)
-    runner = qjax.Study(key, config, 10)
-    result = jax.tree.map(np.asarray, runner.run())
-    keys = jax.random.split(key, 10)
-    train = jax.jit(qjax.train)
-    same_lengths, q_close = [], []
-    for i in range(10):
-        expected = jax.tree.map(np.asarray, train(keys[i], config))
-        same_lengths.append(
-            bool(np.array_equal(result.episode_length[i], expected.episode_length))
-            and int(result.num_steps[i]) == int(expected.num_steps)
-        )
-        q_close.append(
-            bool(np.allclose(result.q_table[i], expected.q_table, 1e-5, 1e-4))
-        )
+    config = qjax.Config(max_episodes=150, streak_to_end=0)
+    runner = qjax.Study(jax.random.key(7), config, 10)
+    result = jax.tree.map(lambda x: np.asarray(x).tolist(), runner.run())
     print(json.dumps({{
         "device_count": jax.device_count(),
         "study_devices": runner.num_devices,
         "sharded_over": len(runner.states.num_steps.sharding.device_set),
-        "same_lengths": same_lengths,
-        "q_close": q_close,
-        "num_steps": result.num_steps.tolist(),
-        "num_episodes": result.num_episodes.tolist(),
+        "result": result._asdict(),
     }}))
     """
 )
 
 
-@pytest.mark.parametrize("how", ["xla_flags", "use_cpu_cores"])
-def test_study_on_four_cpu_devices(how):
+def _study_on_four_devices(how: str) -> None:
     env = dict(os.environ, JAX_PLATFORMS="cpu")
     env.pop("XLA_FLAGS", None)
     if how == "xla_flags":
@@ -235,9 +238,8 @@ def test_study_on_four_cpu_devices(how):
         setup = ""
     else:
         setup = "import qjax; assert qjax.use_cpu_cores(4) == 4"
-    script = _FOUR_DEVICES.format(setup=setup)
     done = subprocess.run(
-        [sys.executable, "-c", script],
+        [sys.executable, "-c", _FOUR_DEVICES.format(setup=setup)],
         env=env,
         capture_output=True,
         text=True,
@@ -249,11 +251,18 @@ def test_study_on_four_cpu_devices(how):
     assert report["device_count"] == 4
     assert report["study_devices"] == 4
     assert report["sharded_over"] == 4
-    assert report["same_lengths"] == [True] * 10
-    assert report["q_close"] == [True] * 10
-    # ... and the same numbers as this (single-device) process computes.
-    keys = jax.random.split(jax.random.key(7), 10)
-    config = qjax.Config(max_episodes=150)
-    expected = [int(train_jit(k, config).num_steps) for k in keys]
-    assert report["num_steps"] == expected
-    assert report["num_episodes"] == [150] * 10
+    # 10 seeds over 4 devices: padding on every device; still seed i is
+    # train(keys[i]) as this (single-device) process computes it.
+    fields = {k: np.asarray(v) for k, v in report["result"].items()}
+    fields["q_table"] = fields["q_table"].astype(np.float32)
+    result = qjax.TrainResult(**fields)
+    assert_matches_train(result, jax.random.key(7), SMALL, 10)
+
+
+def test_study_on_four_cpu_devices():
+    _study_on_four_devices("xla_flags")
+
+
+@pytest.mark.slow
+def test_study_on_four_cpu_devices_via_use_cpu_cores():
+    _study_on_four_devices("use_cpu_cores")

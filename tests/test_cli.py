@@ -1,0 +1,451 @@
+"""The ``qjax`` command end to end: real subprocesses in temporary directories.
+
+Each test runs ``python -m qjax ...`` (the console script's ``main``) and checks
+what it wrote against independent computations in this process: the summary
+against ``qjax._stats.summarize`` of the saved arrays, the GIF's frame count
+against ``qjax.rollout``, the evaluation against ``qjax.evaluate``, a resumed
+run against an uninterrupted one.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+import os
+import pathlib
+import shutil
+import signal
+import subprocess
+import sys
+import time
+
+import jax
+import numpy as np
+import pytest
+from PIL import Image
+
+import qjax
+from qjax._stats import summarize
+
+QJAX = [sys.executable, "-m", "qjax"]
+TIMEOUT = 300
+SMALL = ["--max-episodes", "150", "--seeds", "3"]
+SMALL_CONFIG = qjax.Config(max_episodes=150)
+# Long enough (about a second of device time) to interrupt it reliably.
+RESUMABLE = ["--max-episodes", "1500", "--streak-to-end", "None", "--seeds", "2"]
+RUN_FILES = {
+    "config.json",
+    "run.json",
+    "results.npz",
+    "summary.json",
+    "learning_curve.png",
+    "policy.gif",
+}
+HAS_FFMPEG = (
+    importlib.util.find_spec("imageio") is not None
+    and importlib.util.find_spec("imageio_ffmpeg") is not None
+)
+
+
+@pytest.fixture(scope="session")
+def env(tmp_path_factory) -> dict[str, str]:
+    """The subprocesses' environment: a shared JAX compilation cache saves time."""
+    out = dict(os.environ)
+    out["JAX_COMPILATION_CACHE_DIR"] = str(tmp_path_factory.mktemp("jax-cache"))
+    out["PYTHONUNBUFFERED"] = "1"
+    return out
+
+
+def run(args, cwd, env, **kwargs) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [*QJAX, *map(str, args)],
+        cwd=cwd,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=TIMEOUT,
+        **kwargs,
+    )
+
+
+def start(args, cwd, env) -> subprocess.Popen:
+    return subprocess.Popen(
+        [*QJAX, *map(str, args)],
+        cwd=cwd,
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+
+
+def finish(process: subprocess.Popen) -> subprocess.CompletedProcess:
+    stdout, stderr = process.communicate(timeout=TIMEOUT)
+    return subprocess.CompletedProcess(process.args, process.returncode, stdout, stderr)
+
+
+def load_result(run_dir: pathlib.Path) -> tuple[qjax.TrainResult, dict]:
+    with np.load(run_dir / "results.npz", allow_pickle=False) as data:
+        arrays = {name: data[name] for name in data.files}
+    result = qjax.TrainResult(**{f: arrays[f] for f in qjax.TrainResult._fields})
+    return result, arrays
+
+
+def assert_one_line_error(completed, status: int, *needles: str) -> None:
+    assert completed.returncode == status, completed.stderr
+    message = completed.stderr.strip()
+    assert "\n" not in message, message
+    assert "Traceback" not in message
+    assert message.startswith("qjax"), message
+    assert "error:" in message
+    for needle in needles:
+        assert needle in message, message
+
+
+@pytest.fixture(scope="module")
+def trained(tmp_path_factory, env):
+    """One small training run (with --verbose), shared by the tests below."""
+    cwd = tmp_path_factory.mktemp("train")
+    completed = run(["train", *SMALL, "--out", "run", "--verbose"], cwd, env)
+    assert completed.returncode == 0, completed.stderr
+    return cwd / "run", completed
+
+
+# --- qjax train ----------------------------------------------------------------------
+
+
+def test_train_writes_the_run_directory(trained):
+    run_dir, completed = trained
+    assert {p.name for p in run_dir.iterdir()} == RUN_FILES  # no checkpoint left
+    assert not any(p.name.endswith(".tmp") for p in run_dir.iterdir())
+
+    result, arrays = load_result(run_dir)
+    assert result.episode_length.shape == (3, 150)
+    assert result.q_table.shape == (3, 1, 1, 6, 3, 2)
+    np.testing.assert_array_equal(arrays["seed_index"], np.arange(3))
+    assert int(arrays["seed"]) == 0
+    keys = jax.random.split(jax.random.key(0), 3)
+    np.testing.assert_array_equal(arrays["key_data"], jax.random.key_data(keys))
+    np.testing.assert_array_equal(
+        result.num_steps, result.episode_length.sum(axis=1, dtype=np.int64)
+    )
+
+    # The progress bar ran on stderr; the summary went to stdout.
+    assert "transitions/s" in completed.stderr
+    assert "seeds stopped" in completed.stderr
+    assert "seeds solved" in completed.stdout or "solved" in completed.stdout
+    assert "episodes before solve: median" in completed.stdout
+    assert "95% bootstrap CI" in completed.stdout
+    assert "wall time" in completed.stdout
+
+
+def test_config_json_round_trips(trained):
+    run_dir, _ = trained
+    data = json.loads((run_dir / "config.json").read_text())
+    config = qjax.Config(**data)
+    assert config == SMALL_CONFIG
+    run_info = json.loads((run_dir / "run.json").read_text())
+    assert (run_info["num_seeds"], run_info["seed"]) == (3, 0)
+
+
+def test_summary_matches_the_saved_results(trained):
+    run_dir, _ = trained
+    summary = json.loads((run_dir / "summary.json").read_text())
+    result, _ = load_result(run_dir)
+    expected = summarize(result, max_episodes=150)
+    assert {k: summary[k] for k in expected} == expected
+    # The progress bar costs well under 5% of the training loop.
+    timing = summary["timing"]
+    assert timing["progress_bar_s"] < 0.05 * timing["loop_s"]
+
+
+def test_verbose_prints_seed_zeros_episodes(trained):
+    run_dir, completed = trained
+    result, _ = load_result(run_dir)
+    rows = [
+        line.split()
+        for line in completed.stdout.splitlines()
+        if line.strip() and line.split()[0].isdigit() and len(line.split()) == 5
+    ]
+    count = int(result.num_episodes[0])
+    assert len(rows) == count
+    for e, (episode, steps, explore, learn, streak) in enumerate(rows):
+        assert int(episode) == e
+        assert int(steps) == result.episode_length[0, e]
+        assert float(explore) == pytest.approx(result.explore_rate[0, e], abs=1e-4)
+        assert float(learn) == pytest.approx(result.learning_rate[0, e], abs=1e-4)
+        assert int(streak) == result.streak[0, e]
+    best = [line for line in completed.stdout.splitlines() if "best Q value" in line]
+    assert float(best[0].split()[-1]) == pytest.approx(result.q_table[0].max())
+
+
+def test_seed_i_trains_on_the_ith_split_key(trained):
+    run_dir, _ = trained
+    result, _ = load_result(run_dir)
+    key = jax.random.split(jax.random.key(0), 3)[2]
+    expected = jax.jit(qjax.train)(key, SMALL_CONFIG)
+    np.testing.assert_array_equal(result.episode_length[2], expected.episode_length)
+    np.testing.assert_allclose(
+        result.q_table[2], expected.q_table, rtol=1e-4, atol=1e-4
+    )
+
+
+def test_images_decode(trained):
+    run_dir, _ = trained
+    with Image.open(run_dir / "learning_curve.png") as png:
+        assert png.format == "PNG"
+        png.load()
+    result, _ = load_result(run_dir)
+    trajectory = qjax.rollout(jax.random.key(0), result.q_table[0], SMALL_CONFIG)
+    with Image.open(run_dir / "policy.gif") as gif:
+        assert gif.format == "GIF"
+        # One frame per observation row: the episode's length + 1.
+        assert gif.n_frames == int(trajectory.length) + 1
+
+
+# --- qjax evaluate -------------------------------------------------------------------
+
+
+def _table(stdout: str) -> dict[str, list[float]]:
+    rows = {}
+    for line in stdout.splitlines():
+        parts = line.split()
+        if len(parts) == 5 and (parts[0].isdigit() or parts[0] == "all"):
+            rows[parts[0]] = [float(p) for p in parts[1:]]
+    return rows
+
+
+def test_evaluate_matches_qjax_evaluate(trained, env):
+    run_dir, _ = trained
+    completed = run(["evaluate", run_dir, "--episodes", "20", "--seed", "3"], None, env)
+    assert completed.returncode == 0, completed.stderr
+    rows = _table(completed.stdout)
+    assert set(rows) == {"0", "1", "2", "all"}
+    result, _ = load_result(run_dir)
+    for i in range(3):
+        returns = np.asarray(
+            qjax.evaluate(jax.random.key(3), result.q_table[i], SMALL_CONFIG, 20)
+        )
+        mean_length, min_length, mean_return, min_return = rows[str(i)]
+        assert mean_return == pytest.approx(returns.mean(), abs=0.005)
+        assert min_return == pytest.approx(returns.min())
+        # CartPole pays 1 per step: lengths equal returns.
+        assert (mean_length, min_length) == (mean_return, min_return)
+
+
+def test_evaluate_one_seed_and_a_bad_index(trained, env):
+    run_dir, _ = trained
+    one = run(["evaluate", run_dir, "--episodes", "5", "--seed-index", "1"], None, env)
+    assert one.returncode == 0, one.stderr
+    assert set(_table(one.stdout)) == {"1"}
+    bad = run(["evaluate", run_dir, "--seed-index", "3"], None, env)
+    assert_one_line_error(bad, 2, "--seed-index", "0..2")
+
+
+# --- qjax render ---------------------------------------------------------------------
+
+
+def test_render_random_policy(tmp_path, env):
+    full = start(["render", "--out", "random.gif"], tmp_path, env)
+    short = run(["render", "--out", "short.gif", "--steps", "5"], tmp_path, env)
+    full = finish(full)
+    assert full.returncode == 0, full.stderr
+    assert short.returncode == 0, short.stderr
+    with Image.open(tmp_path / "random.gif") as gif:
+        # At most the article's 100 steps; it stops when the pole falls.
+        assert 2 <= gif.n_frames <= 101
+        assert f"{gif.n_frames} frames" in full.stdout
+    with Image.open(tmp_path / "short.gif") as gif:
+        assert gif.n_frames == 6  # no random episode ends within 5 steps
+
+
+@pytest.mark.skipif(not HAS_FFMPEG, reason="needs imageio-ffmpeg")
+def test_render_run_directory_mp4(trained, tmp_path, env):
+    import imageio.v3 as iio
+
+    run_dir, _ = trained
+    completed = run(["render", run_dir, "--out", tmp_path / "policy.mp4"], None, env)
+    assert completed.returncode == 0, completed.stderr
+    frames = iio.imread(tmp_path / "policy.mp4")
+    with Image.open(run_dir / "policy.gif") as gif:
+        assert len(frames) == gif.n_frames  # the same episode as policy.gif
+    assert frames.shape[1:] == (300, 400, 3)
+
+
+# --- resuming ------------------------------------------------------------------------
+
+
+def test_interrupted_run_resumes_to_the_uninterrupted_result(tmp_path, env):
+    reference = start(["train", *RESUMABLE, "--out", "reference"], tmp_path, env)
+    args = ["train", *RESUMABLE, "--out", "run", "--checkpoint-every", "0"]
+    interrupted = start(args, tmp_path, env)
+    checkpoint = tmp_path / "run" / "checkpoint.npz"
+    deadline = time.monotonic() + TIMEOUT
+    while not checkpoint.exists() and interrupted.poll() is None:
+        assert time.monotonic() < deadline
+        time.sleep(0.01)
+    interrupted.send_signal(signal.SIGINT)
+    stopped = finish(interrupted)
+    assert stopped.returncode == 130, stopped.stderr
+    assert "Traceback" not in stopped.stderr
+    assert "qjax train --resume" in stopped.stderr
+    assert {p.name for p in (tmp_path / "run").iterdir()} == {
+        "config.json",
+        "run.json",
+        "checkpoint.npz",
+    }
+
+    # A resume must not change the config; nothing is touched when refused.
+    before = checkpoint.read_bytes()
+    refused = run(["train", "--resume", "run", "--discount", "0.5"], tmp_path, env)
+    assert_one_line_error(refused, 2, "--discount")
+    other = run(["train", *RESUMABLE, "--out", "run", "--seed", "1"], tmp_path, env)
+    assert_one_line_error(other, 1, "--seed", "--force")
+    assert checkpoint.read_bytes() == before
+
+    resumed = run(["train", "--resume", "run"], tmp_path, env)
+    assert resumed.returncode == 0, resumed.stderr
+    assert not checkpoint.exists()
+    reference = finish(reference)
+    assert reference.returncode == 0, reference.stderr
+
+    got, got_arrays = load_result(tmp_path / "run")
+    want, want_arrays = load_result(tmp_path / "reference")
+    assert int(got.num_episodes.min()) == 1500  # it ran past the interruption
+    for name in ("episode_length", "streak", "num_episodes", "num_steps"):
+        np.testing.assert_array_equal(getattr(got, name), getattr(want, name))
+    np.testing.assert_array_equal(got.solved_episode, want.solved_episode)
+    for name in ("q_table", "episode_return", "explore_rate", "learning_rate"):
+        np.testing.assert_allclose(
+            getattr(got, name), getattr(want, name), rtol=0, atol=1e-4
+        )
+    np.testing.assert_array_equal(got_arrays["key_data"], want_arrays["key_data"])
+
+
+# --- bad input -----------------------------------------------------------------------
+
+BAD_INPUT = {
+    "unknown flag": (["train", "--bogus", "1"], "--bogus", "Unrecognized"),
+    "discount": (["train", "--discount", "2"], "--discount", "[0, 1]"),
+    "buckets": (["train", "--buckets", "0", "1", "6", "3"], "--buckets", ">= 1"),
+    "env id": (["train", "--env-id", "Foo"], "--env-id", "CartPole-v0"),
+    "seeds": (["train", "--seeds", "0"], "--seeds", ">= 1"),
+    "buckets length": (["train", "--buckets", "1", "6"], "--buckets", "4"),
+    "not a number": (["train", "--discount", "x"], "--discount", "FLOAT"),
+    "rates": (
+        ["train", "--min-explore-rate", "0.5", "--max-explore-rate", "0.1"],
+        "--min-explore-rate",
+        "--max-explore-rate",
+    ),
+    "checkpoint": (["train", "--checkpoint-every", "-1"], "--checkpoint-every", ">="),
+    "render suffix": (["render", "--out", "a.png"], "--out", ".gif"),
+    "render steps": (["render", "--out", "a.gif", "--steps", "0"], "--steps", ">= 1"),
+    "render env": (["render", "--out", "a.gif", "--env-id", "Acrobot-v1"], "--env-id"),
+    "evaluate episodes": (["evaluate", "run", "--episodes", "0"], "--episodes"),
+    "no command": (["trian"], "train"),
+}
+
+
+@pytest.fixture(scope="module")
+def bad_input_runs(tmp_path_factory, env):
+    """Runs every bad command line at once, each in its own empty directory."""
+    runs = {}
+    for name, (args, *_) in BAD_INPUT.items():
+        cwd = tmp_path_factory.mktemp("bad")
+        out = cwd / "out"
+        extra = ["--out", out] if args[0] == "train" else []
+        runs[name] = (cwd, start([*args, *extra], cwd, env))
+    return {name: (cwd, finish(p)) for name, (cwd, p) in runs.items()}
+
+
+@pytest.mark.parametrize("name", list(BAD_INPUT))
+def test_bad_input_exits_2_and_writes_nothing(bad_input_runs, name):
+    cwd, completed = bad_input_runs[name]
+    _, *needles = BAD_INPUT[name]
+    assert_one_line_error(completed, 2, *needles)
+    assert list(cwd.iterdir()) == []
+    assert completed.stdout == ""
+
+
+def test_help_exits_0(env):
+    completed = run(["train", "--help"], None, env)
+    assert completed.returncode == 0, completed.stderr
+    for field in ("--discount", "--buckets", "--streak-to-end", "--obs-low"):
+        assert field in completed.stdout
+    assert "--explore-schedule" not in completed.stdout  # Python-only fields
+    script = pathlib.Path(sys.executable).parent / "qjax"
+    if script.exists():  # the installed console script
+        completed = subprocess.run(
+            [script, "--help"], env=env, capture_output=True, text=True, timeout=60
+        )
+        assert completed.returncode == 0
+        assert "train" in completed.stdout and "render" in completed.stdout
+
+
+# --- unusable run directories --------------------------------------------------------
+
+
+def _corrupt_cases(run_dir: pathlib.Path, root: pathlib.Path):
+    """(name, directory, command, expected text) for each way a run can be broken."""
+
+    def copy(name: str) -> pathlib.Path:
+        target = root / name
+        shutil.copytree(run_dir, target)
+        return target
+
+    truncated = copy("truncated")
+    data = (truncated / "results.npz").read_bytes()
+    (truncated / "results.npz").write_bytes(data[: len(data) // 2])
+    yield "truncated results", ["evaluate", truncated], "results.npz"
+
+    garbage = copy("garbage")
+    (garbage / "results.npz").write_bytes(b"not an npz file")
+    yield "garbage results", ["render", garbage, "--out", root / "x.gif"], "results.npz"
+
+    flipped = copy("flipped")
+    data = bytearray((flipped / "results.npz").read_bytes())
+    middle = len(data) // 3
+    data[middle : middle + 64] = bytes(64)
+    (flipped / "results.npz").write_bytes(bytes(data))
+    yield "damaged results", ["evaluate", flipped], "results.npz"
+
+    mismatched = copy("mismatched")
+    config = json.loads((mismatched / "config.json").read_text())
+    config["buckets"] = [1, 1, 3, 3]
+    (mismatched / "config.json").write_text(json.dumps(config))
+    yield "mismatched config", ["evaluate", mismatched], "q_table"
+
+    bad_json = copy("bad-json")
+    (bad_json / "config.json").write_text('{"env_id": ')
+    yield "bad config.json", ["evaluate", bad_json], "config.json"
+
+    yield "missing run", ["evaluate", root / "nowhere"], "does not exist"
+
+    not_a_run = root / "not-a-run"
+    not_a_run.mkdir()
+    (not_a_run / "notes.txt").write_text("keep me")
+    yield "not a run", ["train", *SMALL, "--out", not_a_run], "--force"
+
+    # An unfinished run with a broken checkpoint.
+    for name, damage in (("truncated", "half"), ("foreign", "foreign")):
+        broken = copy(f"{name}-checkpoint")
+        (broken / "results.npz").unlink()
+        checkpoint = broken / "checkpoint.npz"
+        if damage == "half":
+            checkpoint.write_bytes(b"PK\x03\x04" + bytes(100))
+        else:  # a checkpoint of another config
+            np.savez(checkpoint, **{"__qjax_config__": np.asarray("{}")})
+        yield f"{name} checkpoint", ["train", "--resume", broken], "checkpoint.npz"
+
+
+def test_unusable_run_directories_fail_cleanly(trained, tmp_path, env):
+    run_dir, _ = trained
+    cases = list(_corrupt_cases(run_dir, tmp_path))
+    before = {p: p.read_bytes() for p in tmp_path.rglob("*") if p.is_file()}
+    processes = [(name, start(cmd, None, env), text) for name, cmd, text in cases]
+    for name, process, text in processes:
+        completed = finish(process)
+        assert completed.returncode == 1, (name, completed.stderr)
+        assert_one_line_error(completed, 1, text)
+    after = {p: p.read_bytes() for p in tmp_path.rglob("*") if p.is_file()}
+    assert after == before  # nothing was written or removed
