@@ -26,8 +26,6 @@ qjax.use_cpu_cores()  # before any JAX computation
 import jax  # noqa: E402
 import numpy as np  # noqa: E402
 
-from qjax._plots import plot_learning_curve, save_figure  # noqa: E402
-
 DOCS = pathlib.Path(__file__).resolve().parent
 NUM_SEEDS = 100
 STUDY_KEY = 0
@@ -39,12 +37,12 @@ def main() -> None:
     config = qjax.Config()
     result = qjax.study(jax.random.key(STUDY_KEY), config, NUM_SEEDS)
 
-    ax = plot_learning_curve(
+    ax = qjax.plot_learning_curve(
         result,
         threshold=config.env.threshold,
         title=f"{config.env_id}, {NUM_SEEDS} seeds of the article's setup",
     )
-    curve = save_figure(ax.figure, DOCS / "learning_curve.png")
+    curve = qjax.save_figure(ax.figure, DOCS / "learning_curve.png")
     solved = np.asarray(result.solved_episode)
     print(
         f"{curve}: {int((solved >= 0).sum())} of {NUM_SEEDS} seeds solved, median"
