@@ -25,6 +25,7 @@ from qjax._stats import (
     summarize,
 )
 from qjax._study import Study, StudyProgress, study, use_cpu_cores
+from qjax._sweep import SweepResult, grid_configs, sweep
 from qjax._train import (
     TrainResult,
     TrainState,
@@ -44,6 +45,7 @@ __all__ = [
     "EnvSpec",
     "Study",
     "StudyProgress",
+    "SweepResult",
     "TrainResult",
     "TrainState",
     "Trajectory",
@@ -57,6 +59,7 @@ __all__ = [
     "evaluate",
     "finalize",
     "frames",
+    "grid_configs",
     "greedy",
     "init_state",
     "iqm",
@@ -80,6 +83,7 @@ __all__ = [
     "state_index",
     "study",
     "success_rate",
+    "sweep",
     "summarize",
     "td_error",
     "train",

@@ -89,8 +89,16 @@ def _config_flag_fields() -> list[tuple[str, Any, Any]]:
 ConfigFlags = dataclasses.make_dataclass(
     "ConfigFlags", _config_flag_fields(), frozen=True
 )
-ConfigFlags.__doc__ = "The qjax.Config fields (see `help(qjax.Config)`)."
 CONFIG_FLAG_NAMES = tuple(f.name for f in dataclasses.fields(ConfigFlags))
+PYTHON_ONLY_FIELDS = tuple(
+    f.name for f in _rundir.config_fields() if f.name not in CONFIG_FLAG_NAMES
+)
+ConfigFlags.__doc__ = "The qjax.Config fields (see help(qjax.Config))" + (
+    f"; {' and '.join(PYTHON_ONLY_FIELDS)} take Python functions and keep"
+    " their defaults here."
+    if PYTHON_ONLY_FIELDS
+    else "."
+)
 
 
 def flag(name: str) -> str:
@@ -102,8 +110,13 @@ def _arg(help: str, metavar: str | None = None, **kwargs: Any) -> Any:
     return tyro.conf.arg(help=help, metavar=metavar, **kwargs)
 
 
-# The renderer draws CartPole only.
-RENDER_ENV_IDS = tuple(e for e in env_ids() if e.startswith("CartPole"))
+# Why an episode that ended before its time limit ended, per task.
+_TERMINATED = {
+    "CartPole-v0": "the pole fell or the cart left the track",
+    "CartPole-v1": "the pole fell or the cart left the track",
+    "MountainCar-v0": "the car reached the flag",
+    "Acrobot-v1": "the tip swung above the line",
+}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -121,7 +134,7 @@ class Train:
     learning_curve.png (median and 25-75% band of the episode length over
     seeds, with the task's solved line) and policy.gif (seed 0's greedy policy
     for one episode: one frame per observation, the initial one included, so
-    an episode of L steps has L + 1 frames; CartPole only). While training,
+    an episode of L steps has L + 1 frames). While training,
     checkpoint.npz is rewritten every --checkpoint-every seconds and on Ctrl-C,
     and removed once the results are written. Continue an interrupted run with
     qjax train --resume DIR: it ends with the same results as an uninterrupted
@@ -149,7 +162,7 @@ class Train:
         _arg(
             "continue the interrupted run in RUN_DIR from its config.json and"
             " checkpoint.npz (config flags may be repeated but must not differ);"
-            " for a finished run, rewrite its missing outputs",
+            " for a finished run, rewrite the outputs derived from results.npz",
             "RUN_DIR",
         ),
     ] = None
@@ -178,14 +191,15 @@ class Train:
 
 @dataclasses.dataclass(frozen=True)
 class Render:
-    """Write an animation of CartPole: random actions, or a run's greedy policy.
+    """Write an animation of an episode: random actions, or a run's greedy policy.
 
-    Without RUN_DIR, as the article's "Running an environment": random actions
-    for up to --steps steps (default 100), stopping early if the pole falls or
-    the cart leaves the track. With RUN_DIR, one episode of the greedy policy
-    of a seed's final Q-table (with the defaults, the episode of policy.gif).
-    One frame per observation, the initial one included: an episode of L steps
-    gives L + 1 frames. GIF or MP4 by the suffix of --out.
+    Without RUN_DIR, as the article's "Running an environment" (CartPole-v0
+    unless --env-id says otherwise): random actions for up to --steps steps
+    (default 100), stopping early when the environment ends the episode (the
+    pole falls or the cart leaves the track). With RUN_DIR, one episode of the
+    greedy policy of a seed's final Q-table (with the defaults, the episode of
+    policy.gif). One frame per observation, the initial one included: an
+    episode of L steps gives L + 1 frames. GIF or MP4 by the suffix of --out.
     """
 
     out: Annotated[pathlib.Path, _arg("output file, .gif or .mp4", "FILE")]
@@ -209,12 +223,16 @@ class Render:
         int, _arg("which trained seed's Q-table to show (with RUN_DIR)", "I")
     ] = 0
     env_id: Annotated[
-        Literal[RENDER_ENV_IDS] | None,
+        Literal[env_ids()] | None,
         _arg("task of the random policy (default: CartPole-v0)"),
     ] = None
     fps: Annotated[
-        float, _arg("frames per second (50 is real time: a step is 0.02 s)")
-    ] = 50.0
+        float | None,
+        _arg(
+            "frames per second (default: Gym's render_fps for the task; 50 for"
+            " CartPole, real time at its 0.02 s step)"
+        ),
+    ] = None
 
 
 @dataclasses.dataclass(frozen=True)
@@ -248,7 +266,7 @@ def _parse(argv: list[str], command: str | None) -> Any:
     captured = io.StringIO()
     try:
         with contextlib.redirect_stderr(captured):
-            return tyro.extras.subcommand_cli_from_dict(
+            args = tyro.extras.subcommand_cli_from_dict(
                 COMMANDS,
                 prog=PROG,
                 description=(
@@ -263,52 +281,69 @@ def _parse(argv: list[str], command: str | None) -> Any:
             message = _condense_tyro_error(captured.getvalue(), command)
             raise UsageError(message) from None
         raise
-    finally:
-        # Anything but an error report (e.g. a warning) goes through unchanged.
-        text = captured.getvalue()
-        if text and not text.lstrip().startswith("╭"):
-            sys.stderr.write(text)
+    # Whatever tyro wrote without failing (e.g. a warning) goes through.
+    sys.stderr.write(captured.getvalue())
+    return args
 
 
 def _condense_tyro_error(text: str, command: str | None) -> str:
-    """The gist of tyro's boxed error message, on one line."""
+    """The gist of tyro's boxed error message, on one line.
+
+    tyro draws a titled box, with UTF-8 lines when stdout is UTF-8 and ASCII
+    ones otherwise; rules inside the box separate its sections.
+    """
+    lines = text.splitlines()
+    utf8 = any(line.lstrip().startswith("╭") for line in lines)
     sections: list[list[tuple[int, str]]] = [[]]  # (indent, text) per line
-    for raw in text.splitlines():
-        line = raw.strip()
-        if line.startswith(("╭", "╰")):
-            continue
-        content = line.strip("│").rstrip()
-        content = content[1:] if content.startswith(" ") else content
+    for raw in lines:
+        if raw.strip().startswith(("╭", "╰")):
+            continue  # the box's top (with the title) and bottom
+        content = raw.rstrip()
+        if content.endswith("│"):
+            content = content[:-1].rstrip()
+        if content.lstrip().startswith("│"):
+            content = content.lstrip()[1:]
         stripped = content.strip()
-        if stripped and set(stripped) <= {"─"}:
+        if stripped and set(stripped) <= {"─", "-"}:
             sections.append([])
         else:
             sections[-1].append((len(content) - len(content.lstrip()), stripped))
-    main = []
+    if not utf8 and len([t for _, t in sections[0] if t]) == 1 and len(sections) > 1:
+        sections = sections[1:]  # the ASCII box's first section is its title
+
+    def significant(section):
+        return [(i, t) for i, t in section if t]
+
+    main: list[str] = []
+    base = min((i for i, _ in significant(sections[0])), default=0)
+    started = False
     for indent, line in sections[0]:
         if not line:
-            break
-        if indent < 8:  # deeper lines repeat an argument's help text
+            if started:
+                break  # details follow a blank line
+            continue
+        started = True
+        if indent - base < 8:  # deeper lines repeat an argument's help text
             main.append(line)
     parts = [" ".join(main).rstrip(".")] if main else []
     for section in sections[1:]:
-        lines = [line for _, line in section if line]
-        if not lines:
+        texts = [t for _, t in significant(section)]
+        if not texts:
             continue
-        head = lines[0]
+        head = texts[0]
         if head.startswith("Perhaps you meant"):
-            flags = [line.split()[0] for line in lines[1:] if line.startswith("-")]
+            flags = [t.split()[0] for t in texts[1:] if t.startswith("-")]
             if flags:
                 parts.append(f"did you mean {' or '.join(dict.fromkeys(flags))}?")
-        elif head.startswith("Argument helptext") and len(lines) > 1:
-            parts.append(f"expected {lines[1]}")
+        elif head.startswith("Argument helptext") and len(texts) > 1:
+            parts.append(f"expected {texts[1]}")
         elif head.startswith("Available subcommands"):
             parts.append(head)
         elif head.startswith("For full helptext"):
             parts.append(f"see {' '.join(filter(None, (PROG, command)))} --help")
     if not parts:
-        stripped = [line for s in sections for _, line in s if line]
-        parts = stripped[:1] or ["invalid command line"]
+        texts = [t for section in sections for _, t in section if t]
+        parts = texts[:1] or ["invalid command line"]
     return "; ".join(parts)
 
 
@@ -375,7 +410,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         _error(command, str(error))
         return 1
     except OSError as error:
-        _error(command, f"{error.strerror or error}: {error.filename or ''}".strip())
+        where = f"{error.filename}: " if error.filename else ""
+        _error(command, f"{where}{error.strerror or error}")
         return 1
     except KeyboardInterrupt:
         _error(command, "interrupted")
@@ -427,7 +463,17 @@ def _train(args: Train, argv: list[str]) -> int:
         result, train_seconds = outcome
         _rundir.write_results(run_dir, result, info, _key_data(info), train_seconds)
 
-    summary = _write_outputs(run_dir, config, result, train_seconds, timing, wall_start)
+    try:
+        summary = _write_outputs(
+            run_dir, config, result, train_seconds, timing, wall_start
+        )
+    except KeyboardInterrupt:
+        _error(
+            "train",
+            "interrupted while writing the outputs; finish them with:"
+            f" {PROG} train --resume {run_dir}",
+        )
+        return 130
     _rundir.remove_file(run_dir / _rundir.CHECKPOINT_FILE)
     if args.verbose:
         _print_episodes(result, config)
@@ -483,7 +529,7 @@ def _plan_run(args: Train) -> _Plan:
         raise RunDirError(
             f"--out {run_dir} already holds a finished run of this config; pass"
             f" --force to train again, or `qjax train --resume {run_dir}` to"
-            " rewrite missing outputs"
+            " rewrite its outputs"
         )
     return _Plan(
         run_dir, old_config, old_info, "resume", checkpoint=_checkpoint(run_dir)
@@ -625,7 +671,8 @@ def _run_study(
     def save(study: Study) -> None:
         nonlocal checkpoint_seconds
         start = time.perf_counter()
-        _rundir.write_checkpoint(run_dir, study.state_arrays(), config, info)
+        arrays = study.state_arrays()
+        _rundir.write_checkpoint(run_dir, arrays, config, info, study.num_devices)
         checkpoint_seconds += time.perf_counter() - start
 
     loop_start = time.perf_counter()
@@ -641,6 +688,16 @@ def _run_study(
                     study.load_state_arrays(arrays)
                 except ValueError as error:
                     raise RunDirError(f"{checkpoint}: {error}") from None
+                devices = _rundir.checkpoint_devices(saved)
+                if devices is not None and devices != study.num_devices:
+                    print(
+                        f"warning: {checkpoint} was written with {devices}"
+                        f" devices, this run has {study.num_devices}; seeds are"
+                        " batched per device, and other batches may round floats"
+                        " differently, so the results can drift from an"
+                        " uninterrupted run's",
+                        file=sys.stderr,
+                    )
             compile_seconds = study.compile()
             bar.begin(study)
             last_save = time.perf_counter()
@@ -818,11 +875,10 @@ def _write_outputs(
         f"{'s' if summary['num_seeds'] != 1 else ''}",
     )
     save_figure(ax.figure, run_dir / _rundir.CURVE_FILE)
-    if config.env_id in RENDER_ENV_IDS:
-        obs, _ = _policy_episode(result.q_table[0], config, POLICY_EPISODE_SEED, None)
-        _save_animation(
-            run_dir / _rundir.POLICY_FILE, obs, 50.0, "greedy policy, seed 0"
-        )
+    obs, _ = _policy_episode(result.q_table[0], config, POLICY_EPISODE_SEED, None)
+    _save_animation(
+        run_dir / _rundir.POLICY_FILE, obs, config.env_id, None, "greedy policy, seed 0"
+    )
     timing["wall_s"] = time.perf_counter() - wall_start
     summary = {**summary, "timing": timing}
     _rundir.write_json(run_dir / _rundir.SUMMARY_FILE, summary)
@@ -865,8 +921,12 @@ def _print_summary(run_dir: pathlib.Path, config: Config, summary: dict) -> None
     )
     print(
         f"wall time {_secs(timing['wall_s'])}, training {_secs(timing['train_s'])}"
-        f" (+ compilation {_secs(timing.get('compile_s', 0.0))}), "
-        + (f"{rate:,.0f} transitions/s" if rate else "- transitions/s")
+        + (
+            f" (+ compilation {_secs(timing['compile_s'])})"
+            if "compile_s" in timing
+            else ""
+        )
+        + (f", {rate:,.0f} transitions/s" if rate else "")
         + f" ({summary['total_steps']:,} transitions)"
     )
     print(f"run directory: {run_dir}")
@@ -875,7 +935,8 @@ def _print_summary(run_dir: pathlib.Path, config: Config, summary: dict) -> None
 # --- episodes and animations ------------------------------------------------------
 
 
-_FELL = "the pole fell or the cart left the track"
+def _terminated(env_id: str) -> str:
+    return _TERMINATED.get(env_id, "the environment ended it")
 
 
 def _policy_episode(
@@ -888,9 +949,13 @@ def _policy_episode(
 
     trajectory = jax.jit(rollout)(jax.random.key(seed), q_table, config)
     length = int(trajectory.length)
-    ended = _FELL if length < config.horizon else f"{length} steps, the time limit"
+    ended = (
+        _terminated(config.env_id)
+        if length < config.horizon
+        else f"stopped at the {length}-step limit"
+    )
     if steps is not None and steps < length:
-        length, ended = steps, f"--steps {steps}"
+        length, ended = steps, f"stopped at --steps {steps}"
     return np.asarray(trajectory.obs[: length + 1]), ended
 
 
@@ -937,7 +1002,7 @@ def _random_episode_fn(env_id: str, num_steps: int) -> Callable:
 
 
 def _save_animation(
-    path: pathlib.Path, obs: np.ndarray, fps: float, title: str
+    path: pathlib.Path, obs: np.ndarray, env_id: str, fps: float | None, title: str
 ) -> None:
     from qjax._render import save_animation
 
@@ -947,7 +1012,7 @@ def _save_animation(
         warnings.filterwarnings(
             "ignore", message=r"os\.fork\(\) was called", category=RuntimeWarning
         )
-        save_animation(path, obs, fps=fps, title=title)
+        save_animation(path, obs, env_id=env_id, fps=fps, title=title)
 
 
 # --- qjax render ----------------------------------------------------------------------
@@ -961,7 +1026,7 @@ def _render(args: Render, argv: list[str]) -> int:
     if args.steps is not None:
         _check_int("steps", args.steps, 1)
     _check_int("seed", args.seed, 0, MAX_SEED)
-    if not math.isfinite(args.fps) or args.fps <= 0:
+    if args.fps is not None and (not math.isfinite(args.fps) or args.fps <= 0):
         raise UsageError(f"--fps {args.fps} must be a number > 0")
     if args.out.exists() and args.out.is_dir():
         raise UsageError(f"--out {args.out} is a directory; name a .gif or .mp4 file")
@@ -975,19 +1040,14 @@ def _render(args: Render, argv: list[str]) -> int:
         obs, length, fell = episode(jax.random.key(args.seed))
         obs = np.asarray(obs[: int(length) + 1])
         if bool(fell):
-            ended = _FELL
+            ended = _terminated(env_id)
         elif int(length) < steps:
-            ended = f"{int(length)} steps, the time limit"
+            ended = f"stopped at the {int(length)}-step time limit"
         else:
-            ended = f"--steps {steps}"
+            ended = f"stopped at --steps {steps}"
         title = "random policy"
     else:
         config, info = _rundir.read_run(args.run_dir)
-        if config.env_id not in RENDER_ENV_IDS:
-            raise UsageError(
-                f"{args.run_dir} trained {config.env_id}; the renderer draws"
-                f" {' and '.join(RENDER_ENV_IDS)} only"
-            )
         if args.env_id is not None and args.env_id != config.env_id:
             raise UsageError(
                 f"--env-id {args.env_id} differs from the run's {config.env_id};"
@@ -999,12 +1059,13 @@ def _render(args: Render, argv: list[str]) -> int:
             result.q_table[args.seed_index], config, args.seed, args.steps
         )
         title = f"greedy policy, seed {args.seed_index}"
+        env_id = config.env_id
 
     args.out.parent.mkdir(parents=True, exist_ok=True)
-    _save_animation(args.out, obs, args.fps, title)
+    _save_animation(args.out, obs, env_id, args.fps, title)
     print(
         f"wrote {args.out}: {len(obs)} frames, one per observation (the initial"
-        f" one included) of an episode of {len(obs) - 1} steps, ended by {ended}"
+        f" one included) of an episode of {len(obs) - 1} steps ({ended})"
     )
     return 0
 
@@ -1046,7 +1107,9 @@ def _evaluate(args: Evaluate, argv: list[str]) -> int:
         lengths = jax.vmap(rollout, in_axes=(0, None, None))(keys, q_table, config)
         return lengths.length, returns
 
-    lengths, returns = jax.jit(jax.vmap(one))(result.q_table[np.asarray(indices)])
+    # Seeds in batches, so that memory stays bounded for large studies.
+    q_tables = result.q_table[np.asarray(indices)]
+    lengths, returns = jax.jit(lambda q: jax.lax.map(one, q, batch_size=16))(q_tables)
     lengths, returns = np.asarray(lengths), np.asarray(returns)
     print(
         f"greedy policy of {config.env_id} Q-tables, {n} episode"

@@ -127,6 +127,30 @@ class Config:
         },
     )
 
+    explore_rates: Any = dataclasses.field(
+        default=None,
+        init=False,
+        repr=False,
+        compare=False,
+        metadata={
+            "static": False,
+            "doc": "derived: the article's exploration rate of every episode,"
+            " float32 (max_episodes,), computed on the host in double"
+            " precision; None with a custom explore_schedule; not an argument",
+        },
+    )
+    learning_rates: Any = dataclasses.field(
+        default=None,
+        init=False,
+        repr=False,
+        compare=False,
+        metadata={
+            "static": False,
+            "doc": "derived: the learning rate of every episode, like"
+            " explore_rates; not an argument",
+        },
+    )
+
     def __post_init__(self) -> None:
         spec = _validate_static(self)
         # Resolve the default bounds so that they are leaves vmap can sweep.
@@ -140,6 +164,12 @@ class Config:
         )
         _validate_leaves(self)
         object.__setattr__(self, "bucket_edges", _edges(self))
+        if self.explore_schedule is None:
+            rates = _rates(self, self.min_explore_rate, self.max_explore_rate)
+            object.__setattr__(self, "explore_rates", rates)
+        if self.learning_schedule is None:
+            rates = _rates(self, self.min_learning_rate, self.max_learning_rate)
+            object.__setattr__(self, "learning_rates", rates)
 
     # --- derived, static ---------------------------------------------------------
     @property
@@ -358,6 +388,24 @@ def _edges(config: Config) -> tuple | None:
         edges_for(lo, hi, n) if n > 1 else ()
         for (lo, hi), n in zip(bounds, config.buckets, strict=True)
     )
+
+
+def _rates(config: Config, low: Any, high: Any) -> np.ndarray | None:
+    """The article's per-episode rate table, as its Python floats give it.
+
+    Computing it here, in double precision on the host, makes every episode's
+    rate the article's value rounded to float32, and the same bits however
+    the training is compiled or batched (XLA's vectorized and scalar
+    logarithms can differ in the last bit).
+    """
+    arrays = [_concrete(v) for v in (low, high, config.decay_constant)]
+    if any(a is None for a in arrays):
+        return None  # traced: the schedule is evaluated in the loop instead
+    low, high, constant = np.broadcast_arrays(*arrays)
+    episodes = np.arange(config.max_episodes, dtype=np.float64)
+    value = 1.0 - np.log10((episodes + 1.0) / constant[..., None])
+    rates = np.maximum(low[..., None], np.minimum(high[..., None], value))
+    return rates.astype(np.float32)
 
 
 def _show(value: Any) -> str:

@@ -72,6 +72,10 @@ class EnvSpec:
     def reset(self, key: jax.Array) -> tuple[jax.Array, Any]:
         """``(features, env_state)`` at the start of an episode."""
         obs, env_state = self.env.reset_env(key, self.params)
+        # gymnax starts the clock at a Python 0 (a weakly typed int): make it a
+        # plain int32, so loop states saved to NumPy and loaded back have the
+        # same types and reuse the compiled functions.
+        env_state = env_state.replace(time=jnp.asarray(env_state.time, jnp.int32))
         return self.features(obs, env_state), env_state
 
     def step(self, key: jax.Array, env_state: Any, action: jax.Array, num_actions: int):

@@ -40,8 +40,10 @@ def td_error(
         [q_tm1, q_t, a_tm1, r_t, discount_t],
         [1, 1, 0, 0, 0],
     )
-    target = r_t + discount_t * max_and_argmax(q_t)[0]
-    return target - take(q_tm1, a_tm1)
+    # The barrier rounds the product before the sum in every compilation (XLA
+    # may otherwise fuse them into one multiply-add, depending on batching).
+    bootstrap = jax.lax.optimization_barrier(discount_t * max_and_argmax(q_t)[0])
+    return (r_t + bootstrap) - take(q_tm1, a_tm1)
 
 
 def q_update(

@@ -313,20 +313,33 @@ def write_checkpoint(
     state_arrays: dict[str, np.ndarray],
     config: Config,
     info: RunInfo,
+    num_devices: int,
 ) -> None:
     """Writes a study's loop states (from ``Study.state_arrays()``), atomically.
 
     Only the rows of the ``info.num_seeds`` real seeds are kept (a study pads
     its seed axis to a multiple of the device count), so that a checkpoint can
-    be resumed on a machine with another number of devices.
+    be resumed on a machine with another number of devices. ``num_devices`` is
+    recorded: see :func:`checkpoint_devices`.
     """
     arrays = {
         name: value if name.startswith("__") else value[: info.num_seeds]
         for name, value in state_arrays.items()
     }
-    write_npz(
-        run_dir / CHECKPOINT_FILE, {**arrays, **_meta(config, info)}, compress=False
-    )
+    arrays[f"{_META_PREFIX}num_devices__"] = np.asarray(num_devices, np.int64)
+    arrays.update(_meta(config, info))
+    write_npz(run_dir / CHECKPOINT_FILE, arrays, compress=False)
+
+
+def checkpoint_devices(arrays: dict[str, np.ndarray]) -> int | None:
+    """The number of devices a checkpoint was written with (None if unknown).
+
+    A study batches seeds per device, and a batch of another width may round
+    floats differently; so a run resumed on another number of devices can
+    drift from an uninterrupted one after many episodes.
+    """
+    value = arrays.get(f"{_META_PREFIX}num_devices__")
+    return int(value) if value is not None and value.shape == () else None
 
 
 def read_checkpoint(

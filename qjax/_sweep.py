@@ -66,7 +66,7 @@ _train_grid = jax.jit(
 )
 
 
-@dataclasses.dataclass(frozen=True)
+@dataclasses.dataclass(frozen=True, eq=False)
 class SweepResult:
     """The table of a sweep: one row per config, one column per seed.
 
@@ -84,7 +84,7 @@ class SweepResult:
       seconds: wall time of the sweep, compilation included.
       success_rate: float64 ``(num_configs,)``, share of seeds that solved.
       median_episodes_before_solve: float64 ``(num_configs,)``, median over the
-        *solved* seeds (NaN if none solved), as :func:`qjax._stats.summarize`.
+        *solved* seeds (NaN if none solved), as :func:`qjax.summarize`.
       iqm_episodes_before_solve: float64 ``(num_configs,)``, IQM over *all*
         seeds with unsolved ones counted as ``max_episodes`` (a lower bound
         once unsolved seeds reach the middle half), as ``summarize``.

@@ -127,12 +127,31 @@ class TrainResult(NamedTuple):
 
 
 def schedules(config: Config):
-    """The (exploration, learning-rate) schedules ``episode -> rate`` of a config."""
-    explore = config.explore_schedule or log_decay_schedule(
-        config.min_explore_rate, config.max_explore_rate, config.decay_constant
+    """The (exploration, learning-rate) schedules ``episode -> rate`` of a config.
+
+    The article's schedules read the config's precomputed per-episode tables
+    (``Config.explore_rates``/``learning_rates``), custom ones are called.
+    """
+
+    def table_or(rates, schedule, low, high):
+        if schedule is not None:
+            return schedule
+        if rates is None:  # a config built from traced values
+            return log_decay_schedule(low, high, config.decay_constant)
+        table = jnp.asarray(rates, jnp.float32)
+        return lambda episode: jnp.take(table, episode, mode="clip")
+
+    explore = table_or(
+        config.explore_rates,
+        config.explore_schedule,
+        config.min_explore_rate,
+        config.max_explore_rate,
     )
-    learn = config.learning_schedule or log_decay_schedule(
-        config.min_learning_rate, config.max_learning_rate, config.decay_constant
+    learn = table_or(
+        config.learning_rates,
+        config.learning_schedule,
+        config.min_learning_rate,
+        config.max_learning_rate,
     )
     return explore, learn
 
@@ -246,7 +265,11 @@ def _transition(config: Config, pool: tuple, carry, bits):
     # The article's target: bootstrap from the next state, even a terminal one.
     td = td_error(q_values, action, reward, discount, ts.q_table[next_state])
     learning_rate = jnp.where(active, ts.learning_rate, 0.0)
-    q_table = ts.q_table.at[ts.state, action].add(learning_rate * td)
+    # Round the step as written: XLA may fuse a product into the following sum
+    # (one rounding instead of two) in some compilations and not in others,
+    # and a batched run must give the same bits as a single seed.
+    step = jax.lax.optimization_barrier(learning_rate * td)
+    q_table = ts.q_table.at[ts.state, action].set(q_values[action] + step)
 
     length = ts.time_step + 1
     episode_return = ts.episode_return + reward

@@ -4,7 +4,8 @@ Each test runs ``python -m qjax ...`` (the console script's ``main``) and checks
 what it wrote against independent computations in this process: the summary
 against ``qjax._stats.summarize`` of the saved arrays, the GIF's frame count
 against ``qjax.rollout``, the evaluation against ``qjax.evaluate``, a resumed
-run against an uninterrupted one.
+run against an uninterrupted one. Further error cases call ``main()`` in this
+process, which saves the subprocess start-ups (about two seconds each).
 """
 
 from __future__ import annotations
@@ -13,6 +14,7 @@ import importlib.util
 import json
 import os
 import pathlib
+import re
 import shutil
 import signal
 import subprocess
@@ -25,6 +27,8 @@ import pytest
 from PIL import Image
 
 import qjax
+import qjax._cli
+from qjax._cli import main
 from qjax._stats import summarize
 
 QJAX = [sys.executable, "-m", "qjax"]
@@ -102,11 +106,37 @@ def assert_one_line_error(completed, status: int, *needles: str) -> None:
         assert needle in message, message
 
 
+@pytest.fixture
+def in_process(capsys, monkeypatch, tmp_path):
+    """Runs ``main(args)`` in ``tmp_path``; returns a ``CompletedProcess``.
+
+    JAX's backend is started first, so that ``main``'s ``use_cpu_cores()`` cannot
+    change the device count of this test process.
+    """
+    jax.devices()
+    monkeypatch.chdir(tmp_path)
+
+    def call(args):
+        status = main([str(a) for a in args])
+        captured = capsys.readouterr()
+        return subprocess.CompletedProcess(args, status, captured.out, captured.err)
+
+    return call
+
+
 @pytest.fixture(scope="module")
 def trained(tmp_path_factory, env):
-    """One small training run (with --verbose), shared by the tests below."""
+    """One small training run (with --verbose), shared by the tests below.
+
+    It trains with --force into a directory holding a stale run file and a
+    file of the user's: the first is replaced, the second kept.
+    """
     cwd = tmp_path_factory.mktemp("train")
-    completed = run(["train", *SMALL, "--out", "run", "--verbose"], cwd, env)
+    (cwd / "run").mkdir()
+    (cwd / "run" / "notes.txt").write_text("mine")
+    (cwd / "run" / "checkpoint.npz").write_bytes(b"stale")
+    args = ["train", *SMALL, "--out", "run", "--verbose", "--force"]
+    completed = run(args, cwd, env)
     assert completed.returncode == 0, completed.stderr
     return cwd / "run", completed
 
@@ -116,7 +146,9 @@ def trained(tmp_path_factory, env):
 
 def test_train_writes_the_run_directory(trained):
     run_dir, completed = trained
-    assert {p.name for p in run_dir.iterdir()} == RUN_FILES  # no checkpoint left
+    # The checkpoint is gone once the results are written; --force kept notes.txt.
+    assert {p.name for p in run_dir.iterdir()} == RUN_FILES | {"notes.txt"}
+    assert (run_dir / "notes.txt").read_text() == "mine"
     assert not any(p.name.endswith(".tmp") for p in run_dir.iterdir())
 
     result, arrays = load_result(run_dir)
@@ -133,7 +165,7 @@ def test_train_writes_the_run_directory(trained):
     # The progress bar ran on stderr; the summary went to stdout.
     assert "transitions/s" in completed.stderr
     assert "seeds stopped" in completed.stderr
-    assert "seeds solved" in completed.stdout or "solved" in completed.stdout
+    assert re.search(r"\b\d of 3 seeds solved \(\d+%\)", completed.stdout)
     assert "episodes before solve: median" in completed.stdout
     assert "95% bootstrap CI" in completed.stdout
     assert "wall time" in completed.stdout
@@ -222,9 +254,10 @@ def test_evaluate_matches_qjax_evaluate(trained, env):
     rows = _table(completed.stdout)
     assert set(rows) == {"0", "1", "2", "all"}
     result, _ = load_result(run_dir)
+    evaluate = jax.jit(qjax.evaluate, static_argnums=(3,))
     for i in range(3):
         returns = np.asarray(
-            qjax.evaluate(jax.random.key(3), result.q_table[i], SMALL_CONFIG, 20)
+            evaluate(jax.random.key(3), result.q_table[i], SMALL_CONFIG, 20)
         )
         mean_length, min_length, mean_return, min_return = rows[str(i)]
         assert mean_return == pytest.approx(returns.mean(), abs=0.005)
@@ -233,33 +266,34 @@ def test_evaluate_matches_qjax_evaluate(trained, env):
         assert (mean_length, min_length) == (mean_return, min_return)
 
 
-def test_evaluate_one_seed_and_a_bad_index(trained, env):
+def test_evaluate_one_seed_and_a_bad_index(trained, in_process):
     run_dir, _ = trained
-    one = run(["evaluate", run_dir, "--episodes", "5", "--seed-index", "1"], None, env)
+    one = in_process(["evaluate", run_dir, "--episodes", "5", "--seed-index", "1"])
     assert one.returncode == 0, one.stderr
     assert set(_table(one.stdout)) == {"1"}
-    bad = run(["evaluate", run_dir, "--seed-index", "3"], None, env)
+    bad = in_process(["evaluate", run_dir, "--seed-index", "3"])
     assert_one_line_error(bad, 2, "--seed-index", "0..2")
 
 
 # --- qjax render ---------------------------------------------------------------------
 
 
-def test_render_random_policy(tmp_path, env):
-    full = start(["render", "--out", "random.gif"], tmp_path, env)
-    short = run(["render", "--out", "short.gif", "--steps", "5"], tmp_path, env)
-    full = finish(full)
-    assert full.returncode == 0, full.stderr
-    assert short.returncode == 0, short.stderr
+def test_render_random_policy(tmp_path, env, in_process):
+    completed = run(["render", "--out", "random.gif"], tmp_path, env)
+    assert completed.returncode == 0, completed.stderr
     with Image.open(tmp_path / "random.gif") as gif:
         # At most the article's 100 steps; it stops when the pole falls.
         assert 2 <= gif.n_frames <= 101
-        assert f"{gif.n_frames} frames" in full.stdout
-    with Image.open(tmp_path / "short.gif") as gif:
+        assert f"{gif.n_frames} frames" in completed.stdout
+    short = in_process(["render", "--out", "short.gif", "--steps", "5"])
+    assert short.returncode == 0, short.stderr
+    with Image.open("short.gif") as gif:
         assert gif.n_frames == 6  # no random episode ends within 5 steps
 
 
 @pytest.mark.skipif(not HAS_FFMPEG, reason="needs imageio-ffmpeg")
+# imageio reads the MP4 through an ffmpeg subprocess (fork + exec at once).
+@pytest.mark.filterwarnings("ignore:os.fork\\(\\) was called:RuntimeWarning")
 def test_render_run_directory_mp4(trained, tmp_path, env):
     import imageio.v3 as iio
 
@@ -275,11 +309,16 @@ def test_render_run_directory_mp4(trained, tmp_path, env):
 # --- resuming ------------------------------------------------------------------------
 
 
-def test_interrupted_run_resumes_to_the_uninterrupted_result(tmp_path, env):
-    reference = start(["train", *RESUMABLE, "--out", "reference"], tmp_path, env)
-    args = ["train", *RESUMABLE, "--out", "run", "--checkpoint-every", "0"]
-    interrupted = start(args, tmp_path, env)
-    checkpoint = tmp_path / "run" / "checkpoint.npz"
+def test_interrupted_run_resumes_to_the_uninterrupted_result(tmp_path, env, in_process):
+    # The reference first: the interrupted run then finds its compiled program
+    # in the compilation cache.
+    reference = run(["train", *RESUMABLE, "--out", tmp_path / "reference"], None, env)
+    assert reference.returncode == 0, reference.stderr
+
+    run_dir = tmp_path / "run"
+    args = ["train", *RESUMABLE, "--out", run_dir, "--checkpoint-every", "0"]
+    interrupted = start(args, None, env)
+    checkpoint = run_dir / "checkpoint.npz"
     deadline = time.monotonic() + TIMEOUT
     while not checkpoint.exists() and interrupted.poll() is None:
         assert time.monotonic() < deadline
@@ -288,28 +327,27 @@ def test_interrupted_run_resumes_to_the_uninterrupted_result(tmp_path, env):
     stopped = finish(interrupted)
     assert stopped.returncode == 130, stopped.stderr
     assert "Traceback" not in stopped.stderr
-    assert "qjax train --resume" in stopped.stderr
-    assert {p.name for p in (tmp_path / "run").iterdir()} == {
+    assert f"qjax train --resume {run_dir}" in stopped.stderr
+    assert {p.name for p in run_dir.iterdir()} == {
         "config.json",
         "run.json",
         "checkpoint.npz",
     }
 
-    # A resume must not change the config; nothing is touched when refused.
+    # A resume keeps its config, and --out will not mix runs; a refusal
+    # touches nothing.
     before = checkpoint.read_bytes()
-    refused = run(["train", "--resume", "run", "--discount", "0.5"], tmp_path, env)
-    assert_one_line_error(refused, 2, "--discount")
-    other = run(["train", *RESUMABLE, "--out", "run", "--seed", "1"], tmp_path, env)
+    refused = in_process(["train", "--resume", run_dir, "--discount", "0.5"])
+    assert_one_line_error(refused, 2, "--discount", "0.99")
+    other = in_process(["train", *RESUMABLE, "--out", run_dir, "--seed", "1"])
     assert_one_line_error(other, 1, "--seed", "--force")
     assert checkpoint.read_bytes() == before
 
-    resumed = run(["train", "--resume", "run"], tmp_path, env)
+    resumed = run(["train", "--resume", run_dir], None, env)
     assert resumed.returncode == 0, resumed.stderr
     assert not checkpoint.exists()
-    reference = finish(reference)
-    assert reference.returncode == 0, reference.stderr
 
-    got, got_arrays = load_result(tmp_path / "run")
+    got, got_arrays = load_result(run_dir)
     want, want_arrays = load_result(tmp_path / "reference")
     assert int(got.num_episodes.min()) == 1500  # it ran past the interruption
     for name in ("episode_length", "streak", "num_episodes", "num_steps"):
@@ -320,41 +358,53 @@ def test_interrupted_run_resumes_to_the_uninterrupted_result(tmp_path, env):
             getattr(got, name), getattr(want, name), rtol=0, atol=1e-4
         )
     np.testing.assert_array_equal(got_arrays["key_data"], want_arrays["key_data"])
+    summary = json.loads((run_dir / "summary.json").read_text())
+    assert summary["total_steps"] == int(want.num_steps.sum())
 
 
 # --- bad input -----------------------------------------------------------------------
 
+# The issue's cases, each run as a real subprocess.
 BAD_INPUT = {
     "unknown flag": (["train", "--bogus", "1"], "--bogus", "Unrecognized"),
     "discount": (["train", "--discount", "2"], "--discount", "[0, 1]"),
     "buckets": (["train", "--buckets", "0", "1", "6", "3"], "--buckets", ">= 1"),
     "env id": (["train", "--env-id", "Foo"], "--env-id", "CartPole-v0"),
     "seeds": (["train", "--seeds", "0"], "--seeds", ">= 1"),
+}
+# More cases, through main() in this process.
+MORE_BAD_INPUT = {
+    "misspelt flag": (["train", "--discont", "1"], "--discont", "--discount"),
     "buckets length": (["train", "--buckets", "1", "6"], "--buckets", "4"),
     "not a number": (["train", "--discount", "x"], "--discount", "FLOAT"),
+    "not an int": (["train", "--streak-to-end", "x"], "--streak-to-end", "None"),
     "rates": (
         ["train", "--min-explore-rate", "0.5", "--max-explore-rate", "0.1"],
         "--min-explore-rate",
         "--max-explore-rate",
     ),
+    "bounds": (["train", "--obs-low", "1", "2"], "--obs-low", "4"),
+    "seed": (["train", "--seed", "-1"], "--seed", "[0, "),
     "checkpoint": (["train", "--checkpoint-every", "-1"], "--checkpoint-every", ">="),
+    "force and resume": (["train", "--resume", "x", "--force"], "--force"),
     "render suffix": (["render", "--out", "a.png"], "--out", ".gif"),
     "render steps": (["render", "--out", "a.gif", "--steps", "0"], "--steps", ">= 1"),
-    "render env": (["render", "--out", "a.gif", "--env-id", "Acrobot-v1"], "--env-id"),
+    "render env": (["render", "--out", "a.gif", "--env-id", "Foo"], "--env-id"),
+    "render no out": (["render"], "--out"),
     "evaluate episodes": (["evaluate", "run", "--episodes", "0"], "--episodes"),
-    "no command": (["trian"], "train"),
+    "no run dir": (["evaluate"], "RUN_DIR"),
+    "no command": ([], "train"),
+    "unknown command": (["trian"], "train"),
 }
 
 
 @pytest.fixture(scope="module")
 def bad_input_runs(tmp_path_factory, env):
-    """Runs every bad command line at once, each in its own empty directory."""
+    """Runs the bad command lines at once, each in its own empty directory."""
     runs = {}
     for name, (args, *_) in BAD_INPUT.items():
         cwd = tmp_path_factory.mktemp("bad")
-        out = cwd / "out"
-        extra = ["--out", out] if args[0] == "train" else []
-        runs[name] = (cwd, start([*args, *extra], cwd, env))
+        runs[name] = (cwd, start([*args, "--out", cwd / "out"], cwd, env))
     return {name: (cwd, finish(p)) for name, (cwd, p) in runs.items()}
 
 
@@ -367,11 +417,22 @@ def test_bad_input_exits_2_and_writes_nothing(bad_input_runs, name):
     assert completed.stdout == ""
 
 
-def test_help_exits_0(env):
-    completed = run(["train", "--help"], None, env)
+@pytest.mark.parametrize("name", list(MORE_BAD_INPUT))
+def test_more_bad_input_exits_2_and_writes_nothing(in_process, tmp_path, name):
+    args, *needles = MORE_BAD_INPUT[name]
+    completed = in_process(args)
+    assert_one_line_error(completed, 2, *needles)
+    assert list(tmp_path.iterdir()) == []
+    assert completed.stdout == ""
+
+
+def test_help_lists_every_config_field(env, in_process):
+    completed = in_process(["train", "--help"])
     assert completed.returncode == 0, completed.stderr
-    for field in ("--discount", "--buckets", "--streak-to-end", "--obs-low"):
-        assert field in completed.stdout
+    for field in qjax._cli.CONFIG_FLAG_NAMES:
+        assert qjax._cli.flag(field) in completed.stdout
+    assert "--discount FLOAT" in completed.stdout
+    assert "1 1 6 3" in completed.stdout  # the default buckets
     assert "--explore-schedule" not in completed.stdout  # Python-only fields
     script = pathlib.Path(sys.executable).parent / "qjax"
     if script.exists():  # the installed console script
@@ -438,13 +499,18 @@ def _corrupt_cases(run_dir: pathlib.Path, root: pathlib.Path):
         yield f"{name} checkpoint", ["train", "--resume", broken], "checkpoint.npz"
 
 
-def test_unusable_run_directories_fail_cleanly(trained, tmp_path, env):
+def test_unusable_run_directories_fail_cleanly(trained, tmp_path, env, in_process):
     run_dir, _ = trained
     cases = list(_corrupt_cases(run_dir, tmp_path))
     before = {p: p.read_bytes() for p in tmp_path.rglob("*") if p.is_file()}
-    processes = [(name, start(cmd, None, env), text) for name, cmd, text in cases]
-    for name, process, text in processes:
-        completed = finish(process)
+    # The issue's two cases as real subprocesses, the others through main().
+    real = {"truncated results", "truncated checkpoint"}
+    processes = {name: start(cmd, None, env) for name, cmd, _ in cases if name in real}
+    for name, command, text in cases:
+        if name in real:
+            completed = finish(processes[name])
+        else:
+            completed = in_process(command)
         assert completed.returncode == 1, (name, completed.stderr)
         assert_one_line_error(completed, 1, text)
     after = {p: p.read_bytes() for p in tmp_path.rglob("*") if p.is_file()}

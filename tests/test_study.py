@@ -1,4 +1,4 @@
-"""qjax.study / qjax.Study: every seed reproduces qjax.train, however it is scheduled."""
+"""qjax.study and qjax.Study: every seed reproduces qjax.train, however scheduled."""
 
 from __future__ import annotations
 
@@ -159,9 +159,12 @@ def test_resuming_a_checkpoint_does_not_recompile(small_study):
     pays a full compile.
     """
     key, _ = small_study
-    first = qjax.Study(key, SMALL, 40)
+    # Summary-only: no other test resumes such a study, so nothing compiled
+    # the resumed shapes and types before (and the fresh ones share the
+    # compile of test_summary_only_gives_the_same_scalars).
+    first = qjax.Study(key, SMALL, 40, summary_only=True)
     first.advance()
-    second = qjax.Study(key, SMALL, 40)
+    second = qjax.Study(key, SMALL, 40, summary_only=True)
     second.load_state_arrays(first.state_arrays())
     compiles: list[float] = []
 

@@ -3,12 +3,14 @@
 from __future__ import annotations
 
 import json
+from types import SimpleNamespace
 
 import jax
 import numpy as np
 import pytest
 
 import qjax
+from qjax._stats import summarize
 from qjax._sweep import SweepResult, grid_configs, sweep
 
 # Short runs whose lengths vary: a streak of 3 episodes of 30+ steps stops a seed.
@@ -61,15 +63,12 @@ def test_static_loop_and_chunked_calls():
     grid = {
         "buckets": [(1, 1, 6, 3), (1, 1, 3, 2)],
         "min_learning_rate": [0.05, 0.5],
-        "bootstrap": ["textbook"],
     }
     # 3 pairs per call: each static group of 2 configs x 2 seeds splits in two.
     result = sweep(KEY, BASE, grid, 2, max_pairs_per_call=3)
     assert len(result) == 4
-    assert [c.buckets for c in result.configs] == [(1, 1, 6, 3)] * 2 + [
-        (1, 1, 3, 2)
-    ] * 2
-    assert {c.bootstrap for c in result.configs} == {"textbook"}
+    buckets = [c.buckets for c in result.configs]
+    assert buckets == [(1, 1, 6, 3), (1, 1, 6, 3), (1, 1, 3, 2), (1, 1, 3, 2)]
     assert_rows_match_train(result, KEY, 2)
 
 
@@ -92,6 +91,22 @@ def test_statistics_and_ranking():
         result.iqm_episodes_before_solve, [25.0, (7 + 200) / 2, 300.0]
     )
     np.testing.assert_allclose(result.median_num_episodes, [50.0] * 3)
+    # The same numbers as the seed-study summary of each row.
+    for j, config in enumerate(configs):
+        row = SimpleNamespace(
+            solved_episode=solved[j],
+            num_episodes=result.num_episodes[j],
+            num_steps=result.num_steps[j],
+        )
+        summary = summarize(row, max_episodes=config.max_episodes)
+        record = result.record(j)
+        for name in (
+            "success_rate",
+            "median_episodes_before_solve",
+            "iqm_episodes_before_solve",
+            "median_num_episodes",
+        ):
+            assert record[name] == pytest.approx(summary[name]), (name, j)
 
     assert list(result.order()) == [0, 1, 2]
     assert list(result.order("median_episodes_before_solve")) == [1, 0, 2]
@@ -150,3 +165,31 @@ def test_bad_arguments_raise():
 def test_empty_grid_is_the_base_config():
     fields, values, configs = grid_configs(BASE, {})
     assert fields == () and values == [()] and configs == [BASE]
+
+
+# --- the tuned presets that the sweeps found (notebooks/03_sweep.ipynb) -----------
+
+
+@pytest.mark.parametrize("name", ["cartpole-v0-tuned", "cartpole-v1-tuned"])
+def test_tuned_presets_are_registered(name):
+    config = qjax.preset(name)
+    assert name in qjax.preset_names()
+    assert config.env_id == ("CartPole-v1" if "v1" in name else "CartPole-v0")
+    assert config.horizon == config.env.max_steps
+    assert config.solved_time == config.horizon - 1
+    assert config.max_episodes <= 1000
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(
+    ("name", "max_median", "min_success"),
+    [("cartpole-v0-tuned", 40, 0.99), ("cartpole-v1-tuned", None, 0.95)],
+)
+def test_tuned_presets_reach_their_targets(name, max_median, min_success):
+    """The verification recorded in the presets' comments: 100 seeds, key 2024."""
+    config = qjax.preset(name)
+    result = qjax.study(jax.random.key(2024), config, 100, summary_only=True)
+    summary = summarize(result, max_episodes=config.max_episodes)
+    assert summary["success_rate"] >= min_success
+    if max_median is not None:
+        assert summary["median_episodes_before_solve"] <= max_median

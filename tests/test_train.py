@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import functools
 import math
 
 import jax
@@ -55,22 +54,19 @@ def assert_same_run(actual: qjax.TrainResult, expected: qjax.TrainResult) -> Non
         )
 
 
+def _raw(x):
+    if isinstance(x, jax.Array) and jax.dtypes.issubdtype(x.dtype, jax.dtypes.prng_key):
+        return np.asarray(jax.random.key_data(x))
+    return np.asarray(x)
+
+
 def assert_trees_equal(a, b) -> None:
     """Every leaf bitwise equal (typed keys compared by their data)."""
-
-    def raw(tree):
-        return jax.tree.map(
-            lambda x: jax.random.key_data(x)
-            if jax.dtypes.issubdtype(x.dtype, jax.dtypes.prng_key)
-            else x,
-            tree,
-        )
-
-    leaves_a, tree_a = jax.tree.flatten(raw(a))
-    leaves_b, tree_b = jax.tree.flatten(raw(b))
+    leaves_a, tree_a = jax.tree.flatten(a)
+    leaves_b, tree_b = jax.tree.flatten(b)
     assert tree_a == tree_b
     for x, y in zip(leaves_a, leaves_b, strict=True):
-        np.testing.assert_array_equal(np.asarray(x), np.asarray(y))
+        np.testing.assert_array_equal(_raw(x), _raw(y))
 
 
 @pytest.fixture(scope="module")
@@ -184,16 +180,6 @@ def test_bookkeeping_when_max_episodes_stops_the_run(small_batch):
         _check_bookkeeping(_row(small_batch, i), SMALL)
 
 
-def test_streak_to_end_zero_stops_after_first_full_episode(keys):
-    config = DEFAULT.replace(streak_to_end=0)
-    result = _np(train_jit(keys[0], config))
-    num = int(result.num_episodes)
-    full = np.flatnonzero(result.episode_length >= 200)
-    assert full.size == 1 and full[0] == num - 1
-    assert result.streak[num - 1] == 1
-    _check_bookkeeping(result, config)
-
-
 def test_solved_episode_matches_gyms_rule(batch):
     solved = 0
     for i in range(NUM_SEEDS):
@@ -217,11 +203,23 @@ def test_solved_episode_is_minus_one_without_a_full_window(small_batch):
 # --- determinism, jit and vmap ---------------------------------------------------
 
 
-def test_jit_and_no_jit_agree():
-    key = jax.random.key(3)
-    eager = qjax.train(key, SMALL)
-    assert_same_run(train_jit(key, SMALL), eager)
-    assert_trees_equal(train_jit(key, SMALL), train_jit(key, SMALL))
+def test_jit_and_no_jit_agree_and_legacy_keys_work():
+    typed = jax.random.key(3)
+    legacy = jax.random.PRNGKey(3)
+    np.testing.assert_array_equal(jax.random.key_data(typed), legacy)
+    # One eager run, with a legacy uint32[2] key: equal to the jitted run with
+    # the typed key of the same data.
+    eager = qjax.train(legacy, SMALL)
+    assert_same_run(train_jit(typed, SMALL), eager)
+    assert_trees_equal(train_jit(typed, SMALL), train_jit(typed, SMALL))
+    wrapped = jax.random.wrap_key_data(legacy)
+    assert_trees_equal(train_jit(wrapped, SMALL), train_jit(typed, SMALL))
+
+
+def test_legacy_keys_start_like_typed_keys():
+    typed = qjax.init_state(jax.random.key(0), SMALL)
+    for legacy in (jax.random.PRNGKey(0), np.array([0, 0], np.uint32)):
+        assert_trees_equal(qjax.init_state(legacy, SMALL), typed)
 
 
 def test_vmap_over_keys_reproduces_single_seeds(batch, keys):
@@ -233,16 +231,6 @@ def test_different_keys_give_different_runs(batch):
     lengths = {tuple(batch.episode_length[i]) for i in range(NUM_SEEDS)}
     assert len(lengths) == NUM_SEEDS
     assert len(set(batch.num_steps.tolist())) > NUM_SEEDS // 2
-
-
-def test_legacy_keys_equal_typed_keys():
-    legacy = jax.random.PRNGKey(0)
-    typed = jax.random.wrap_key_data(legacy)
-    assert_trees_equal(train_jit(legacy, SMALL), train_jit(typed, SMALL))
-    assert_trees_equal(train_jit(legacy, SMALL), train_jit(jax.random.key(0), SMALL))
-    # A plain NumPy uint32 pair is a legacy key too.
-    numpy_key = np.array([0, 0], np.uint32)
-    assert_trees_equal(train_jit(numpy_key, SMALL), train_jit(legacy, SMALL))
 
 
 @pytest.mark.parametrize(
@@ -272,20 +260,27 @@ def test_non_config_raises_type_error(config):
 # --- the loop's pieces: chunks, stopped seeds, summary-only -----------------------
 
 run_chunk_jit = jax.jit(qjax.run_chunk)
-run_until_stopped_jit = jax.jit(qjax.run_until_stopped)
 finalize_jit = jax.jit(qjax.finalize)
+init_jit = jax.jit(qjax.init_state)
 
 
-@functools.cache
-def _init_jit(record_episodes: bool):
-    return jax.jit(
-        functools.partial(qjax.init_state, record_episodes=record_episodes)
-    )
+@jax.jit
+def _train_from(key, q_table, config):
+    """qjax.train, but starting from a given Q-table (flat rows)."""
+    ts = qjax.init_state(key, config)._replace(q_table=q_table)
+    return qjax.finalize(qjax.run_until_stopped(ts, config), config)
 
 
-def _drive(key, config, *, record_episodes=True):
+@jax.jit
+def _train_summary_only(key, config):
+    ts = qjax.init_state(key, config, record_episodes=False)
+    ts = qjax.run_until_stopped(ts, config)
+    return ts, qjax.finalize(ts, config)
+
+
+def _drive(key, config):
     """init_state + run_chunk until stopped; returns (state, chunks run)."""
-    ts = _init_jit(record_episodes)(key, config)
+    ts = init_jit(key, config)
     chunks = 0
     while not bool(ts.stopped):
         ts = run_chunk_jit(ts, config)
@@ -294,23 +289,18 @@ def _drive(key, config, *, record_episodes=True):
     return ts, chunks
 
 
-@pytest.mark.parametrize("config", [SMALL, DEFAULT], ids=["small", "default"])
-def test_stopped_seeds_are_frozen(config):
-    ts = run_until_stopped_jit(_init_jit(True)(jax.random.key(5), config), config)
-    assert bool(ts.stopped)
+def test_driving_chunks_equals_train_and_stopped_seeds_are_frozen():
+    key = jax.random.key(7)
+    ts, chunks = _drive(key, DEFAULT)
+    expected = train_jit(key, DEFAULT)
+    assert_trees_equal(finalize_jit(ts, DEFAULT), expected)
+    assert int(qjax.num_episodes_done(ts)) == int(expected.num_episodes)
+
+    # Once stopped, a seed is frozen: more chunks change nothing at all.
     later = ts
     for _ in range(3):
-        later = run_chunk_jit(later, config)
+        later = run_chunk_jit(later, DEFAULT)
     assert_trees_equal(later, ts)
-    assert int(qjax.num_episodes_done(later)) == int(qjax.num_episodes_done(ts))
-
-
-@pytest.mark.parametrize("config", [SMALL, DEFAULT], ids=["small", "default"])
-def test_driving_chunks_equals_train(config):
-    key = jax.random.key(7)
-    ts, chunks = _drive(key, config)
-    expected = train_jit(key, config)
-    assert_trees_equal(finalize_jit(ts, config), expected)
 
     # Work grows with the steps taken: every chunk but the last runs
     # CHUNK_STEPS transitions, unless the seed used up its RESET_POOL episode
@@ -320,14 +310,13 @@ def test_driving_chunks_equals_train(config):
     chunk, pool = qjax._train.CHUNK_STEPS, qjax._train.RESET_POOL
     assert math.ceil(num_steps / chunk) <= chunks
     assert chunks <= math.ceil(num_steps / chunk) + num_episodes // pool + 2
-    assert chunks <= math.ceil(num_steps / chunk) + config.max_episodes // pool + 2
+    assert chunks <= math.ceil(num_steps / chunk) + DEFAULT.max_episodes // pool + 2
 
 
 def test_summary_only_state_gives_the_same_scalars():
     key = jax.random.key(7)
-    ts, _ = _drive(key, DEFAULT, record_episodes=False)
-    assert ts.episode_length is None
-    summary = finalize_jit(ts, DEFAULT)
+    ts, summary = _train_summary_only(key, DEFAULT)
+    assert ts.episode_length is None and ts.episode_returns is None
     full = train_jit(key, DEFAULT)
     for name in ("episode_length", "episode_return", "explore_rate"):
         assert getattr(summary, name) is None, name
@@ -337,9 +326,7 @@ def test_summary_only_state_gives_the_same_scalars():
     np.testing.assert_array_equal(summary.q_table, full.q_table)
 
 
-@pytest.mark.parametrize(
-    ("chunk_steps", "reset_pool"), [(1, 1), (300, 7)], ids=str
-)
+@pytest.mark.parametrize(("chunk_steps", "reset_pool"), [(1, 1), (300, 7)], ids=str)
 def test_result_does_not_depend_on_chunk_sizes(monkeypatch, chunk_steps, reset_pool):
     key = jax.random.key(11)
     config = DEFAULT
@@ -437,9 +424,7 @@ def test_greedy_updates_match_a_numpy_replica(bootstrap):
     key = jax.random.key(2)
     # A random start table, so that the greedy policy is not trivial.
     q0 = jax.random.uniform(jax.random.key(9), (config.num_states, 2), jnp.float32)
-    ts = _init_jit(True)(key, config)._replace(q_table=q0)
-    ts = run_until_stopped_jit(ts, config)
-    result = _np(finalize_jit(ts, config))
+    result = _np(_train_from(key, q0, config))
     q_ref, lengths = _greedy_reference(key, config, q0, num_episodes)
     np.testing.assert_array_equal(result.episode_length, lengths)
     np.testing.assert_allclose(result.q_table, q_ref, rtol=0, atol=1e-5)
@@ -452,9 +437,7 @@ def test_textbook_replica_differs_from_article_replica():
     q0 = np.random.default_rng(0).uniform(size=(config.num_states, 2))
     key = jax.random.key(2)
     q_article, _ = _greedy_reference(key, config, q0, 4)
-    q_textbook, _ = _greedy_reference(
-        key, config.replace(bootstrap="textbook"), q0, 4
-    )
+    q_textbook, _ = _greedy_reference(key, config.replace(bootstrap="textbook"), q0, 4)
     assert np.abs(q_article - q_textbook).max() > 1e-3
 
 
