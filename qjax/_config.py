@@ -54,7 +54,9 @@ class Config:
 
     # --- static: shapes, loop lengths and switches -------------------------------
     env_id: str = _static(
-        "CartPole-v0", "task: CartPole-v0 (200 steps, solved at 195) or CartPole-v1"
+        "CartPole-v0",
+        "task: CartPole-v0 (the article's: 200 steps, solved at 195), CartPole-v1,"
+        " MountainCar-v0, Acrobot-v1 or Pendulum-v1",
     )
     buckets: tuple[int, ...] = _static(
         (1, 1, 6, 3), "number of buckets per observation dimension"

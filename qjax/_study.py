@@ -56,6 +56,9 @@ from qjax._train import (
 BLOCK_SEEDS = 512
 # Block size for the tail, once few seeds still run on a device.
 TAIL_BLOCK_SEEDS = 16
+# Chunks per block visit: at least 16 (1,024 transitions), so that moving a
+# block's state in and out stays small next to the work done on it.
+MIN_CHUNKS, MAX_CHUNKS = 16, 64
 COMPILER_OPTIONS = {"xla_backend_optimization_level": 1}
 # Wall time one device call aims at (so that progress and checkpoints flow).
 TARGET_CALL_SECONDS = 0.5
@@ -150,7 +153,7 @@ class Study:
         self.states = self._init_states()
         self.elapsed = 0.0
         self.lane_steps = 0
-        self._chunks = 1
+        self._chunks = MIN_CHUNKS
         self._refresh()
 
     # --- setup -----------------------------------------------------------------
@@ -216,7 +219,9 @@ class Study:
         steps = max(self._steps_done() - steps_before, 1)
         per_chunk = seconds / self._chunks
         if seconds > 0 and steps > 0:
-            self._chunks = int(np.clip(TARGET_CALL_SECONDS / per_chunk, 1, 64))
+            self._chunks = int(
+                np.clip(TARGET_CALL_SECONDS / per_chunk, MIN_CHUNKS, MAX_CHUNKS)
+            )
 
     def run(
         self,
