@@ -198,27 +198,35 @@ class Study:
         """True once every seed has stopped."""
         return int(self._num_active.sum()) == 0
 
-    def advance(self) -> None:
-        """One device call: every running seed advances by some chunks."""
+    def advance(self, num_chunks: int | None = None) -> None:
+        """One device call: every running seed advances by some chunks.
+
+        Args:
+          num_chunks: chunks of ``CHUNK_STEPS`` transitions per running seed;
+            None picks a count that keeps the call near TARGET_CALL_SECONDS.
+        """
+        if num_chunks is not None and (
+            not isinstance(num_chunks, int | np.integer) or num_chunks < 1
+        ):
+            raise ValueError(f"num_chunks={num_chunks!r} must be an integer >= 1")
         if self.done:
             return
-        steps_before = self._steps_done()
+        chunks = int(num_chunks) if num_chunks is not None else self._chunks
         start = time.perf_counter()
         call = self._compiled if self._compiled is not None else self._advance
         self.states = call(
-            self.states, self._order, self._active, self.config, jnp.int32(self._chunks)
+            self.states, self._order, self._active, self.config, jnp.int32(chunks)
         )
         small = min(TAIL_BLOCK_SEEDS, self.block)
         size = np.where(self._num_active > small, self.block, small)
         lanes = (np.ceil(self._num_active / size) * size).sum()
-        self.lane_steps += int(lanes) * self._chunks * CHUNK_STEPS
+        self.lane_steps += int(lanes) * chunks * CHUNK_STEPS
         self._refresh()  # waits for the call to finish
         seconds = time.perf_counter() - start
         self.elapsed += seconds
-        # Aim the next call at TARGET_CALL_SECONDS of work.
-        steps = max(self._steps_done() - steps_before, 1)
-        per_chunk = seconds / self._chunks
-        if seconds > 0 and steps > 0:
+        if num_chunks is None and seconds > 0:
+            # Aim the next call at TARGET_CALL_SECONDS of work.
+            per_chunk = seconds / chunks
             self._chunks = int(
                 np.clip(TARGET_CALL_SECONDS / per_chunk, MIN_CHUNKS, MAX_CHUNKS)
             )

@@ -111,8 +111,16 @@ def test_leaves_are_the_float_fields():
     want += list(config.obs_low) + list(config.obs_high)
     # ... and the bucket edges derived from the bounds (5 for theta, 2 for omega).
     want += [edge for dim in config.bucket_edges for edge in dim]
-    assert len(leaves) == len(want) == 14 + 7
-    assert leaves == want
+    assert len(leaves) == len(want) + 2 == 14 + 7 + 2
+    assert leaves[:-2] == want
+    # ... and the per-episode rate tables, as the article's Python floats give
+    # them (rounded to float32).
+    episodes = np.arange(config.max_episodes)
+    explore = np.maximum(0.01, np.minimum(1.0, 1 - np.log10((episodes + 1) / 25)))
+    learn = np.maximum(0.1, np.minimum(0.5, 1 - np.log10((episodes + 1) / 25)))
+    np.testing.assert_array_equal(leaves[-2], explore.astype(np.float32))
+    np.testing.assert_array_equal(leaves[-1], learn.astype(np.float32))
+    leaves = leaves[:-2]
     assert all(isinstance(leaf, float) for leaf in leaves)
 
     # Round trip through flatten / unflatten.
@@ -192,8 +200,12 @@ def test_stack_configs_stacks_the_leaves():
     assert jax.tree.structure(stacked) == jax.tree.structure(configs[0])
     np.testing.assert_allclose(stacked.discount, [0.9, 0.99])
     np.testing.assert_allclose(stacked.max_learning_rate, [0.5, 0.3])
+    tables = {id(stacked.explore_rates), id(stacked.learning_rates)}
     for leaf in jax.tree.leaves(stacked):
-        assert np.shape(leaf) == (2,)
+        if id(leaf) in tables:  # one rate per config and episode
+            assert np.shape(leaf) == (2, configs[0].max_episodes)
+        else:
+            assert np.shape(leaf) == (2,)
 
 
 def test_vmap_over_stacked_configs_equals_separate_runs():

@@ -125,10 +125,10 @@ def test_progress_reports():
     assert reports[-1].elapsed == max(r.elapsed for r in reports)
 
 
-def _interrupted_then_resumed(key, config, num_seeds, path, advances=2):
+def _interrupted_then_resumed(key, config, num_seeds, path, advances=1):
     first = qjax.Study(key, config, num_seeds)
-    for _ in range(advances):
-        first.advance()
+    for _ in range(advances):  # short calls: interrupted part-way
+        first.advance(num_chunks=1)
     assert not first.done
     before = first.progress()
     np.savez(path, **first.state_arrays())
