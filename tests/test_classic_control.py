@@ -387,8 +387,21 @@ def test_preset_is_registered_for_its_task(name):
     assert len(config.buckets) == spec.obs_dim
 
 
-def _assert_trees_equal(a, b):
-    jax.tree.map(np.testing.assert_array_equal, jax.device_get(a), jax.device_get(b))
+def _assert_trees_agree(a, b, *, exact: bool = True):
+    """Equal trees; with ``exact=False``, float leaves to float32 rounding.
+
+    Un-vmapped, XLA evaluates Pendulum's sin and cos a last bit differently
+    than vmapped; the runs still take the same actions and episodes.
+    """
+
+    def check(x, y):
+        x, y = np.asarray(x), np.asarray(y)
+        if not exact and np.issubdtype(x.dtype, np.floating):
+            np.testing.assert_allclose(x, y, rtol=1e-5, atol=1e-5)
+        else:
+            np.testing.assert_array_equal(x, y)
+
+    jax.tree.map(check, jax.device_get(a), jax.device_get(b))
 
 
 @pytest.mark.parametrize("name", PRESETS)
@@ -401,8 +414,11 @@ def test_preset_trains_under_jit_vmap_and_study(name):
     batched = jax.jit(jax.vmap(qjax.train, in_axes=(0, None)))(keys, config)
     studied = qjax.study(key, config, 2)
 
-    _assert_trees_equal(jax.tree.map(lambda x: x[1], batched), single)
-    _assert_trees_equal(studied, batched)
+    _assert_trees_agree(
+        jax.tree.map(lambda x: x[1], batched), single, exact=name != "pendulum-v1"
+    )
+    # The study reproduces vmap(train) exactly, seed by seed.
+    _assert_trees_agree(studied, batched)
     spec = config.env
     assert single.q_table.shape == config.buckets + (config.num_actions,)
     assert int(single.num_episodes) == 3
