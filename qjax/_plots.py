@@ -16,7 +16,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from qjax._render import _create_temp
+from qjax._atomic import atomic_path
 from qjax._stats import _solved_array
 
 if TYPE_CHECKING:
@@ -303,13 +303,8 @@ def save_figure(
             f"allowed suffixes are {', '.join(_SUFFIXES)}"
         )
     figure = fig if _is_figure(fig) else fig.figure
-    tmp = _create_temp(path)
-    try:
+    with atomic_path(path) as tmp:
         figure.savefig(tmp, format=suffix[1:], dpi=dpi or "figure")
-        os.replace(tmp, path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
     return path
 
 

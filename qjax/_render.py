@@ -28,12 +28,13 @@ import itertools
 import math
 import os
 import pathlib
-import secrets
 from collections.abc import Callable, Iterator
 from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike
+
+from qjax._atomic import atomic_path
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
@@ -310,13 +311,8 @@ def save_animation(
     if suffix == ".mp4":
         _require_ffmpeg()
 
-    tmp = _create_temp(path)
-    try:
+    with atomic_path(path) as tmp:
         write(tmp, _iter_frames(obs_sequence, title, size, env_id=env_id), fps)
-        os.replace(tmp, path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
     return path
 
 
@@ -735,18 +731,6 @@ def _require_ffmpeg() -> None:
             "save_animation: writing .mp4 needs imageio and imageio-ffmpeg; "
             "install them with `pip install imageio-ffmpeg` (or write a .gif)"
         ) from error
-
-
-def _create_temp(path: pathlib.Path) -> pathlib.Path:
-    """Creates an empty, hidden sibling of ``path`` with the same suffix."""
-    while True:
-        tmp = path.with_name(f".{path.stem}.{secrets.token_hex(4)}.tmp{path.suffix}")
-        try:
-            # O_EXCL: never clobber; mode 0o666 lets the umask apply as for open().
-            os.close(os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666))
-        except FileExistsError:
-            continue
-        return tmp
 
 
 def _check_obs(

@@ -26,13 +26,12 @@ import datetime
 import json
 import os
 import pathlib
-import tempfile
 import zipfile
-from collections.abc import Iterator
-from typing import IO, Any
+from typing import Any
 
 import numpy as np
 
+from qjax._atomic import _fsync_dir, atomic_file
 from qjax._config import Config
 from qjax._train import TrainResult
 
@@ -92,46 +91,6 @@ class RunInfo:
 
 
 # --- atomic writes ---------------------------------------------------------------
-
-
-@contextlib.contextmanager
-def atomic_file(path: str | os.PathLike[str]) -> Iterator[IO[bytes]]:
-    """Opens a temporary sibling of ``path`` for writing; moves it into place on exit.
-
-    On an exception (``KeyboardInterrupt`` included) the temporary file is
-    removed and ``path`` is left as it was.
-    """
-    path = pathlib.Path(path)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        # mkstemp makes the file private (0o600); give it open()'s usual mode.
-        os.fchmod(fd, 0o666 & ~_umask())
-        with os.fdopen(fd, "wb") as handle:
-            yield handle
-            handle.flush()
-            os.fsync(handle.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        with contextlib.suppress(FileNotFoundError):
-            os.unlink(tmp)
-        raise
-    _fsync_dir(path.parent)
-
-
-def _umask() -> int:
-    mask = os.umask(0o022)
-    os.umask(mask)
-    return mask
-
-
-def _fsync_dir(directory: pathlib.Path) -> None:
-    # Makes the rename itself durable; not every platform allows it.
-    with contextlib.suppress(OSError):
-        fd = os.open(directory, os.O_RDONLY)
-        try:
-            os.fsync(fd)
-        finally:
-            os.close(fd)
 
 
 def write_json(path: str | os.PathLike[str], data: Any) -> None:

@@ -1,0 +1,72 @@
+"""Atomic file writes: a temporary sibling, then a rename.
+
+Everything qjax writes (run directories, checkpoints, plots, animations) goes
+through :func:`atomic_path`, so an interrupted write leaves either the old file
+or the new one, never a partial file.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import pathlib
+import secrets
+from collections.abc import Iterator
+from typing import IO
+
+
+@contextlib.contextmanager
+def atomic_path(path: str | os.PathLike[str]) -> Iterator[pathlib.Path]:
+    """Yields an empty, hidden sibling of ``path``; moves it into place on exit.
+
+    The temporary file has the same suffix (so writers that choose a format by
+    suffix still work) and open()'s usual permissions. On an exception
+    (``KeyboardInterrupt`` included) it is removed and ``path`` is untouched.
+
+    Args:
+      path: the file to write.
+
+    Yields:
+      The temporary path to write to.
+    """
+    path = pathlib.Path(path)
+    tmp = _create_temp(path)
+    try:
+        yield tmp
+        with open(tmp, "rb+") as handle:  # flush the data before the rename
+            os.fsync(handle.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+    _fsync_dir(path.parent)
+
+
+@contextlib.contextmanager
+def atomic_file(path: str | os.PathLike[str]) -> Iterator[IO[bytes]]:
+    """:func:`atomic_path`, opened for binary writing."""
+    with atomic_path(path) as tmp:
+        with open(tmp, "wb") as handle:
+            yield handle
+
+
+def _create_temp(path: pathlib.Path) -> pathlib.Path:
+    """Creates an empty, hidden sibling of ``path`` with the same suffix."""
+    while True:
+        tmp = path.with_name(f".{path.stem}.{secrets.token_hex(4)}.tmp{path.suffix}")
+        try:
+            # O_EXCL: never clobber; mode 0o666 lets the umask apply as for open().
+            os.close(os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666))
+        except FileExistsError:
+            continue
+        return tmp
+
+
+def _fsync_dir(directory: pathlib.Path) -> None:
+    # Makes the rename itself durable; not every platform allows it.
+    with contextlib.suppress(OSError):
+        fd = os.open(directory, os.O_RDONLY)
+        try:
+            os.fsync(fd)
+        finally:
+            os.close(fd)
