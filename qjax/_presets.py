@@ -62,7 +62,8 @@ _PRESETS: dict[str, Callable[[], Config]] = {
     # episodes, jax.vmap(qjax.evaluate, in_axes=(0, 0, None, None))(
     # jax.random.split(jax.random.key(1), 32), q_tables, preset, 100); wall
     # times (compilation included) on 2 shared CPU cores after
-    # qjax.use_cpu_cores().
+    # qjax.use_cpu_cores(); a re-run while other jobs used the cores gave the
+    # same returns in 173 s (MountainCar), 31 s (Acrobot) and 7 s (Pendulum).
     #
     # MountainCar-v0: a fine 80 x 80 grid (an even velocity count puts a bucket
     # edge at v = 0), undiscounted, epsilon 0.1 -> 0 and alpha 0.5 -> 0.02 over
