@@ -30,6 +30,17 @@ def _leaf(default: Any, doc: str) -> Any:
     return dataclasses.field(default=default, metadata={"static": False, "doc": doc})
 
 
+def _derived(doc: str) -> Any:
+    """A leaf that ``__post_init__`` computes; not an ``__init__`` argument."""
+    return dataclasses.field(
+        default=None,
+        init=False,
+        repr=False,
+        compare=False,
+        metadata={"static": False, "doc": f"derived: {doc}; not an argument"},
+    )
+
+
 @dataclasses.dataclass(frozen=True)
 class Config:
     """Hyperparameters of the article's tabular Q-learner.
@@ -117,40 +128,18 @@ class Config:
         "upper discretization bound per observation dimension; None: the article's",
     )
 
-    bucket_edges: tuple | None = dataclasses.field(
-        default=None,
-        init=False,
-        repr=False,
-        compare=False,
-        metadata={
-            "static": False,
-            "doc": "derived: per dimension, the float32 values where the article's"
-            " bucket index steps up (see qjax._buckets); not an argument",
-        },
+    # --- derived leaves: computed from the fields above, not arguments ------------
+    bucket_edges: tuple | None = _derived(
+        "per dimension, the float32 values where the article's bucket index"
+        " steps up (see qjax._buckets)"
     )
-
-    explore_rates: Any = dataclasses.field(
-        default=None,
-        init=False,
-        repr=False,
-        compare=False,
-        metadata={
-            "static": False,
-            "doc": "derived: the article's exploration rate of every episode,"
-            " float32 (max_episodes,), computed on the host in double"
-            " precision; None with a custom explore_schedule; not an argument",
-        },
+    explore_rates: Any = _derived(
+        "the article's exploration rate of every episode, float32"
+        " (max_episodes,), computed on the host in double precision; None with a"
+        " custom explore_schedule"
     )
-    learning_rates: Any = dataclasses.field(
-        default=None,
-        init=False,
-        repr=False,
-        compare=False,
-        metadata={
-            "static": False,
-            "doc": "derived: the learning rate of every episode, like"
-            " explore_rates; not an argument",
-        },
+    learning_rates: Any = _derived(
+        "the learning rate of every episode, like explore_rates"
     )
 
     def __post_init__(self) -> None:
