@@ -8,8 +8,10 @@ Run from the repository root (after the README's install command)::
 
 Every measurement runs in a fresh subprocess (so that compile times are cold
 and peak memory is that measurement's own) and is repeated ``--repeats`` times;
-the table shows medians. It prints, for ``qjax.Config()`` at 1, 64, 1,024 and
-16,384 seeds through ``qjax.study``: compile time, run time after compile,
+the table shows medians. It prints, for ``qjax.Config()`` at 1, 64, 1,000, 1,024
+and 16,384 seeds through ``qjax.study`` (and at 1,000, 1,024 and 16,384 once
+more with loops compiled as single kernels, ``QJAX_FUSE_LOOPS=1``, see
+``qjax/_xla.py``): compile time, run time after compile,
 learned transitions per second (the sum of episode lengths over the run time),
 the share of work spent on stopped seeds, and peak resident memory; and, as
 baselines, the article's Python loop on Gymnasium (a few seeds), gymnax's
@@ -40,7 +42,11 @@ def _peak_rss_mib() -> float:
 # --- workers: each runs in its own process and prints one JSON line -----------------
 
 
-def worker_study(num_seeds: int, summary_only: bool, max_episodes: int | None) -> dict:
+def worker_study(
+    num_seeds: int, summary_only: bool, max_episodes: int | None, fused: bool = False
+) -> dict:
+    if fused:  # before qjax and JAX start (see qjax/_xla.py)
+        os.environ["QJAX_FUSE_LOOPS"] = "1"
     import qjax
 
     devices = qjax.use_cpu_cores()
@@ -69,6 +75,8 @@ def worker_study(num_seeds: int, summary_only: bool, max_episodes: int | None) -
     return {
         "num_seeds": num_seeds,
         "summary_only": summary_only,
+        "fused": fused,
+        "block_seeds": study.block,
         "devices": devices,
         "setup_s": setup,
         "compile_s": compile_seconds,
@@ -229,10 +237,11 @@ def main(argv: list[str] | None = None) -> int:
         return 0
 
     if args.smoke:
-        sizes, repeats, max_episodes = (1, 8), 1, 40
+        sizes, fused_sizes, repeats, max_episodes = (1, 8), (8,), 1, 40
         article_seeds, gymnax_steps = 1, 100
     else:
-        sizes, repeats, max_episodes = (1, 64, 1024, 16384), args.repeats, None
+        sizes, repeats, max_episodes = (1, 64, 1000, 1024, 16384), args.repeats, None
+        fused_sizes = (1000, 1024, 16384)
         article_seeds, gymnax_steps = 3, 1000
 
     report: dict = {"machine": _machine(), "config": "qjax.Config()", "study": []}
@@ -243,6 +252,15 @@ def main(argv: list[str] | None = None) -> int:
             "study", repeats, num_seeds=n, summary_only=False, max_episodes=max_episodes
         )
         report["study"].append(row)
+        print(_study_line(row), flush=True)
+    # The same, with XLA compiling small loops as single kernels (opt-in).
+    report["study_fused"] = []
+    for n in fused_sizes:
+        row = _median_runs(
+            "study", repeats, num_seeds=n, summary_only=False,
+            max_episodes=max_episodes, fused=True,
+        )  # fmt: skip
+        report["study_fused"].append(row)
         print(_study_line(row), flush=True)
     if args.million:
         row = _median_runs(
@@ -262,16 +280,18 @@ def main(argv: list[str] | None = None) -> int:
         1 if args.smoke else repeats,
         num_seeds=1024 if not args.smoke else 8,
     )
-    at = {row["num_seeds"]: row for row in report["study"]}
-    reference = at.get(1024, report["study"][-1])
     article_rate = report["article"]["transitions_per_s"]
-    report["ratios"] = {
-        "study_1024_over_article": reference["transitions_per_s"] / article_rate,
-        "study_1024_over_gymnax_random": reference["transitions_per_s"]
-        / report["gymnax_random"]["env_steps_per_s"],
-        "study_1024_over_vmap_train": reference["transitions_per_s"]
-        / report["vmap_train"]["transitions_per_s"],
-    }
+    gymnax_rate = report["gymnax_random"]["env_steps_per_s"]
+    vmap_rate = report["vmap_train"]["transitions_per_s"]
+    report["ratios"] = {}
+    for mode in ("study", "study_fused"):
+        at = {row["num_seeds"]: row for row in report[mode]}
+        rate = at.get(1024, report[mode][-1])["transitions_per_s"]
+        report["ratios"][mode] = {
+            "over_article": rate / article_rate,
+            "over_gymnax_random": rate / gymnax_rate,
+            "over_vmap_train": rate / vmap_rate,
+        }
     print(_baseline_lines(report), flush=True)
     args.json.parent.mkdir(parents=True, exist_ok=True)
     tmp = args.json.with_suffix(".json.tmp")
@@ -283,8 +303,11 @@ def main(argv: list[str] | None = None) -> int:
 
 def _study_line(row: dict) -> str:
     mode = "summary" if row.get("summary_only") else "full"
+    if row.get("fused"):
+        mode += ", fused loops"
     return (
-        f"study {int(row['num_seeds']):>9,} seeds ({mode}, {int(row['devices'])} dev):"
+        f"study {int(row['num_seeds']):>9,} seeds ({mode}, {int(row['devices'])} dev,"
+        f" blocks of {int(row['block_seeds'])}):"
         f" compile {row['compile_s']:.2f} s, setup {row['setup_s']:.2f} s,"
         f" run {row['run_s']:.2f} s, end-to-end {row['end_to_end_s']:.2f} s,"
         f" {row['transitions_per_s'] / 1e6:.1f} M transitions/s,"
@@ -309,9 +332,13 @@ def _baseline_lines(report: dict) -> str:
             f"jax.vmap(qjax.train) over {int(v['num_seeds'])}:"
             f" {v['transitions_per_s'] / 1e6:.1f} M transitions/s,"
             f" wasted {100 * v['wasted_fraction']:.0f}%",
-            f"ratios: study/article {r['study_1024_over_article']:.0f}x,"
-            f" study/gymnax-random {r['study_1024_over_gymnax_random']:.1f}x,"
-            f" study/vmap(train) {r['study_1024_over_vmap_train']:.1f}x",
+            *(
+                f"ratios at 1,024 seeds ({mode.replace('_', ', ')}):"
+                f" over the article {ratio['over_article']:.0f}x,"
+                f" over gymnax random {ratio['over_gymnax_random']:.1f}x,"
+                f" over vmap(train) {ratio['over_vmap_train']:.1f}x"
+                for mode, ratio in r.items()
+            ),
         ]
     )
 

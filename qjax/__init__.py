@@ -4,6 +4,11 @@
 >>> result = jax.jit(qjax.train)(jax.random.key(0), qjax.Config())
 """
 
+# Opt-in, before anything can start JAX's backend: see qjax/_xla.py.
+from qjax._xla import fuse_small_loops, fuse_small_loops_if_asked
+
+fuse_small_loops_if_asked()
+
 from qjax._config import BOOTSTRAP_MODES, Config, stack_configs
 from qjax._discretize import discretize, state_index
 from qjax._envs import EnvSpec, env_ids, env_spec
@@ -88,4 +93,5 @@ __all__ = [
     "td_error",
     "train",
     "use_cpu_cores",
+    "fuse_small_loops",
 ]

@@ -38,6 +38,7 @@ from jax.sharding import Mesh, NamedSharding
 from jax.sharding import PartitionSpec as P
 from jax.typing import ArrayLike
 
+from qjax import _xla
 from qjax._checks import check_config
 from qjax._config import Config
 from qjax._train import (
@@ -51,11 +52,14 @@ from qjax._train import (
     run_chunk,
 )
 
-# Seeds advanced together on one device (one vmap batch). About 512 keeps a
-# block's loop state in the CPU caches.
-BLOCK_SEEDS = 512
-# Block size for the tail, once few seeds still run on a device.
-TAIL_BLOCK_SEEDS = 16
+# Seeds advanced together on one device (one vmap batch). 128 keeps every
+# per-seed value of the transition loop within the 512 bytes under which XLA
+# runs the loop body's kernels back to back (see the note in qjax._train); with
+# loops compiled as single kernels (qjax.fuse_small_loops) 64 is faster. A
+# single block size means a single compiled program, and a block of
+# stragglers at the end of a study stays cheap to step.
+BLOCK_SEEDS = 128
+FUSED_BLOCK_SEEDS = 64
 # Chunks per block visit: at least 16 (1,024 transitions), so that moving a
 # block's state in and out stays small next to the work done on it.
 MIN_CHUNKS, MAX_CHUNKS = 16, 64
@@ -116,7 +120,9 @@ class Study:
         ``solved_episode``, the Q-table), not per-episode arrays; for studies of
         millions of seeds.
       devices: devices to shard over (default: all of ``jax.devices()``).
-      block_seeds: seeds per vmap block on one device.
+      block_seeds: seeds per vmap block on one device; None picks
+        ``BLOCK_SEEDS``, or ``FUSED_BLOCK_SEEDS`` when loops are compiled as
+        single kernels (:func:`~qjax.fuse_small_loops`).
     """
 
     def __init__(
@@ -127,11 +133,14 @@ class Study:
         *,
         summary_only: bool = False,
         devices: list[Any] | None = None,
-        block_seeds: int = BLOCK_SEEDS,
+        block_seeds: int | None = None,
     ) -> None:
         check_config(config, "Study")
         if not isinstance(num_seeds, int | np.integer) or num_seeds < 1:
             raise ValueError(f"num_seeds={num_seeds!r} must be an integer >= 1")
+        if block_seeds is None:
+            fused = _xla.OPTION in os.environ.get("XLA_FLAGS", "")
+            block_seeds = FUSED_BLOCK_SEEDS if fused else BLOCK_SEEDS
         if not isinstance(block_seeds, int) or block_seeds < 1:
             raise ValueError(f"block_seeds={block_seeds!r} must be an integer >= 1")
         self.config = config
@@ -145,9 +154,7 @@ class Study:
         self.per_device = math.ceil(per_device / self.block) * self.block
         self.padded = self.per_device * self.num_devices
         self._sharding = NamedSharding(self.mesh, P("seeds"))
-        self._advance = _compile_advance(
-            self.mesh, self.block, min(TAIL_BLOCK_SEEDS, self.block)
-        )
+        self._advance = _compile_advance(self.mesh, self.block)
         self._key = as_key(key)
         self._compiled = None
         self.states = self._init_states()
@@ -158,17 +165,10 @@ class Study:
 
     # --- setup -----------------------------------------------------------------
     def _init_states(self) -> TrainState:
-        keys = jax.random.split(self._key, self.num_seeds)
-        pad = self.padded - self.num_seeds
-        if pad:
-            keys = jnp.concatenate([keys, jnp.broadcast_to(keys[:1], (pad,))])
-        keys = jax.device_put(keys, self._sharding)
-        states = _init_fn(self._sharding, not self.summary_only)(keys, self.config)
-        # Padding slots start stopped, so they never run.
-        is_pad = np.arange(self.padded) >= self.num_seeds
-        return states._replace(
-            stopped=jax.device_put(jnp.asarray(is_pad), self._sharding)
+        init = _init_fn(
+            self._sharding, not self.summary_only, self.num_seeds, self.padded
         )
+        return init(self._key, self.config)
 
     def _refresh(self) -> None:
         """Reads the stop flags and puts each device's running seeds first."""
@@ -217,9 +217,7 @@ class Study:
         self.states = call(
             self.states, self._order, self._active, self.config, jnp.int32(chunks)
         )
-        small = min(TAIL_BLOCK_SEEDS, self.block)
-        size = np.where(self._num_active > small, self.block, small)
-        lanes = (np.ceil(self._num_active / size) * size).sum()
+        lanes = (np.ceil(self._num_active / self.block) * self.block).sum()
         self.lane_steps += int(lanes) * chunks * CHUNK_STEPS
         self._refresh()  # waits for the call to finish
         seconds = time.perf_counter() - start
@@ -332,11 +330,22 @@ def _raw_keys(states: TrainState) -> TrainState:
 
 
 @functools.cache
-def _init_fn(sharding: NamedSharding, record_episodes: bool):
-    def init(keys, config):
-        return jax.vmap(
+def _init_fn(
+    sharding: NamedSharding, record_episodes: bool, num_seeds: int, padded: int
+):
+    """One compiled call: the seeds' keys, padding and initial loop states."""
+
+    def init(key, config):
+        keys = jax.random.split(key, num_seeds)
+        if padded > num_seeds:
+            keys = jnp.concatenate(
+                [keys, jnp.broadcast_to(keys[:1], (padded - num_seeds,))]
+            )
+        states = jax.vmap(
             lambda k: init_state(k, config, record_episodes=record_episodes)
         )(keys)
+        # Padding slots start stopped, so they never run.
+        return states._replace(stopped=jnp.arange(padded) >= num_seeds)
 
     return jax.jit(init, out_shardings=sharding)
 
@@ -346,35 +355,25 @@ _finalize = jax.jit(jax.vmap(finalize, in_axes=(0, None)))
 
 
 @functools.cache
-def _compile_advance(mesh: Mesh, block: int, small: int):
-    """The jitted device call: each device advances its running blocks.
+def _compile_advance(mesh: Mesh, block: int):
+    """The jitted device call: each device advances its blocks of running seeds.
 
-    Blocks of ``block`` seeds while many run; once no more than ``small`` run on
-    a device (the long tail of slow seeds), blocks of ``small`` seeds, so that
-    the last stragglers do not drag a whole block of frozen seeds along.
+    The running seeds of a device come first in ``order`` (see
+    ``Study._refresh``), so only the first ``ceil(count / block)`` blocks are
+    visited; seeds that stopped cost nothing but the unused lanes of the last
+    of them.
     """
+    step = jax.vmap(run_chunk, in_axes=(0, None))
 
-    def visit_all(size, states, order, count, config, chunks):
-        step = jax.vmap(run_chunk, in_axes=(0, None))
-
+    def local(states, order, num_active, config, chunks):
         def visit(j, states):
-            index = jax.lax.dynamic_slice(order, (j * size,), (size,))
+            index = jax.lax.dynamic_slice(order, (j * block,), (block,))
             seeds = jax.tree.map(lambda x: x[index], states)
             seeds = jax.lax.fori_loop(0, chunks, lambda _, s: step(s, config), seeds)
             return jax.tree.map(lambda x, y: x.at[index].set(y), states, seeds)
 
-        return jax.lax.fori_loop(0, (count + size - 1) // size, visit, states)
-
-    def local(states, order, num_active, config, chunks):
         count = num_active[0]
-        if small >= block:
-            return visit_all(block, states, order, count, config, chunks)
-        return jax.lax.cond(
-            count > small,
-            lambda s: visit_all(block, s, order, count, config, chunks),
-            lambda s: visit_all(small, s, order, count, config, chunks),
-            states,
-        )
+        return jax.lax.fori_loop(0, (count + block - 1) // block, visit, states)
 
     sharded = jax.shard_map(
         local,

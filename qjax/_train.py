@@ -34,12 +34,14 @@ import jax
 import jax.numpy as jnp
 from jax.typing import ArrayLike
 
+from qjax import _random
 from qjax._checks import check_config
 from qjax._config import Config
 from qjax._discretize import discretize, state_index
 from qjax._policy import epsilon_greedy_from_bits
 from qjax._q_learning import td_error
 from qjax._schedules import log_decay_schedule
+from qjax._tables import QCells, take
 
 # Transitions per lax.scan chunk: a seed wastes at most this many after it stops.
 CHUNK_STEPS = 64
@@ -219,10 +221,39 @@ def init_state(
 
 
 # --- one chunk -----------------------------------------------------------------------
+#
+# The per-transition body runs CHUNK_STEPS times per chunk, so its shape sets
+# the speed on the CPU. XLA's CPU runtime runs a loop body as a sequence of
+# small kernels, one after the other while every buffer they touch is at most
+# 512 bytes, through a thread pool otherwise; for kernels of a few nanoseconds
+# that hand-off costs more than the work (about 6 us per transition, measured
+# with benchmarks/bench.py). So the body carries only per-seed scalars (under
+# vmap: one array element per seed): the loop state's fields that change per
+# transition, the Q-table cell by cell (qjax._tables.QCells), and the random
+# bits, computed in the body from the seed's counter one transition ahead
+# (qjax._random) rather than sliced from a per-chunk array. With blocks of up
+# to 128 seeds (qjax._study) no buffer exceeds 512 bytes.
+
+
+class _Running(NamedTuple):
+    """The part of a :class:`TrainState` that a transition changes."""
+
+    q: Any  # tuple of per-cell scalars (row-major) or the flat Q-table array
+    env_state: Any
+    state: jax.Array
+    explore_rate: jax.Array
+    learning_rate: jax.Array
+    episode: jax.Array
+    time_step: jax.Array
+    episode_return: jax.Array
+    streak: jax.Array
+    num_steps: jax.Array
+    stopped: jax.Array
+    waiting: jax.Array
 
 
 class _Chunk(NamedTuple):
-    """Per-chunk bookkeeping carried through the scan next to the TrainState.
+    """Per-chunk bookkeeping carried through the scan next to the loop state.
 
     Tuples hold one scalar per slot, so that under ``vmap`` every slot is a
     contiguous array across seeds (see ``qjax._tables``).
@@ -241,20 +272,59 @@ def _pick(pool: tuple, slot: jax.Array) -> Any:
     return jax.tree.map(lambda *leaves: jax.lax.select_n(index, *leaves), *pool)
 
 
-def _transition(config: Config, pool: tuple, carry, bits):
+def _transition(config: Config, table: QCells, pool: tuple, step_key, carry, bits):
     """One transition of the article's loop; a no-op for a stopped or waiting seed.
 
-    ``carry`` is ``(ts, chunk)``.
+    ``carry`` is ``(run, chunk)``: a :class:`_Running` and a :class:`_Chunk`.
+    Inside a chunk, ``run.waiting`` means "the previous transition ended an
+    episode": this transition first logs that episode and begins the next one
+    from the pool (if the pool has one left; otherwise the seed waits for the
+    next chunk), then steps. Deferring the restart by half a step changes no
+    result, and it lets every per-seed output read the carried flag instead of
+    recomputing the end-of-episode test (see the note above).
     """
-    ts, chunk = carry
+    run, chunk = carry
     spec = config.env
-    active = jnp.logical_not(ts.stopped | ts.waiting)
 
-    q_values = ts.q_table[ts.state]
-    action = epsilon_greedy_from_bits(bits, q_values, ts.explore_rate)
+    # --- the episode that ended last transition: log it, begin the next one
+    ended = run.waiting
+    slot = run.episode - chunk.first_episode
+
+    def log(buffer, value):
+        return tuple(
+            jnp.where(ended & (slot == i), value, old) for i, old in enumerate(buffer)
+        )
+
+    chunk = chunk._replace(
+        log_length=log(chunk.log_length, run.time_step),
+        log_return=log(chunk.log_return, run.episode_return),
+        log_streak=log(chunk.log_streak, run.streak),
+    )
+    begin = ended & ~run.stopped & (chunk.used < RESET_POOL)
+    fresh = _pick(pool, chunk.used)
+
+    def start(fresh_value, old):
+        return jnp.where(begin, fresh_value, old)
+
+    run = run._replace(
+        env_state=jax.tree.map(start, fresh.env_state, run.env_state),
+        state=start(fresh.state, run.state),
+        explore_rate=start(fresh.explore_rate, run.explore_rate),
+        learning_rate=start(fresh.learning_rate, run.learning_rate),
+        episode=run.episode + begin,
+        time_step=start(0, run.time_step),
+        episode_return=start(0.0, run.episode_return),
+        waiting=ended & ~begin,
+    )
+    chunk = chunk._replace(used=chunk.used + begin)
+
+    # --- one transition
+    active = jnp.logical_not(run.stopped | run.waiting)
+    q_values = table.row(run.q, run.state)
+    action = epsilon_greedy_from_bits(bits, q_values, run.explore_rate)
     # The classic-control dynamics are deterministic: the step key is unused.
     features, env_state, reward, terminated, truncated = spec.step(
-        ts.reset_key, ts.env_state, action, config.num_actions
+        step_key, run.env_state, action, config.num_actions
     )
     done = terminated | truncated
     next_state = state_index(discretize(features, config), config)
@@ -263,66 +333,66 @@ def _transition(config: Config, pool: tuple, carry, bits):
     if config.bootstrap == "textbook":  # no bootstrap from a terminal state
         discount = jnp.where(terminated, 0.0, discount)
     # The article's target: bootstrap from the next state, even a terminal one.
-    td = td_error(q_values, action, reward, discount, ts.q_table[next_state])
-    learning_rate = jnp.where(active, ts.learning_rate, 0.0)
+    td = td_error(q_values, action, reward, discount, table.row(run.q, next_state))
+    learning_rate = jnp.where(active, run.learning_rate, 0.0)
     # Round the step as written: XLA may fuse a product into the following sum
     # (one rounding instead of two) in some compilations and not in others,
     # and a batched run must give the same bits as a single seed.
     step = jax.lax.optimization_barrier(learning_rate * td)
-    q_table = ts.q_table.at[ts.state, action].set(q_values[action] + step)
+    q = table.set(run.q, run.state, action, take(q_values, action) + step)
 
-    length = ts.time_step + 1
-    episode_return = ts.episode_return + reward
+    length = run.time_step + 1
+    episode_return = run.episode_return + reward
     # The episode ends when the env says done, or when the article's loop over
     # max_time_steps runs out (then the streak is left as it was).
     over = active & (done | (length >= config.max_time_steps))
     if config.streak_return is None:  # the article: the episode lasted long
-        counts = ts.time_step >= config.solved_time
+        counts = run.time_step >= config.solved_time
     else:
         counts = episode_return >= config.streak_return
-    streak = jnp.where(active & done, jnp.where(counts, ts.streak + 1, 0), ts.streak)
-    last = ts.episode + 1 >= config.max_episodes
+    streak = jnp.where(active & done, jnp.where(counts, run.streak + 1, 0), run.streak)
+    last = run.episode + 1 >= config.max_episodes
     if config.streak_to_end is not None:
         last = last | (streak > config.streak_to_end)
-    stopped = ts.stopped | (over & last)
-    begin = over & ~last & (chunk.used < RESET_POOL)
-    waiting = ts.waiting | (over & ~last & (chunk.used >= RESET_POOL))
-    fresh = _pick(pool, chunk.used)
-    slot = ts.episode - chunk.first_episode
-
-    def log(buffer, value):
-        return tuple(
-            jnp.where(over & (slot == i), value, old) for i, old in enumerate(buffer)
-        )
-
-    chunk = chunk._replace(
-        used=chunk.used + begin,
-        log_length=log(chunk.log_length, length),
-        log_return=log(chunk.log_return, episode_return),
-        log_streak=log(chunk.log_streak, streak),
-    )
 
     def advance(new, old):  # the running episode goes on
         return jnp.where(active, new, old)
 
-    def restart(fresh_value, new, old):  # ... or the next one begins
-        return jnp.where(begin, fresh_value, advance(new, old))
-
-    ts = ts._replace(
-        q_table=q_table,
-        env_state=jax.tree.map(restart, fresh.env_state, env_state, ts.env_state),
-        state=restart(fresh.state, next_state, ts.state),
-        explore_rate=jnp.where(begin, fresh.explore_rate, ts.explore_rate),
-        learning_rate=jnp.where(begin, fresh.learning_rate, ts.learning_rate),
-        episode=ts.episode + begin,
-        time_step=restart(0, length, ts.time_step),
-        episode_return=restart(0.0, episode_return, ts.episode_return),
+    run = _Running(
+        q=q,
+        env_state=jax.tree.map(advance, env_state, run.env_state),
+        state=advance(next_state, run.state),
+        explore_rate=run.explore_rate,
+        learning_rate=run.learning_rate,
+        episode=run.episode,
+        time_step=advance(length, run.time_step),
+        episode_return=advance(episode_return, run.episode_return),
         streak=streak,
-        num_steps=ts.num_steps + active,
-        stopped=stopped,
-        waiting=waiting,
+        num_steps=run.num_steps + active,
+        stopped=run.stopped | (over & last),
+        waiting=run.waiting | over,
     )
-    return (ts, chunk), None
+    return run, chunk
+
+
+def _end_chunk(run: _Running, chunk: _Chunk) -> tuple[_Running, _Chunk]:
+    """Logs an episode that ended on a chunk's last transition."""
+    ended = run.waiting
+    slot = run.episode - chunk.first_episode
+
+    def log(buffer, value):
+        return tuple(
+            jnp.where(ended & (slot == i), value, old) for i, old in enumerate(buffer)
+        )
+
+    chunk = chunk._replace(
+        log_length=log(chunk.log_length, run.time_step),
+        log_return=log(chunk.log_return, run.episode_return),
+        log_streak=log(chunk.log_streak, run.streak),
+    )
+    # Between chunks, waiting means: an episode ended and the next one starts
+    # with the next chunk (a stopped seed never waits).
+    return run._replace(waiting=run.waiting & ~run.stopped), chunk
 
 
 def run_chunk(ts: TrainState, config: Config) -> TrainState:
@@ -343,7 +413,9 @@ def run_chunk(ts: TrainState, config: Config) -> TrainState:
     )
     begin = ts.waiting & ~ts.stopped
     first = pool[0]
-    ts = ts._replace(
+    table = QCells(config.num_states, config.num_actions)
+    run = _Running(
+        q=table.unpack(ts.q_table),
         env_state=jax.tree.map(
             lambda f, o: jnp.where(begin, f, o), first.env_state, ts.env_state
         ),
@@ -353,29 +425,69 @@ def run_chunk(ts: TrainState, config: Config) -> TrainState:
         episode=ts.episode + begin,
         time_step=jnp.where(begin, 0, ts.time_step),
         episode_return=jnp.where(begin, 0.0, ts.episode_return),
+        streak=ts.streak,
+        num_steps=ts.num_steps,
+        stopped=ts.stopped,
         waiting=jnp.zeros_like(ts.waiting),
     )
-
-    # The random bits of transition n are threefry(act_key, n): one block each.
-    steps = ts.num_steps + jnp.arange(CHUNK_STEPS, dtype=jnp.int32)
-    bits = jax.vmap(lambda n: _key_bits(jax.random.fold_in(ts.act_key, n)))(steps)
 
     def empty(like):  # zeros that vary with the seed (also under shard_map)
         return (jnp.zeros_like(like),) * (RESET_POOL + 1)
 
     chunk = _Chunk(
-        first_episode=ts.episode,
+        first_episode=run.episode,
         used=begin.astype(jnp.int32),
         log_length=empty(ts.time_step),
         log_return=empty(ts.episode_return),
         log_streak=empty(ts.streak),
     )
+    # The random bits of transition n are key_data(fold_in(act_key, n)).
+    if _random.is_threefry(ts.act_key):
+        # Computed in the body, from the seed's transition counter, one
+        # transition ahead (so the bits are a carried buffer, not recomputed by
+        # every kernel that reads them).
+        k0, k1 = (jax.random.key_data(ts.act_key)[i] for i in range(2))
+
+        def bits_at(num_steps):
+            n = num_steps.astype(jnp.uint32)
+            return _random.threefry2x32(k0, k1, jnp.zeros_like(n), n)
+
+        def body(carry, _):
+            run, chunk, bits = carry
+            run, chunk = _transition(
+                config, table, pool, ts.reset_key, (run, chunk), bits
+            )
+            return (run, chunk, bits_at(run.num_steps)), None
+
+        (run, chunk, _), _ = jax.lax.scan(
+            body, (run, chunk, bits_at(run.num_steps)), None,
+            length=CHUNK_STEPS, unroll=SCAN_UNROLL,
+        )  # fmt: skip
+    else:  # another PRNG implementation: the chunk's bits in bulk
+        steps = ts.num_steps + jnp.arange(CHUNK_STEPS, dtype=jnp.int32)
+        xs = jax.vmap(lambda n: _key_bits(jax.random.fold_in(ts.act_key, n)))(steps)
+
+        def body(carry, bits):
+            return _transition(config, table, pool, ts.reset_key, carry, bits), None
+
+        (run, chunk), _ = jax.lax.scan(
+            body, (run, chunk), xs, length=CHUNK_STEPS, unroll=SCAN_UNROLL
+        )
+    run, chunk = _end_chunk(run, chunk)
     was_stopped = ts.stopped
-    (ts, chunk), _ = jax.lax.scan(
-        lambda carry, b: _transition(config, pool, carry, b),
-        (ts, chunk),
-        (bits[:, 0], bits[:, 1]),
-        unroll=SCAN_UNROLL,
+    ts = ts._replace(
+        q_table=table.pack(run.q),
+        env_state=run.env_state,
+        state=run.state,
+        explore_rate=run.explore_rate,
+        learning_rate=run.learning_rate,
+        episode=run.episode,
+        time_step=run.time_step,
+        episode_return=run.episode_return,
+        streak=run.streak,
+        num_steps=run.num_steps,
+        stopped=run.stopped,
+        waiting=run.waiting,
     )
     return _record(ts, chunk, was_stopped, config)
 

@@ -26,7 +26,8 @@ def test_benchmark_smoke_writes_every_figure(tmp_path):
     assert proc.returncode == 0, proc.stderr
     report = json.loads(out.read_text())
     assert [row["num_seeds"] for row in report["study"]] == [1, 8]
-    for row in report["study"]:
+    assert [row["num_seeds"] for row in report["study_fused"]] == [8]
+    for row in report["study"] + report["study_fused"]:
         for key in ("compile_s", "run_s", "transitions_per_s", "peak_rss_mib"):
             assert row[key] > 0, key
         assert 0 <= row["wasted_fraction"] < 1
@@ -34,11 +35,15 @@ def test_benchmark_smoke_writes_every_figure(tmp_path):
         assert row["transitions"] == sum(r["transitions"] for r in row["runs"]) / len(
             row["runs"]
         )
+    assert not report["study"][0]["fused"] and report["study_fused"][0]["fused"]
+    # Both modes run the same seeds to the same results.
+    assert report["study_fused"][0]["transitions"] == report["study"][1]["transitions"]
     assert report["article"]["transitions_per_s"] > 0
     assert report["gymnax_random"]["env_steps_per_s"] > 0
-    assert set(report["ratios"]) == {
-        "study_1024_over_article",
-        "study_1024_over_gymnax_random",
-        "study_1024_over_vmap_train",
-    }
+    for mode in ("study", "study_fused"):
+        assert set(report["ratios"][mode]) == {
+            "over_article",
+            "over_gymnax_random",
+            "over_vmap_train",
+        }
     assert "study" in proc.stdout and "ratios" in proc.stdout

@@ -388,16 +388,18 @@ def test_preset_is_registered_for_its_task(name):
 
 
 def _assert_trees_agree(a, b, *, exact: bool = True):
-    """Equal trees; with ``exact=False``, float leaves to float32 rounding.
+    """Equal trees; with ``exact=False``, float leaves within 1e-4.
 
     Un-vmapped, XLA evaluates Pendulum's sin and cos a last bit differently
-    than vmapped; the runs still take the same actions and episodes.
+    than vmapped; the runs still take the same actions and episodes, and the
+    Q-values drift apart by a few float32 ulps per update (up to 2.4e-5 after
+    three episodes).
     """
 
     def check(x, y):
         x, y = np.asarray(x), np.asarray(y)
         if not exact and np.issubdtype(x.dtype, np.floating):
-            np.testing.assert_allclose(x, y, rtol=1e-5, atol=1e-5)
+            np.testing.assert_allclose(x, y, rtol=1e-4, atol=1e-4)
         else:
             np.testing.assert_array_equal(x, y)
 
@@ -417,8 +419,9 @@ def test_preset_trains_under_jit_vmap_and_study(name):
     _assert_trees_agree(
         jax.tree.map(lambda x: x[1], batched), single, exact=name != "pendulum-v1"
     )
-    # The study reproduces vmap(train) exactly, seed by seed.
-    _assert_trees_agree(studied, batched)
+    # The study reproduces vmap(train) seed by seed (here with one seed per
+    # device, so un-vmapped: Pendulum to float32 rounding, as above).
+    _assert_trees_agree(studied, batched, exact=name != "pendulum-v1")
     spec = config.env
     assert single.q_table.shape == config.buckets + (config.num_actions,)
     assert int(single.num_episodes) == 3

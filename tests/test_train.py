@@ -326,7 +326,9 @@ def test_summary_only_state_gives_the_same_scalars():
     np.testing.assert_array_equal(summary.q_table, full.q_table)
 
 
-@pytest.mark.parametrize(("chunk_steps", "reset_pool"), [(1, 1), (300, 7)], ids=str)
+@pytest.mark.parametrize(
+    ("chunk_steps", "reset_pool"), [(1, 1), (3, 2), (300, 7)], ids=str
+)
 def test_result_does_not_depend_on_chunk_sizes(monkeypatch, chunk_steps, reset_pool):
     key = jax.random.key(11)
     config = DEFAULT
