@@ -73,6 +73,8 @@ def use_cpu_cores(count: int | None = None) -> int:
 
     Must run before JAX initializes its backend (before the first computation);
     afterwards it has no effect and returns the number of devices JAX has.
+    (:func:`~qjax.fuse_small_loops`, the opt-in faster loop compilation, has
+    the same rule.)
 
     Args:
       count: number of CPU devices; ``None`` uses ``os.cpu_count()``.

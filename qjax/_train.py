@@ -16,8 +16,12 @@ what is computed:
   within one chunk waits, idle, for the next chunk; since every random draw is
   keyed by the seed's own step or episode counter, waiting changes nothing but
   time.
-* The random bits of each transition are drawn in bulk per chunk, keyed by the
-  seed's transition counter, and per-episode records are written once per chunk.
+* The random bits of transition ``n`` are ``key_data(fold_in(act_key, n))``,
+  keyed by the seed's own transition counter; with JAX's default threefry keys
+  they are computed inside the loop body (``qjax._random``), otherwise in bulk
+  per chunk. Per-episode records are written once per chunk.
+* Inside a chunk the loop carries only per-seed scalars, the Q-table cell by
+  cell (see the note above ``_Running``).
 
 So the result depends only on the key and the config, never on chunking,
 batching or where a run was checkpointed. The loop is split into
