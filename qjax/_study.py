@@ -349,11 +349,13 @@ def _init_fn(
         # Padding slots start stopped, so they never run.
         return states._replace(stopped=jnp.arange(padded) >= num_seeds)
 
-    return jax.jit(init, out_shardings=sharding)
+    return jax.jit(init, out_shardings=sharding, compiler_options=COMPILER_OPTIONS)
 
 
 _episodes_done = jax.jit(jax.vmap(num_episodes_done))
-_finalize = jax.jit(jax.vmap(finalize, in_axes=(0, None)))
+_finalize = jax.jit(
+    jax.vmap(finalize, in_axes=(0, None)), compiler_options=COMPILER_OPTIONS
+)
 
 
 @functools.cache

@@ -50,7 +50,7 @@ from qjax._tables import QCells, take
 # Transitions per lax.scan chunk: a seed wastes at most this many after it stops.
 CHUNK_STEPS = 64
 # Episode starts prepared per chunk (see the module docstring).
-RESET_POOL = 4
+RESET_POOL = 3
 # Transitions per iteration of the compiled scan loop.
 SCAN_UNROLL = 1
 
