@@ -32,6 +32,8 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
+
 ROOT = Path(__file__).resolve().parents[1]
 
 
@@ -70,7 +72,7 @@ def worker_study(
     result = study.result()
     jax.block_until_ready(result)
     total = time.perf_counter() - start
-    steps = int(result.num_steps.sum())
+    steps = int(np.asarray(result.num_steps, np.int64).sum())
     progress = study.progress()
     return {
         "num_seeds": num_seeds,
@@ -105,7 +107,7 @@ def worker_vmap_train(num_seeds: int) -> dict:
     start = time.perf_counter()
     result = jax.block_until_ready(compiled(keys, config))
     run = time.perf_counter() - start
-    steps = int(result.num_steps.sum())
+    steps = int(np.asarray(result.num_steps, np.int64).sum())
     lane_steps = num_seeds * int(result.num_steps.max())
     return {
         "num_seeds": num_seeds,
