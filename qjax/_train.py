@@ -292,18 +292,7 @@ def _transition(config: Config, table: QCells, pool: tuple, step_key, carry, bit
 
     # --- the episode that ended last transition: log it, begin the next one
     ended = run.waiting
-    slot = run.episode - chunk.first_episode
-
-    def log(buffer, value):
-        return tuple(
-            jnp.where(ended & (slot == i), value, old) for i, old in enumerate(buffer)
-        )
-
-    chunk = chunk._replace(
-        log_length=log(chunk.log_length, run.time_step),
-        log_return=log(chunk.log_return, run.episode_return),
-        log_streak=log(chunk.log_streak, run.streak),
-    )
+    chunk = _log_ended(run, chunk)
     begin = ended & ~run.stopped & (chunk.used < RESET_POOL)
     fresh = _pick(pool, chunk.used)
 
@@ -379,21 +368,29 @@ def _transition(config: Config, table: QCells, pool: tuple, step_key, carry, bit
     return run, chunk
 
 
-def _end_chunk(run: _Running, chunk: _Chunk) -> tuple[_Running, _Chunk]:
-    """Logs an episode that ended on a chunk's last transition."""
-    ended = run.waiting
+def _log_ended(run: _Running, chunk: _Chunk) -> _Chunk:
+    """Writes the episode that just ended (``run.waiting``) into its log slot.
+
+    Idempotent: a seed that stays waiting or stopped rewrites the same values.
+    """
     slot = run.episode - chunk.first_episode
 
     def log(buffer, value):
         return tuple(
-            jnp.where(ended & (slot == i), value, old) for i, old in enumerate(buffer)
+            jnp.where(run.waiting & (slot == i), value, old)
+            for i, old in enumerate(buffer)
         )
 
-    chunk = chunk._replace(
+    return chunk._replace(
         log_length=log(chunk.log_length, run.time_step),
         log_return=log(chunk.log_return, run.episode_return),
         log_streak=log(chunk.log_streak, run.streak),
     )
+
+
+def _end_chunk(run: _Running, chunk: _Chunk) -> tuple[_Running, _Chunk]:
+    """Logs an episode that ended on a chunk's last transition."""
+    chunk = _log_ended(run, chunk)
     # Between chunks, waiting means: an episode ended and the next one starts
     # with the next chunk (a stopped seed never waits).
     return run._replace(waiting=run.waiting & ~run.stopped), chunk
