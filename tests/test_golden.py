@@ -1,0 +1,59 @@
+"""Golden results: the training loop computes exactly what it computed before.
+
+``tests/golden/train_results.json`` was written by ``tests/golden/capture.py``
+from the loop as it stood before environments and algorithms became plug-ins.
+Each case (``tests/golden/cases.py``: the article's ``Config()``, CartPole-v1,
+the textbook bootstrap and every preset) is trained on fixed keys through
+``train`` seed by seed, ``vmap(train)`` and ``study``, and each seed's episode
+count, transitions, solve episode and the hashes of its Q-table, episode
+lengths and returns must be the pinned ones, bit for bit. (A single seed's
+compilation may round differently from a batch's, as Pendulum's sin and cos
+do, so the seed-by-seed runs have their own pinned values.)
+"""
+
+from __future__ import annotations
+
+import json
+import pathlib
+import sys
+
+import jax
+import pytest
+
+GOLDEN = pathlib.Path(__file__).resolve().parent / "golden"
+sys.path.insert(0, str(GOLDEN))
+
+from capture import fingerprint, train_batched, train_single  # noqa: E402
+from cases import CASES, KEY, NUM_SEEDS  # noqa: E402
+
+import qjax  # noqa: E402
+
+PINNED = json.loads((GOLDEN / "train_results.json").read_text())
+# preset:article is Config() itself (tested by "article").
+NAMES = [name for name in CASES if name != "preset:article"]
+
+
+def _check(name: str, result, kind: str = "batched") -> None:
+    got, want = fingerprint(result), PINNED[name][kind]
+    for field, values in want.items():
+        assert got[field] == values, f"{name}: {field} differs from the golden run"
+
+
+def test_every_case_is_pinned():
+    assert set(PINNED) == set(CASES)
+    assert qjax.preset("article") == qjax.Config()
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_train_seed_by_seed(name):
+    _check(name, train_single(CASES[name]()), "single")
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_vmap_train(name):
+    _check(name, train_batched(CASES[name]()))
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_study(name):
+    _check(name, qjax.study(KEY(), CASES[name](), NUM_SEEDS))
