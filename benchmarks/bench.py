@@ -11,7 +11,7 @@ and peak memory is that measurement's own) and is repeated ``--repeats`` times;
 the table shows medians. It prints, for ``qjax.Config()`` at 1, 64, 1,000, 1,024
 and 16,384 seeds through ``qjax.study`` (and at 1,000, 1,024 and 16,384 once
 more with loops compiled as single kernels, ``QJAX_FUSE_LOOPS=1``, see
-``qjax/_xla.py``): compile time, run time after compile,
+``qjax/runners/_xla.py``): compile time, run time after compile,
 learned transitions per second (the sum of episode lengths over the run time),
 the share of work spent on stopped seeds, and peak resident memory; and, as
 baselines, the article's Python loop on Gymnasium (a few seeds), gymnax's
@@ -47,7 +47,7 @@ def _peak_rss_mib() -> float:
 def worker_study(
     num_seeds: int, summary_only: bool, max_episodes: int | None, fused: bool = False
 ) -> dict:
-    if fused:  # before qjax and JAX start (see qjax/_xla.py)
+    if fused:  # before qjax and JAX start (see qjax/runners/_xla.py)
         os.environ["QJAX_FUSE_LOOPS"] = "1"
     import qjax
 

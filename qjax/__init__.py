@@ -1,26 +1,47 @@
-"""qjax: the article's CartPole Q-learning as pure, jit-compiled JAX functions.
+"""qjax: tabular reinforcement learning as pure, jit-compiled JAX functions.
+
+It began as the CartPole learner of "Balancing CartPole with Machine
+Learning" (Sean Saito), kept exact (``qjax.Config()``), and runs the tabular
+TD family (Q-learning, Sarsa, Expected Sarsa, Double Q-learning) on any
+registered gymnax environment, thousands of seeds at a time.
 
 >>> import jax, qjax
 >>> result = jax.jit(qjax.train)(jax.random.key(0), qjax.Config())
+
+The packages: ``qjax.envs`` (adapters, registry, tasks), ``qjax.algorithms``
+(TD rules, policies), ``qjax.training`` (the loop, rollouts), ``qjax.runners``
+(studies, sweeps, presets), ``qjax.analysis`` (statistics, plots),
+``qjax.rendering`` (animations), ``qjax.rundir`` (run directories),
+``qjax.cli`` (the ``qjax`` command); ``qjax.internal`` documents the loop's
+semi-public pieces.
 """
 
-# Opt-in, before anything can start JAX's backend: see qjax/_xla.py.
-from qjax._xla import fuse_small_loops, fuse_small_loops_if_asked
+# Opt-in, before anything can start JAX's backend: see qjax/runners/_xla.py.
+from qjax.runners._xla import fuse_small_loops, fuse_small_loops_if_asked
 
 fuse_small_loops_if_asked()
 
-from qjax._config import BOOTSTRAP_MODES, Config, stack_configs
-from qjax._discretize import discretize, state_index
-from qjax._envs import EnvSpec, env_ids, env_spec
-from qjax._metrics import solved_episode
-from qjax._plots import plot_learning_curve, plot_solve_histogram, save_figure
-from qjax._policy import epsilon_greedy, epsilon_greedy_from_bits, greedy
-from qjax._presets import preset, preset_names
-from qjax._q_learning import q_update, td_error
-from qjax._render import frames, render_frame, save_animation
-from qjax._rollout import Trajectory, evaluate, rollout
-from qjax._schedules import log_decay_schedule
-from qjax._stats import (
+from qjax._config import BOOTSTRAP_MODES, TASK_DEFAULT, Config, stack_configs
+from qjax.algorithms import (
+    ALGORITHMS,
+    TIE_BREAKS,
+    Algorithm,
+    algorithm,
+    double_q_td_error,
+    epsilon_greedy,
+    epsilon_greedy_probs,
+    expected_sarsa_td_error,
+    greedy,
+    q_update,
+    sarsa_td_error,
+    td_error,
+)
+from qjax.analysis._plots import (
+    plot_learning_curve,
+    plot_solve_histogram,
+    save_figure,
+)
+from qjax.analysis._stats import (
     bootstrap_ci,
     episodes_before_solve,
     iqm,
@@ -29,47 +50,60 @@ from qjax._stats import (
     success_rate,
     summarize,
 )
-from qjax._study import Study, StudyProgress, study, use_cpu_cores
-from qjax._sweep import SweepResult, grid_configs, sweep
-from qjax._train import (
-    TrainResult,
-    TrainState,
-    finalize,
-    init_state,
-    num_episodes_done,
-    run_chunk,
-    run_until_stopped,
-    train,
+from qjax.envs import (
+    Box,
+    Discrete,
+    EnvAdapter,
+    env_adapter,
+    from_gymnax,
+    register_env,
+    registered_envs,
+    unregister_env,
 )
+from qjax.envs._discretize import discretize, state_index, table_row
+from qjax.rendering._render import frames, render_frame, save_animation
+from qjax.runners._presets import preset, preset_names
+from qjax.runners._study import Study, StudyProgress, study, use_cpu_cores
+from qjax.runners._sweep import SweepResult, grid_configs, sweep
+from qjax.training._metrics import solved_episode
+from qjax.training._rollout import Trajectory, evaluate, rollout
+from qjax.training._schedules import log_decay_schedule
+from qjax.training._train import TrainResult, train
 
-__version__ = "0.1.0"
+__version__ = "0.2.0"
 
 __all__ = [
+    "ALGORITHMS",
     "BOOTSTRAP_MODES",
+    "TASK_DEFAULT",
+    "TIE_BREAKS",
+    "Algorithm",
+    "Box",
     "Config",
-    "EnvSpec",
+    "Discrete",
+    "EnvAdapter",
     "Study",
     "StudyProgress",
     "SweepResult",
     "TrainResult",
-    "TrainState",
     "Trajectory",
+    "algorithm",
     "bootstrap_ci",
     "discretize",
-    "env_ids",
-    "env_spec",
+    "double_q_td_error",
+    "env_adapter",
     "episodes_before_solve",
     "epsilon_greedy",
-    "epsilon_greedy_from_bits",
+    "epsilon_greedy_probs",
     "evaluate",
-    "finalize",
+    "expected_sarsa_td_error",
     "frames",
-    "grid_configs",
+    "from_gymnax",
+    "fuse_small_loops",
     "greedy",
-    "init_state",
+    "grid_configs",
     "iqm",
     "log_decay_schedule",
-    "num_episodes_done",
     "plot_learning_curve",
     "plot_solve_histogram",
     "preset",
@@ -77,10 +111,11 @@ __all__ = [
     "probability_of_improvement",
     "probability_of_improvement_ci",
     "q_update",
+    "register_env",
+    "registered_envs",
     "render_frame",
     "rollout",
-    "run_chunk",
-    "run_until_stopped",
+    "sarsa_td_error",
     "save_animation",
     "save_figure",
     "solved_episode",
@@ -88,10 +123,11 @@ __all__ = [
     "state_index",
     "study",
     "success_rate",
-    "sweep",
     "summarize",
+    "sweep",
+    "table_row",
     "td_error",
     "train",
+    "unregister_env",
     "use_cpu_cores",
-    "fuse_small_loops",
 ]

@@ -1,8 +1,8 @@
-"""``python -m qjax``: the ``qjax`` command line (see :mod:`qjax._cli`)."""
+"""``python -m qjax``: the ``qjax`` command line (see :mod:`qjax.cli._main`)."""
 
 import sys
 
-from qjax._cli import main
+from qjax.cli import main
 
 if __name__ == "__main__":
     sys.exit(main())

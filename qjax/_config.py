@@ -16,18 +16,47 @@ from typing import Any
 import jax
 import numpy as np
 
-from qjax._buckets import edges_for
-from qjax._envs import EnvSpec, env_ids, env_spec
+from qjax.algorithms import ALGORITHMS, TIE_BREAKS
+from qjax.envs import Box, Discrete, EnvAdapter, env_adapter, is_registered
+from qjax.envs._buckets import edges_for
 
 BOOTSTRAP_MODES = ("article", "textbook")
 
 
+class _TaskDefault:
+    """The default of a field: the task's value (``EnvAdapter.defaults``), else
+    the article's."""
+
+    _instance = None
+
+    def __new__(cls):
+        if cls._instance is None:
+            cls._instance = super().__new__(cls)
+        return cls._instance
+
+    def __repr__(self) -> str:
+        return "TASK_DEFAULT"
+
+    def __reduce__(self):
+        return (_TaskDefault, ())
+
+
+TASK_DEFAULT: Any = _TaskDefault()
+# The article's setting of every field: the default where a task sets none.
+ARTICLE: dict[str, Any] = {}
+
+
 def _static(default: Any, doc: str) -> Any:
-    return dataclasses.field(default=default, metadata={"static": True, "doc": doc})
+    return dataclasses.field(
+        default=TASK_DEFAULT, metadata={"static": True, "doc": doc, "article": default}
+    )
 
 
 def _leaf(default: Any, doc: str) -> Any:
-    return dataclasses.field(default=default, metadata={"static": False, "doc": doc})
+    return dataclasses.field(
+        default=TASK_DEFAULT,
+        metadata={"static": False, "doc": doc, "article": default},
+    )
 
 
 def _derived(doc: str) -> Any:
@@ -64,13 +93,28 @@ class Config:
     """
 
     # --- static: shapes, loop lengths and switches -------------------------------
-    env_id: str = _static(
-        "CartPole-v0",
-        "task: CartPole-v0 (the article's: 200 steps, solved at 195), CartPole-v1,"
-        " MountainCar-v0, Acrobot-v1 or Pendulum-v1",
+    env_id: str = dataclasses.field(
+        default="CartPole-v0",
+        metadata={
+            "static": True,
+            "doc": "task: a registered id (qjax.registered_envs()); CartPole-v0 is"
+            " the article's (200 steps, solved at 195)",
+            "article": "CartPole-v0",
+        },
+    )
+    algorithm: str = _static(
+        "q_learning",
+        "the TD rule: q_learning (the article's), sarsa, expected_sarsa or"
+        " double_q_learning",
+    )
+    tie_break: str = _static(
+        "first",
+        "greedy ties: 'first' (the lowest action, like the article's np.argmax) or"
+        " 'random' (uniform among the maximizers, as Sutton & Barto assume)",
     )
     buckets: tuple[int, ...] = _static(
-        (1, 1, 6, 3), "number of buckets per observation dimension"
+        (1, 1, 6, 3),
+        "number of buckets per feature of a Box task; a Discrete task's is (n,)",
     )
     max_episodes: int = _static(1000, "episodes to train at most")
     max_time_steps: int = _static(250, "steps per episode at most")
@@ -89,8 +133,8 @@ class Config:
     )
     num_actions: int | None = _static(
         None,
-        "number of discrete actions; None: the task's own (Pendulum-v1: 5 torques"
-        " evenly spaced over [-2, 2]; only Pendulum-v1 accepts other counts)",
+        "number of discrete actions; None: the task's own (a continuous action,"
+        " as Pendulum-v1's torque, accepts any count >= 2, evenly spaced)",
     )
     streak_return: float | None = _static(
         None,
@@ -131,7 +175,7 @@ class Config:
     # --- derived leaves: computed from the fields above, not arguments ------------
     bucket_edges: tuple | None = _derived(
         "per dimension, the float32 values where the article's bucket index"
-        " steps up (see qjax._buckets)"
+        " steps up (see qjax.envs._buckets)"
     )
     explore_rates: Any = _derived(
         "the article's exploration rate of every episode, float32"
@@ -143,16 +187,27 @@ class Config:
     )
 
     def __post_init__(self) -> None:
-        spec = _validate_static(self)
-        # Resolve the default bounds so that they are leaves vmap can sweep.
-        if self.obs_low is None:
-            object.__setattr__(self, "obs_low", spec.obs_low)
-        if self.obs_high is None:
-            object.__setattr__(self, "obs_high", spec.obs_high)
-        object.__setattr__(self, "obs_low", _as_bounds("obs_low", self.obs_low, spec))
-        object.__setattr__(
-            self, "obs_high", _as_bounds("obs_high", self.obs_high, spec)
-        )
+        adapter = _resolve_defaults(self)
+        _validate_static(self, adapter)
+        features = adapter.features
+        if isinstance(features, Discrete):
+            for name in ("obs_low", "obs_high"):
+                value = getattr(self, name)
+                if value is not None and tuple(np.shape(value)) not in ((0,), ()):
+                    raise ValueError(
+                        f"Config.{name}={value!r}: {self.env_id} is Discrete (its"
+                        " states are the table rows); leave the bounds at None"
+                    )
+                object.__setattr__(self, name, ())
+        else:
+            # Resolve the default bounds so that they are leaves vmap can sweep.
+            if self.obs_low is None:
+                object.__setattr__(self, "obs_low", features.low)
+            if self.obs_high is None:
+                object.__setattr__(self, "obs_high", features.high)
+            for name in ("obs_low", "obs_high"):
+                bounds = _as_bounds(name, getattr(self, name), adapter)
+                object.__setattr__(self, name, bounds)
         _validate_leaves(self)
         object.__setattr__(self, "bucket_edges", _edges(self))
         if self.explore_schedule is None:
@@ -164,23 +219,47 @@ class Config:
 
     # --- derived, static ---------------------------------------------------------
     @property
-    def env(self) -> EnvSpec:
-        """The :class:`~qjax.EnvSpec` of ``env_id``."""
-        return env_spec(self.env_id)
+    def env(self) -> EnvAdapter:
+        """The :class:`~qjax.envs.EnvAdapter` of ``env_id``."""
+        return env_adapter(self.env_id)
+
+    @property
+    def discrete(self) -> bool:
+        """Whether the task's features are the table rows (a Discrete task)."""
+        return isinstance(self.env.features, Discrete)
 
     @property
     def num_states(self) -> int:
-        """Number of discrete states: the product of ``buckets``."""
+        """Number of table rows: the product of ``buckets``."""
         return math.prod(self.buckets)
 
     @property
     def horizon(self) -> int:
         """The longest possible episode: ``min(max_time_steps, env time limit)``."""
-        return min(self.max_time_steps, self.env.max_steps)
+        limit = self.env.time_limit
+        return self.max_time_steps if limit is None else min(self.max_time_steps, limit)
 
     def replace(self, **changes: Any) -> Config:
-        """Returns a copy with ``changes`` applied (and validated)."""
+        """Returns a copy with ``changes`` applied (and validated).
+
+        A change of ``env_id`` also resets every field that held the old
+        task's default to the new task's default, unless ``changes`` sets it.
+        """
+        if "env_id" in changes and changes["env_id"] != self.env_id:
+            old = Config(env_id=self.env_id)
+            for name in INIT_FIELDS:
+                if name in changes or name == "env_id":
+                    continue
+                if _same(getattr(self, name), getattr(old, name)):
+                    changes[name] = TASK_DEFAULT
         return dataclasses.replace(self, **changes)
+
+
+def _same(a: Any, b: Any) -> bool:
+    try:
+        return bool(np.all(np.asarray(a, dtype=object) == np.asarray(b, dtype=object)))
+    except Exception:  # noqa: BLE001 - values that do not compare are different
+        return False
 
 
 STATIC_FIELDS = tuple(
@@ -189,6 +268,34 @@ STATIC_FIELDS = tuple(
 LEAF_FIELDS = tuple(
     f.name for f in dataclasses.fields(Config) if not f.metadata.get("static")
 )
+INIT_FIELDS = tuple(f.name for f in dataclasses.fields(Config) if f.init)
+ARTICLE.update(
+    {f.name: f.metadata["article"] for f in dataclasses.fields(Config) if f.init}
+)
+
+
+def _resolve_defaults(config: Config) -> EnvAdapter:
+    """Fills the fields left at TASK_DEFAULT; returns the task's adapter."""
+    env_id = config.env_id
+    if not isinstance(env_id, str):
+        raise ValueError(f"Config.env_id={env_id!r} must be a registered id (a str)")
+    try:
+        adapter = env_adapter(env_id)
+    except ValueError as error:
+        raise ValueError(f"Config.{error}") from None
+    unknown = set(adapter.defaults) - set(INIT_FIELDS)
+    if unknown:
+        raise ValueError(
+            f"Config.env_id={env_id!r}: the task's defaults name unknown fields"
+            f" {sorted(unknown)}"
+        )
+    for name in INIT_FIELDS:
+        if getattr(config, name) is TASK_DEFAULT:
+            value = adapter.defaults.get(name, ARTICLE[name])
+            if name == "buckets" and isinstance(adapter.features, Discrete):
+                value = (adapter.features.n,)
+            object.__setattr__(config, name, value)
+    return adapter
 
 
 def _flatten_with_keys(config: Config):
@@ -226,14 +333,25 @@ def _is_int(value: Any) -> bool:
     return isinstance(value, int | np.integer) and not isinstance(value, bool)
 
 
-def _validate_static(config: Config) -> EnvSpec:
-    if not isinstance(config.env_id, str) or config.env_id not in env_ids():
+def _validate_static(config: Config, spec: EnvAdapter) -> None:
+    if config.algorithm not in ALGORITHMS:
         raise ValueError(
-            f"Config.env_id={config.env_id!r} is not supported; allowed:"
-            f" {', '.join(env_ids())}"
+            f"Config.algorithm={config.algorithm!r} is not supported; allowed:"
+            f" {', '.join(ALGORITHMS)}"
         )
-    spec = env_spec(config.env_id)
-
+    if config.tie_break not in TIE_BREAKS:
+        raise ValueError(
+            f"Config.tie_break={config.tie_break!r} is not supported; allowed:"
+            f" {', '.join(repr(t) for t in TIE_BREAKS)}"
+        )
+    buckets = config.buckets
+    if isinstance(spec.features, Discrete):
+        n = spec.features.n
+        if not isinstance(buckets, list | tuple) or tuple(buckets) != (n,):
+            raise ValueError(
+                f"Config.buckets={buckets!r}: {config.env_id} is Discrete with {n}"
+                f" states, one table row each; buckets must be ({n},) (the default)"
+            )
     buckets = config.buckets
     if isinstance(buckets, list):
         buckets = tuple(buckets)
@@ -245,7 +363,8 @@ def _validate_static(config: Config) -> EnvSpec:
     ):
         raise ValueError(
             f"Config.buckets={config.buckets!r} must be a tuple of {spec.obs_dim}"
-            f" integers, one per observation dimension of {config.env_id}"
+            f" integers, one per feature of {config.env_id}"
+            f" ({', '.join(spec.features.names)})"
         )
     if any(b < 1 for b in buckets):
         raise ValueError(f"Config.buckets={buckets!r}: every bucket count must be >= 1")
@@ -304,7 +423,6 @@ def _validate_static(config: Config) -> EnvSpec:
                 f"Config.{name}={value!r} must be a callable episode -> rate"
                 " (an optax schedule) or None"
             )
-    return spec
 
 
 def _concrete(value: Any) -> np.ndarray | None:
@@ -320,7 +438,7 @@ def _concrete(value: Any) -> np.ndarray | None:
     return array.astype(np.float64)
 
 
-def _as_bounds(name: str, value: Any, spec: EnvSpec) -> Any:
+def _as_bounds(name: str, value: Any, spec: EnvAdapter) -> Any:
     if isinstance(value, jax.core.Tracer):
         return value
     if isinstance(value, list | tuple):
@@ -372,6 +490,8 @@ def _validate_leaves(config: Config) -> None:
 
 
 def _edges(config: Config) -> tuple | None:
+    if config.discrete:
+        return ()
     bounds = list(zip(config.obs_low, config.obs_high, strict=True))
     if any(_concrete(v) is None for pair in bounds for v in pair):
         return None  # traced bounds: discretize uses the formula

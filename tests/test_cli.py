@@ -2,7 +2,7 @@
 
 Each test runs ``python -m qjax ...`` (the console script's ``main``) and checks
 what it wrote against independent computations in this process: the summary
-against ``qjax._stats.summarize`` of the saved arrays, the GIF's frame count
+against ``qjax.analysis._stats.summarize`` of the saved arrays, the GIF's frame count
 against ``qjax.rollout``, the evaluation against ``qjax.evaluate``, a resumed
 run against an uninterrupted one. Further error cases call ``main()`` in this
 process, which saves the subprocess start-ups (about two seconds each).
@@ -27,9 +27,9 @@ import pytest
 from PIL import Image
 
 import qjax
-import qjax._cli
-from qjax._cli import main
-from qjax._stats import summarize
+import qjax.cli._main
+from qjax.cli._main import main
+from qjax.analysis._stats import summarize
 
 QJAX = [sys.executable, "-m", "qjax"]
 TIMEOUT = 300
@@ -429,8 +429,8 @@ def test_more_bad_input_exits_2_and_writes_nothing(in_process, tmp_path, name):
 def test_help_lists_every_config_field(env, in_process):
     completed = in_process(["train", "--help"])
     assert completed.returncode == 0, completed.stderr
-    for field in qjax._cli.CONFIG_FLAG_NAMES:
-        assert qjax._cli.flag(field) in completed.stdout
+    for field in qjax.cli._main.CONFIG_FLAG_NAMES:
+        assert qjax.cli._main.flag(field) in completed.stdout
     assert "--discount FLOAT" in completed.stdout
     assert "1 1 6 3" in completed.stdout  # the default buckets
     assert "--explore-schedule" not in completed.stdout  # Python-only fields

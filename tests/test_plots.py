@@ -12,7 +12,7 @@ import pytest
 from PIL import Image
 
 import qjax
-from qjax._plots import (
+from qjax.analysis._plots import (
     BAND_GID,
     MEDIAN_GID,
     SEED_GID,
@@ -289,7 +289,7 @@ def test_save_figure_replaces_atomically_and_cleans_up_on_failure(tmp_path):
 
 def test_importing_plots_and_stats_stays_light():
     code = (
-        "import sys, qjax, qjax._plots, qjax._stats;"
+        "import sys, qjax, qjax.analysis._plots, qjax.analysis._stats;"
         " print([m for m in ('matplotlib', 'scipy.stats') if m in sys.modules])"
     )
     out = subprocess.run(

@@ -1,4 +1,4 @@
-"""qjax._random: the training loop's per-transition bits are JAX's own fold_in."""
+"""qjax.training._random: the training loop's per-transition bits are JAX's own fold_in."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ import jax.numpy as jnp
 import numpy as np
 
 import qjax
-from qjax import _random
+from qjax.training import _random
 
 U32 = st.integers(0, 2**32 - 1)
 

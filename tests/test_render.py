@@ -15,8 +15,8 @@ from matplotlib.figure import Figure
 from PIL import Image
 
 import qjax
-from qjax import _render
-from qjax._render import frames, render_frame, save_animation
+from qjax.rendering import _render
+from qjax.rendering._render import frames, render_frame, save_animation
 
 WIDTH, HEIGHT = 400, 300
 # World x in [-2.9, 2.9] fills the frame's width.

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 import qjax
-from qjax._stats import (
+from qjax.analysis._stats import (
     bootstrap_ci,
     episodes_before_solve,
     iqm,

@@ -1,4 +1,4 @@
-"""qjax._sweep: every grid entry reproduces qjax.train on the same keys."""
+"""qjax.runners._sweep: every grid entry reproduces qjax.train on the same keys."""
 
 from __future__ import annotations
 
@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 
 import qjax
-from qjax._stats import summarize
-from qjax._sweep import SweepResult, grid_configs, sweep
+from qjax.analysis._stats import summarize
+from qjax.runners._sweep import SweepResult, grid_configs, sweep
 
 # Short runs whose lengths vary: a streak of 3 episodes of 30+ steps stops a seed.
 BASE = qjax.Config(max_episodes=60, streak_to_end=3, solved_time=30)

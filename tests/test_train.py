@@ -13,7 +13,7 @@ from article_reference import article_bounds, bucketize, make_env, rate
 from article_reference import solved_episode as reference_solved_episode
 
 import qjax
-import qjax._train
+import qjax.training._train
 
 DEFAULT = qjax.Config()
 SMALL = qjax.Config(max_episodes=60)
@@ -307,7 +307,7 @@ def test_driving_chunks_equals_train_and_stopped_seeds_are_frozen():
     # starts and waited for the next chunk.
     num_steps = int(expected.num_steps)
     num_episodes = int(expected.num_episodes)
-    chunk, pool = qjax._train.CHUNK_STEPS, qjax._train.RESET_POOL
+    chunk, pool = qjax.training._train.CHUNK_STEPS, qjax.training._train.RESET_POOL
     assert math.ceil(num_steps / chunk) <= chunks
     assert chunks <= math.ceil(num_steps / chunk) + num_episodes // pool + 2
     assert chunks <= math.ceil(num_steps / chunk) + DEFAULT.max_episodes // pool + 2
@@ -333,8 +333,8 @@ def test_result_does_not_depend_on_chunk_sizes(monkeypatch, chunk_steps, reset_p
     key = jax.random.key(11)
     config = DEFAULT
     expected = train_jit(key, config)
-    monkeypatch.setattr(qjax._train, "CHUNK_STEPS", chunk_steps)
-    monkeypatch.setattr(qjax._train, "RESET_POOL", reset_pool)
+    monkeypatch.setattr(qjax.training._train, "CHUNK_STEPS", chunk_steps)
+    monkeypatch.setattr(qjax.training._train, "RESET_POOL", reset_pool)
     # A fresh function, so that jit traces it again under the patched sizes.
     actual = jax.jit(lambda k, c: qjax.train(k, c))(key, config)
     assert_trees_equal(actual, expected)

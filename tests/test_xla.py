@@ -12,7 +12,7 @@ import textwrap
 import pytest
 
 import qjax
-from qjax import _xla
+from qjax.runners import _xla
 
 OPTION = "xla_cpu_small_while_loop_byte_threshold"
 

@@ -18,7 +18,7 @@ what is computed:
   time.
 * The random bits of transition ``n`` are ``key_data(fold_in(act_key, n))``,
   keyed by the seed's own transition counter; with JAX's default threefry keys
-  they are computed inside the loop body (``qjax._random``), otherwise in bulk
+  they are computed inside the loop body (``qjax.training._random``), otherwise in bulk
   per chunk. Per-episode records are written once per chunk.
 * Inside a chunk the loop carries only per-seed scalars, the Q-table cell by
   cell (see the note above ``_Running``).
@@ -38,14 +38,13 @@ import jax
 import jax.numpy as jnp
 from jax.typing import ArrayLike
 
-from qjax import _random
+from qjax.training import _random
 from qjax._checks import check_config
 from qjax._config import Config
-from qjax._discretize import discretize, state_index
-from qjax._policy import epsilon_greedy_from_bits
-from qjax._q_learning import td_error
-from qjax._schedules import log_decay_schedule
-from qjax._tables import QCells, take
+from qjax.algorithms import TDInputs, algorithm, epsilon_greedy_from_bits
+from qjax.envs._discretize import table_row
+from qjax.training._schedules import log_decay_schedule
+from qjax.training._tables import QCells, take
 
 # Transitions per lax.scan chunk: a seed wastes at most this many after it stops.
 CHUNK_STEPS = 64
@@ -59,7 +58,8 @@ class TrainState(NamedTuple):
     """Everything the loop carries for one seed (shapes for one seed).
 
     Attributes:
-      q_table: float32 ``(num_states, num_actions)``, flat over buckets.
+      q_tables: the algorithm's tables (one; two for Double Q-learning), each
+        float32 ``(num_states, num_actions)``, flat over buckets.
       env_state: the gymnax environment state of the running episode.
       state: int32, Q-table row of the current observation.
       explore_rate: float32, epsilon of the running episode.
@@ -79,9 +79,11 @@ class TrainState(NamedTuple):
       episode_length: int32 ``(max_episodes,)`` or None (summary-only runs).
       episode_returns: float32 ``(max_episodes,)`` or None.
       episode_streak: int32 ``(max_episodes,)`` or None.
+      next_action: int32, the action chosen for the current state before the
+        last update (Sarsa); None for other algorithms.
     """
 
-    q_table: jax.Array
+    q_tables: tuple
     env_state: Any
     state: jax.Array
     explore_rate: jax.Array
@@ -100,13 +102,15 @@ class TrainState(NamedTuple):
     episode_length: jax.Array | None
     episode_returns: jax.Array | None
     episode_streak: jax.Array | None
+    next_action: jax.Array | None = None
 
 
 class TrainResult(NamedTuple):
     """The outcome of :func:`train` for one seed (add a leading axis per vmap).
 
     Attributes:
-      q_table: float32 ``buckets + (num_actions,)``.
+      q_table: float32 ``buckets + (num_actions,)``: the table the greedy
+        policy acts on (for Double Q-learning, the mean of its two tables).
       episode_length: int32 ``(max_episodes,)``, steps per episode, 0 if not run.
       episode_return: float32 ``(max_episodes,)``, return per episode, 0 if not run.
       explore_rate: float32 ``(max_episodes,)``, epsilon used, 0 if not run.
@@ -117,6 +121,9 @@ class TrainResult(NamedTuple):
       solved_episode: int32 scalar, Gym's "episodes before solve": the first
         episode ``e`` such that episodes ``e .. e + 99`` average at least the
         task's threshold (195 for CartPole-v0); -1 if never.
+      q_tables: float32 ``(num_tables,) + buckets + (num_actions,)``, every
+        table the algorithm learned, for algorithms with more than one
+        (Double Q-learning); None otherwise.
 
     In a summary-only study the five per-episode fields are None.
     """
@@ -130,6 +137,7 @@ class TrainResult(NamedTuple):
     num_episodes: jax.Array
     num_steps: jax.Array
     solved_episode: jax.Array
+    q_tables: jax.Array | None = None
 
 
 def schedules(config: Config):
@@ -175,7 +183,7 @@ def _episode_start(config: Config, reset_key: jax.Array, episode) -> _EpisodeSta
     features, env_state = config.env.reset(jax.random.fold_in(reset_key, episode))
     return _EpisodeStart(
         env_state=env_state,
-        state=state_index(discretize(features, config), config),
+        state=table_row(features, config),
         explore_rate=jnp.asarray(explore(episode), jnp.float32),
         learning_rate=jnp.asarray(learn(episode), jnp.float32),
     )
@@ -201,8 +209,10 @@ def init_state(
     def per_episode(dtype):
         return jnp.zeros((config.max_episodes,), dtype) if record_episodes else None
 
+    rule = algorithm(config.algorithm)
+    table = jnp.zeros((config.num_states, config.num_actions), jnp.float32)
     return TrainState(
-        q_table=jnp.zeros((config.num_states, config.num_actions), jnp.float32),
+        q_tables=(table,) * rule.num_tables,
         env_state=start.env_state,
         state=start.state,
         explore_rate=start.explore_rate,
@@ -221,6 +231,7 @@ def init_state(
         episode_length=per_episode(jnp.int32),
         episode_returns=per_episode(jnp.float32),
         episode_streak=per_episode(jnp.int32),
+        next_action=jnp.int32(0) if rule.needs_next_action else None,
     )
 
 
@@ -233,16 +244,16 @@ def init_state(
 # that hand-off costs more than the work (about 6 us per transition, measured
 # with benchmarks/bench.py). So the body carries only per-seed scalars (under
 # vmap: one array element per seed): the loop state's fields that change per
-# transition, the Q-table cell by cell (qjax._tables.QCells), and the random
+# transition, the Q-table cell by cell (qjax.training._tables.QCells), and the random
 # bits, computed in the body from the seed's counter one transition ahead
-# (qjax._random) rather than sliced from a per-chunk array. With blocks of up
-# to 128 seeds (qjax._study) no buffer exceeds 512 bytes.
+# (qjax.training._random) rather than sliced from a per-chunk array. With blocks of up
+# to 128 seeds (qjax.runners._study) no buffer exceeds 512 bytes.
 
 
 class _Running(NamedTuple):
     """The part of a :class:`TrainState` that a transition changes."""
 
-    q: Any  # tuple of per-cell scalars (row-major) or the flat Q-table array
+    q: tuple  # per table: per-cell scalars (row-major) or the flat Q-table array
     env_state: Any
     state: jax.Array
     explore_rate: jax.Array
@@ -254,13 +265,14 @@ class _Running(NamedTuple):
     num_steps: jax.Array
     stopped: jax.Array
     waiting: jax.Array
+    next_action: jax.Array | None
 
 
 class _Chunk(NamedTuple):
     """Per-chunk bookkeeping carried through the scan next to the loop state.
 
     Tuples hold one scalar per slot, so that under ``vmap`` every slot is a
-    contiguous array across seeds (see ``qjax._tables``).
+    contiguous array across seeds (see ``qjax.training._tables``).
     """
 
     first_episode: jax.Array  # int32: the episode that log slot 0 describes
@@ -276,7 +288,7 @@ def _pick(pool: tuple, slot: jax.Array) -> Any:
     return jax.tree.map(lambda *leaves: jax.lax.select_n(index, *leaves), *pool)
 
 
-def _transition(config: Config, table: QCells, pool: tuple, step_key, carry, bits):
+def _transition(config: Config, table: QCells, pool: tuple, carry, bits):
     """One transition of the article's loop; a no-op for a stopped or waiting seed.
 
     ``carry`` is ``(run, chunk)``: a :class:`_Running` and a :class:`_Chunk`.
@@ -313,26 +325,64 @@ def _transition(config: Config, table: QCells, pool: tuple, step_key, carry, bit
 
     # --- one transition
     active = jnp.logical_not(run.stopped | run.waiting)
-    q_values = table.row(run.q, run.state)
-    action = epsilon_greedy_from_bits(bits, q_values, run.explore_rate)
-    # The classic-control dynamics are deterministic: the step key is unused.
+    rule = algorithm(config.algorithm)
+    rows = tuple(table.row(q, run.state) for q in run.q)
+    q_values = rule.act_values(rows)
+    legal = None if spec.legal_actions is None else spec.legal_actions(run.env_state)
+    # More random words of this transition, keyed by its bits: each use has
+    # its own block, so that draws stay independent; XLA removes the blocks
+    # that a configuration does not use.
+    tie_bits, coin = _random.more_bits(bits, 1)
+    env_key = jax.random.wrap_key_data(jnp.stack(_random.more_bits(bits, 2)))
+
+    def policy(policy_bits, values, legal_now, tie):
+        return epsilon_greedy_from_bits(
+            policy_bits, values, run.explore_rate, legal_now,
+            tie_break=config.tie_break, tie_bits=tie,
+        )  # fmt: skip
+
+    action = policy(bits, q_values, legal, tie_bits)
+    if rule.needs_next_action:  # chosen before the last update (Sarsa)
+        action = jnp.where(run.time_step == 0, action, run.next_action)
     features, env_state, reward, terminated, truncated = spec.step(
-        step_key, run.env_state, action, config.num_actions
+        env_key, run.env_state, action, config.num_actions
     )
     done = terminated | truncated
-    next_state = state_index(discretize(features, config), config)
+    next_state = table_row(features, config)
 
     discount = jnp.asarray(config.discount, jnp.float32)
     if config.bootstrap == "textbook":  # no bootstrap from a terminal state
         discount = jnp.where(terminated, 0.0, discount)
     # The article's target: bootstrap from the next state, even a terminal one.
-    td = td_error(q_values, action, reward, discount, table.row(run.q, next_state))
+    next_rows = tuple(table.row(q, next_state) for q in run.q)
+    legal_t = None if spec.legal_actions is None else spec.legal_actions(env_state)
+    next_action = None
+    if rule.needs_next_action:
+        next_bits = jnp.stack(_random.more_bits(bits, 3))
+        next_tie = _random.more_bits(bits, 4)[0]
+        next_action = policy(next_bits, rule.act_values(next_rows), legal_t, next_tie)
+    which, td = rule.td_error(
+        TDInputs(
+            q_tm1=rows, a_tm1=action, r_t=reward, discount_t=discount,
+            q_t=next_rows, a_t=next_action, epsilon_t=run.explore_rate,
+            legal_t=legal_t, tie_break=config.tie_break, tie_bits=tie_bits,
+            coin=coin,
+        )
+    )  # fmt: skip
     learning_rate = jnp.where(active, run.learning_rate, 0.0)
     # Round the step as written: XLA may fuse a product into the following sum
     # (one rounding instead of two) in some compilations and not in others,
     # and a batched run must give the same bits as a single seed.
     step = jax.lax.optimization_barrier(learning_rate * td)
-    q = table.set(run.q, run.state, action, take(q_values, action) + step)
+    if rule.num_tables == 1:
+        q = (table.set(run.q[0], run.state, action, take(rows[0], action) + step),)
+    else:
+        q = tuple(
+            table.set_where(
+                run.q[k], run.state, action, take(rows[k], action) + step, which == k
+            )
+            for k in range(rule.num_tables)
+        )
 
     length = run.time_step + 1
     episode_return = run.episode_return + reward
@@ -364,6 +414,9 @@ def _transition(config: Config, table: QCells, pool: tuple, step_key, carry, bit
         num_steps=run.num_steps + active,
         stopped=run.stopped | (over & last),
         waiting=run.waiting | over,
+        next_action=None
+        if next_action is None
+        else jnp.where(active, next_action, run.next_action),
     )
     return run, chunk
 
@@ -416,7 +469,7 @@ def run_chunk(ts: TrainState, config: Config) -> TrainState:
     first = pool[0]
     table = QCells(config.num_states, config.num_actions)
     run = _Running(
-        q=table.unpack(ts.q_table),
+        q=tuple(table.unpack(q) for q in ts.q_tables),
         env_state=jax.tree.map(
             lambda f, o: jnp.where(begin, f, o), first.env_state, ts.env_state
         ),
@@ -430,6 +483,7 @@ def run_chunk(ts: TrainState, config: Config) -> TrainState:
         num_steps=ts.num_steps,
         stopped=ts.stopped,
         waiting=jnp.zeros_like(ts.waiting),
+        next_action=ts.next_action,
     )
 
     def empty(like):  # zeros that vary with the seed (also under shard_map)
@@ -455,9 +509,7 @@ def run_chunk(ts: TrainState, config: Config) -> TrainState:
 
         def body(carry, _):
             run, chunk, bits = carry
-            run, chunk = _transition(
-                config, table, pool, ts.reset_key, (run, chunk), bits
-            )
+            run, chunk = _transition(config, table, pool, (run, chunk), bits)
             return (run, chunk, bits_at(run.num_steps)), None
 
         (run, chunk, _), _ = jax.lax.scan(
@@ -469,7 +521,7 @@ def run_chunk(ts: TrainState, config: Config) -> TrainState:
         xs = jax.vmap(lambda n: _key_bits(jax.random.fold_in(ts.act_key, n)))(steps)
 
         def body(carry, bits):
-            return _transition(config, table, pool, ts.reset_key, carry, bits), None
+            return _transition(config, table, pool, carry, bits), None
 
         (run, chunk), _ = jax.lax.scan(
             body, (run, chunk), xs, length=CHUNK_STEPS, unroll=SCAN_UNROLL
@@ -477,7 +529,7 @@ def run_chunk(ts: TrainState, config: Config) -> TrainState:
     run, chunk = _end_chunk(run, chunk)
     was_stopped = ts.stopped
     ts = ts._replace(
-        q_table=table.pack(run.q),
+        q_tables=tuple(table.pack(q) for q in run.q),
         env_state=run.env_state,
         state=run.state,
         explore_rate=run.explore_rate,
@@ -489,6 +541,7 @@ def run_chunk(ts: TrainState, config: Config) -> TrainState:
         num_steps=run.num_steps,
         stopped=run.stopped,
         waiting=run.waiting,
+        next_action=run.next_action,
     )
     return _record(ts, chunk, was_stopped, config)
 
@@ -542,11 +595,16 @@ def num_episodes_done(ts: TrainState) -> jax.Array:
 def finalize(ts: TrainState, config: Config) -> TrainResult:
     """Turns the loop state of one seed into its :class:`TrainResult`."""
     num_episodes = num_episodes_done(ts)
-    q_table = ts.q_table.reshape(config.buckets + (config.num_actions,))
+    shape = config.buckets + (config.num_actions,)
+    rule = algorithm(config.algorithm)
+    q_table = rule.greedy_table(ts.q_tables).reshape(shape)
+    q_tables = None
+    if rule.num_tables > 1:
+        q_tables = jnp.stack([q.reshape(shape) for q in ts.q_tables])
     if ts.episode_length is None:
         return TrainResult(
             q_table, None, None, None, None, None,
-            num_episodes, ts.num_steps, ts.solved_episode,
+            num_episodes, ts.num_steps, ts.solved_episode, q_tables,
         )  # fmt: skip
     explore, learn = schedules(config)
     episodes = jnp.arange(config.max_episodes)
@@ -565,6 +623,7 @@ def finalize(ts: TrainState, config: Config) -> TrainResult:
         num_episodes=num_episodes,
         num_steps=ts.num_steps,
         solved_episode=ts.solved_episode,
+        q_tables=q_tables,
     )
 
 

@@ -31,9 +31,9 @@ from typing import Any
 
 import numpy as np
 
-from qjax._atomic import _fsync_dir, atomic_file
+from qjax.rundir._atomic import _fsync_dir, atomic_file
 from qjax._config import Config
-from qjax._train import TrainResult
+from qjax.training._train import TrainResult
 
 CONFIG_FILE = "config.json"
 RUN_FILE = "run.json"

@@ -44,6 +44,11 @@ def discretize(obs: ArrayLike, config: Config) -> jax.Array:
       [0, 0, 3, 1]
     """
     check_config(config, "discretize")
+    if config.discrete:
+        raise ValueError(
+            f"discretize: {config.env_id} is Discrete; its observation is the table"
+            " row already (see table_row)"
+        )
     obs = jnp.asarray(obs, jnp.float32)
     check_shape(
         "discretize",
@@ -69,7 +74,7 @@ def _bucket(x: jax.Array, lo, hi, n: int, edges) -> jax.Array:
     if n == 1:
         return jnp.zeros(jnp.shape(x), jnp.int32)
     lo32, hi32 = jnp.asarray(lo, jnp.float32), jnp.asarray(hi, jnp.float32)
-    if edges is not None:  # count the edges passed (qjax._buckets)
+    if edges is not None:  # count the edges passed (qjax.envs._buckets)
         inside = sum(
             (x >= jnp.asarray(e, jnp.float32)).astype(jnp.int32) for e in edges
         )
@@ -111,3 +116,22 @@ def state_index(bucket_index: ArrayLike, config: Config) -> jax.Array:
     for i, n in enumerate(config.buckets[1:], start=1):
         flat = flat * n + bucket_index[i]
     return flat
+
+
+def table_row(features: ArrayLike, config: Config) -> jax.Array:
+    """The Q-table row of one task's features (see :class:`~qjax.envs.EnvAdapter`).
+
+    A Box task's features go through :func:`discretize` and
+    :func:`state_index`; a Discrete task's features are the row already.
+
+    Args:
+      features: what the adapter's ``reset``/``step`` return for one state.
+      config: the :class:`~qjax.Config`.
+
+    Returns:
+      int32 scalar in ``[0, config.num_states)``.
+    """
+    if config.discrete:
+        row = jnp.asarray(features, jnp.int32).reshape(())
+        return jnp.clip(row, 0, config.num_states - 1)
+    return state_index(discretize(features, config), config)

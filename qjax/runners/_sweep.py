@@ -31,8 +31,14 @@ import numpy as np
 from jax.typing import ArrayLike
 
 from qjax._config import LEAF_FIELDS, STATIC_FIELDS, Config, stack_configs
-from qjax._stats import episodes_before_solve, iqm, success_rate
-from qjax._train import as_key, check_config, finalize, init_state, run_until_stopped
+from qjax.analysis._stats import episodes_before_solve, iqm, success_rate
+from qjax.training._train import (
+    as_key,
+    check_config,
+    finalize,
+    init_state,
+    run_until_stopped,
+)
 
 # Config-seed pairs trained in one call at most (the loop state of a pair is a
 # few KiB, so this bounds a call's memory to a few hundred MiB).
@@ -307,7 +313,7 @@ def grid_configs(
 
     Example:
       >>> import qjax
-      >>> from qjax._sweep import grid_configs
+      >>> from qjax.runners._sweep import grid_configs
       >>> grid = {"discount": [0.9, 0.99], "bootstrap": ["article", "textbook"]}
       >>> fields, values, configs = grid_configs(qjax.Config(), grid)
       >>> values[1]
@@ -404,7 +410,7 @@ def sweep(
 
     Example:
       >>> import jax, qjax
-      >>> from qjax._sweep import sweep
+      >>> from qjax.runners._sweep import sweep
       >>> base = qjax.Config(max_episodes=40)
       >>> result = sweep(jax.random.key(0), base, {"discount": [0.9, 0.99]}, 2)
       >>> result.solved_episode.shape

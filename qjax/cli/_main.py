@@ -1,7 +1,7 @@
 """The ``qjax`` command: train, evaluate and render the article's Q-learner.
 
 ``qjax train`` trains seeds of one :class:`~qjax.Config` with a
-:class:`~qjax.Study` and writes a run directory (see :mod:`qjax._rundir`);
+:class:`~qjax.Study` and writes a run directory (see :mod:`qjax.rundir._rundir`);
 ``qjax evaluate`` and ``qjax render`` read one back. Every ``Config`` field is
 a flag of ``qjax train``, generated from the dataclass with its help text.
 
@@ -32,11 +32,11 @@ from typing import Annotated, Any, Literal, TextIO
 import numpy as np
 import tyro
 
-from qjax import _rundir
+from qjax.rundir import _rundir
 from qjax._config import BOOTSTRAP_MODES, Config
-from qjax._envs import env_ids
-from qjax._rundir import RunDirError, RunInfo
-from qjax._study import use_cpu_cores
+from qjax.envs._classic_control import env_ids
+from qjax.rundir._rundir import RunDirError, RunInfo
+from qjax.runners._study import use_cpu_cores
 
 PROG = "qjax"
 RENDER_SUFFIXES = (".gif", ".mp4")
@@ -657,7 +657,7 @@ def _run_study(
     """Trains (or continues) the study; returns (result, seconds) or an exit status."""
     import jax
 
-    from qjax._study import Study
+    from qjax.runners._study import Study
 
     checkpoint = run_dir / _rundir.CHECKPOINT_FILE
     bar = _ProgressBar(
@@ -856,8 +856,8 @@ def _write_outputs(
     wall_start: float,
 ) -> dict[str, Any]:
     """Writes summary.json, learning_curve.png and policy.gif; returns the summary."""
-    from qjax._plots import plot_learning_curve, save_figure
-    from qjax._stats import summarize
+    from qjax.analysis._plots import plot_learning_curve, save_figure
+    from qjax.analysis._stats import summarize
 
     summary = summarize(result, max_episodes=config.max_episodes)
     total_steps = summary["total_steps"]
@@ -945,7 +945,7 @@ def _policy_episode(
     """One greedy episode: its observations ``obs[: length + 1]`` and why it ended."""
     import jax
 
-    from qjax._rollout import rollout
+    from qjax.training._rollout import rollout
 
     trajectory = jax.jit(rollout)(jax.random.key(seed), q_table, config)
     length = int(trajectory.length)
@@ -969,7 +969,7 @@ def _random_episode_fn(env_id: str, num_steps: int) -> Callable:
     import jax
     import jax.numpy as jnp
 
-    from qjax._envs import env_spec
+    from qjax.envs._classic_control import env_spec
 
     spec = env_spec(env_id)
 
@@ -1004,7 +1004,7 @@ def _random_episode_fn(env_id: str, num_steps: int) -> Callable:
 def _save_animation(
     path: pathlib.Path, obs: np.ndarray, env_id: str, fps: float | None, title: str
 ) -> None:
-    from qjax._render import save_animation
+    from qjax.rendering._render import save_animation
 
     with warnings.catch_warnings():
         # MP4s go through an ffmpeg subprocess (fork + exec at once), which JAX
@@ -1084,7 +1084,7 @@ def _check_seed_index(index: int, info: RunInfo) -> None:
 def _evaluate(args: Evaluate, argv: list[str]) -> int:
     import jax
 
-    from qjax._rollout import evaluate, rollout
+    from qjax.training._rollout import evaluate, rollout
 
     _check_int("episodes", args.episodes, 1)
     _check_int("seed", args.seed, 0, MAX_SEED)

@@ -69,3 +69,20 @@ def fold_in_bits(key_words: jax.Array, n: jax.Array) -> jax.Array:
     n = jnp.asarray(n).astype(jnp.uint32)
     y0, y1 = threefry2x32(key_words[0], key_words[1], jnp.zeros_like(n), n)
     return jnp.stack([y0, y1])
+
+
+def more_bits(bits: jax.Array, k: int) -> tuple[jax.Array, jax.Array]:
+    """Two more uint32 words of a transition: ``key_data(fold_in(key_n, k))``.
+
+    ``bits`` are the transition's own two words, the data of its key
+    ``key_n = fold_in(act_key, n)``; block ``k`` of them is an independent
+    draw for another use (a random tie-break, Double Q's coin, the
+    environment's step key, Sarsa's next action), the same however seeds are
+    batched.
+    """
+    return threefry2x32(
+        bits[0],
+        bits[1],
+        jnp.zeros_like(bits[0]),
+        jnp.uint32(k) + jnp.zeros_like(bits[0]),
+    )

@@ -5,7 +5,7 @@ each dispatched on its own: tens of nanoseconds per kernel while every buffer
 in the body is at most 512 bytes, far more once one is larger (the runtime then
 hands the kernels to a thread pool). qjax's per-transition body is about
 eighty kernels of a few nanoseconds of arithmetic each, so by default dispatch,
-not arithmetic, sets its speed (``qjax._train`` keeps every buffer small).
+not arithmetic, sets its speed (``qjax.training._train`` keeps every buffer small).
 
 XLA also has a pass that compiles a whole small while loop (no scatter, sort
 or custom call inside) into one kernel. Its size limit is the backend option
@@ -38,9 +38,20 @@ _EXTRA = re.compile(r"--xla_backend_extra_options=(\S*)")
 
 
 def _backend_started() -> bool:
-    from jax._src import xla_bridge
+    """Whether JAX's backend has started, asked through the public config.
 
-    return xla_bridge.backends_are_initialized()
+    JAX refuses to change ``jax_num_cpu_devices`` once its backend runs; a
+    change that goes through is undone at once.
+    """
+    import jax
+
+    current = jax.config.jax_num_cpu_devices
+    try:
+        jax.config.update("jax_num_cpu_devices", 2 if current == 1 else 1)
+    except RuntimeError:
+        return True
+    jax.config.update("jax_num_cpu_devices", current)
+    return False
 
 
 def fuse_small_loops(threshold: int = LOOP_BYTES) -> bool:

@@ -34,7 +34,7 @@ from typing import TYPE_CHECKING, NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike
 
-from qjax._atomic import atomic_path
+from qjax.rundir._atomic import atomic_path
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
@@ -137,8 +137,8 @@ class _PendulumScene(NamedTuple):
     step_text: Text
 
 
-class _Task(NamedTuple):
-    """How one task is drawn."""
+class Drawing(NamedTuple):
+    """How one task is drawn: an :class:`~qjax.envs.EnvAdapter` holds one."""
 
     name: str  # e.g. "CartPole" (used in messages)
     obs_names: str  # what each drawn row holds
@@ -146,14 +146,19 @@ class _Task(NamedTuple):
     fps: float  # Gym's render_fps for the task
     draw: Callable[..., NamedTuple]  # (ax, aspect, animated) -> scene
     move: Callable[[NamedTuple, np.ndarray], None]  # moves a scene to obs
+    limits: Callable[[float], tuple]  # height/width -> (xlim, ylim) in world units
 
 
-def _task(env_id: str) -> _Task:
-    if not isinstance(env_id, str) or env_id not in _TASKS:
+def _task(env_id: str) -> Drawing:
+    from qjax.envs import env_adapter, registered_envs
+
+    drawing = env_adapter(env_id).drawing
+    if drawing is None:
+        drawn = [e for e in registered_envs() if env_adapter(e).drawing is not None]
         raise ValueError(
-            f"env_id={env_id!r} is not supported; allowed: {', '.join(_TASKS)}"
+            f"env_id={env_id!r} has no drawing; tasks qjax can draw: {', '.join(drawn)}"
         )
-    return _TASKS[env_id]
+    return drawing
 
 
 def render_frame(
@@ -356,36 +361,27 @@ def _new_figure(size: tuple[int, int]) -> Axes:
     return figure.add_axes((0.0, 0.0, 1.0, 1.0))
 
 
-def _world_limits(
-    env_id: str, aspect: float
-) -> tuple[tuple[float, float], tuple[float, float]]:
-    """``(xlim, ylim)`` of the world shown on axes of ``height / width = aspect``.
-
-    CartPole keeps a fixed width (the track and a margin) and centres the
-    height on the scene; the other tasks fit their whole scene, centred.
-    """
-    if env_id in _CARTPOLE_IDS:
-        half_width = _X_THRESHOLD + _MARGIN
-        half_height = half_width * aspect
-        return (-half_width, half_width), (
-            _Y_CENTRE - half_height,
-            _Y_CENTRE + half_height,
-        )
-    if env_id == "MountainCar-v0":
-        # The hill spans y in [0.1, 1.0]; the flag and the car stand above it.
-        x_range = (_MC_MIN_X - _MC_MARGIN, _MC_MAX_X + _MC_MARGIN)
-        y_range = (0.1 - _MC_MARGIN, 1.0 + _MC_FLAG_HEIGHT + _MC_MARGIN)
-    else:
-        bound = _ACROBOT_BOUND if env_id == "Acrobot-v1" else _PENDULUM_BOUND
-        x_range = y_range = (-bound, bound)
-    width, height = x_range[1] - x_range[0], y_range[1] - y_range[0]
-    half_width = max(width, height / aspect) / 2
+def _cartpole_limits(aspect: float) -> tuple[tuple[float, float], ...]:
+    """CartPole keeps a fixed width (the track and a margin), height centred."""
+    half_width = _X_THRESHOLD + _MARGIN
     half_height = half_width * aspect
-    x_mid, y_mid = sum(x_range) / 2, sum(y_range) / 2
-    return (x_mid - half_width, x_mid + half_width), (
-        y_mid - half_height,
-        y_mid + half_height,
-    )
+    return (-half_width, half_width), (_Y_CENTRE - half_height, _Y_CENTRE + half_height)
+
+
+def fit_limits(x_range, y_range) -> Callable[[float], tuple]:
+    """Limits that fit a whole scene, centred, on axes of ``height / width``."""
+
+    def limits(aspect: float) -> tuple[tuple[float, float], tuple[float, float]]:
+        width, height = x_range[1] - x_range[0], y_range[1] - y_range[0]
+        half_width = max(width, height / aspect) / 2
+        half_height = half_width * aspect
+        x_mid, y_mid = sum(x_range) / 2, sum(y_range) / 2
+        return (x_mid - half_width, x_mid + half_width), (
+            y_mid - half_height,
+            y_mid + half_height,
+        )
+
+    return limits
 
 
 def _draw_scene(
@@ -398,7 +394,7 @@ def _draw_scene(
 ) -> NamedTuple:
     """Draws the static background of ``env_id`` and creates its moving artists."""
     task = _task(env_id)
-    xlim, ylim = _world_limits(env_id, aspect)
+    xlim, ylim = task.limits(aspect)
     ax.set_xlim(*xlim)
     ax.set_ylim(*ylim)
     ax.set_aspect("equal")
@@ -647,38 +643,48 @@ def _move_pendulum(scene: _PendulumScene, obs: np.ndarray) -> None:
     )
 
 
-_CARTPOLE_IDS = ("CartPole-v0", "CartPole-v1")
-_CARTPOLE = _Task(
-    "CartPole", "(x, x_dot, theta, theta_dot)", 4, 50.0, _draw_cartpole, _move_cartpole
+CARTPOLE = Drawing(
+    "CartPole",
+    "(x, x_dot, theta, theta_dot)",
+    4,
+    50.0,
+    _draw_cartpole,
+    _move_cartpole,
+    _cartpole_limits,
 )
-_TASKS: dict[str, _Task] = {
-    "CartPole-v0": _CARTPOLE,
-    "CartPole-v1": _CARTPOLE,
-    "MountainCar-v0": _Task(
-        "MountainCar",
-        "(position, velocity)",
-        2,
-        30.0,
-        _draw_mountain_car,
-        _move_mountain_car,
+MOUNTAIN_CAR = Drawing(
+    "MountainCar",
+    "(position, velocity)",
+    2,
+    30.0,
+    _draw_mountain_car,
+    _move_mountain_car,
+    # The hill spans y in [0.1, 1.0]; the flag and the car stand above it.
+    fit_limits(
+        (_MC_MIN_X - _MC_MARGIN, _MC_MAX_X + _MC_MARGIN),
+        (0.1 - _MC_MARGIN, 1.0 + _MC_FLAG_HEIGHT + _MC_MARGIN),
     ),
-    "Acrobot-v1": _Task(
-        "Acrobot",
-        "(theta1, theta2, omega1, omega2): the joint angles and velocities",
-        4,
-        15.0,
-        _draw_acrobot,
-        _move_acrobot,
+)
+ACROBOT = Drawing(
+    "Acrobot",
+    "(theta1, theta2, omega1, omega2): the joint angles and velocities",
+    4,
+    15.0,
+    _draw_acrobot,
+    _move_acrobot,
+    fit_limits((-_ACROBOT_BOUND, _ACROBOT_BOUND), (-_ACROBOT_BOUND, _ACROBOT_BOUND)),
+)
+PENDULUM = Drawing(
+    "Pendulum",
+    "(theta, theta_dot): the wrapped angle from upright and its velocity",
+    2,
+    30.0,
+    _draw_pendulum,
+    _move_pendulum,
+    fit_limits(
+        (-_PENDULUM_BOUND, _PENDULUM_BOUND), (-_PENDULUM_BOUND, _PENDULUM_BOUND)
     ),
-    "Pendulum-v1": _Task(
-        "Pendulum",
-        "(theta, theta_dot): the wrapped angle from upright and its velocity",
-        2,
-        30.0,
-        _draw_pendulum,
-        _move_pendulum,
-    ),
-}
+)
 _MOVES = {
     _Scene: _move_cartpole,
     _MountainCarScene: _move_mountain_car,
@@ -737,15 +743,16 @@ def _check_obs(
     obs: np.ndarray,
     name: str,
     expected: tuple[int | None, ...],
-    task: _Task = _CARTPOLE,
+    task: Drawing | None = None,
 ) -> np.ndarray:
+    task = CARTPOLE if task is None else task
     shape_ok = obs.ndim == len(expected) and all(
         e is None or s == e for s, e in zip(obs.shape, expected, strict=True)
     )
     if not shape_ok:
         dim = task.obs_dim
         want = f"(T, {dim})" if len(expected) == 2 else f"({dim},)"
-        kind = "observations" if task is _CARTPOLE else "feature rows"
+        kind = "observations" if task is CARTPOLE else "feature rows"
         raise ValueError(
             f"{name} has shape {obs.shape}; expected {want} {task.name} {kind} "
             f"{task.obs_names}"
@@ -755,7 +762,10 @@ def _check_obs(
     return obs
 
 
-def _check_obs_sequence(obs_sequence: ArrayLike, task: _Task = _CARTPOLE) -> np.ndarray:
+def _check_obs_sequence(
+    obs_sequence: ArrayLike, task: Drawing | None = None
+) -> np.ndarray:
+    task = CARTPOLE if task is None else task
     dim = task.obs_dim
     try:
         array = np.asarray(obs_sequence, np.float64)

@@ -38,10 +38,10 @@ from jax.sharding import Mesh, NamedSharding
 from jax.sharding import PartitionSpec as P
 from jax.typing import ArrayLike
 
-from qjax import _xla
+from qjax.runners import _xla
 from qjax._checks import check_config
 from qjax._config import Config
-from qjax._train import (
+from qjax.training._train import (
     CHUNK_STEPS,
     TrainResult,
     TrainState,
@@ -54,7 +54,7 @@ from qjax._train import (
 
 # Seeds advanced together on one device (one vmap batch). 128 keeps every
 # per-seed value of the transition loop within the 512 bytes under which XLA
-# runs the loop body's kernels back to back (see the note in qjax._train); with
+# runs the loop body's kernels back to back (see the note in qjax.training._train); with
 # loops compiled as single kernels (qjax.fuse_small_loops) 64 is faster. A
 # single block size means a single compiled program, and a block of
 # stragglers at the end of a study stays cheap to step.

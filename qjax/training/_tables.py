@@ -8,7 +8,7 @@ into chains of ``select``s, which fuse with the surrounding arithmetic; past
 paths return identical values.
 
 :class:`QCells` is how the training loop carries a small Q-table through its
-per-transition body: one scalar per cell (see the note in ``qjax._train``).
+per-transition body: one scalar per cell (see the note in ``qjax.training._train``).
 """
 
 from __future__ import annotations
@@ -99,3 +99,13 @@ class QCells:
         if not self.cellwise:
             return q.at[state, action].set(value)
         return self._applied(q), state * self.num_actions + action, value
+
+    def set_where(
+        self, q: Any, state: jax.Array, action: jax.Array, value, enabled
+    ) -> Any:
+        """:meth:`set` where ``enabled``, the table unchanged elsewhere."""
+        if not self.cellwise:
+            old = q[state, action]
+            return q.at[state, action].set(jnp.where(enabled, value, old))
+        cell = jnp.where(enabled, state * self.num_actions + action, -1)
+        return self._applied(q), cell, value

@@ -1,0 +1,52 @@
+"""The Expected Sarsa temporal-difference error, for one transition."""
+
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+from jax.typing import ArrayLike
+
+from qjax._checks import check_rank
+from qjax.training._tables import take
+
+
+def expected_sarsa_td_error(
+    q_tm1: ArrayLike,
+    a_tm1: ArrayLike,
+    r_t: ArrayLike,
+    discount_t: ArrayLike,
+    q_t: ArrayLike,
+    probs_a_t: ArrayLike,
+) -> jax.Array:
+    """``r_t + discount_t * sum_a probs_a_t[a] q_t[a] - q_tm1[a_tm1]``.
+
+    Expected Sarsa bootstraps from the expected value of the next state under
+    the policy (van Seijen, van Hasselt, Whiteson & Wiering, 2009; Sutton &
+    Barto, 2nd ed., section 6.6); qjax passes the epsilon-greedy policy's
+    probabilities (``qjax.epsilon_greedy_probs``). Same arguments as
+    ``rlax.expected_sarsa``.
+
+    Args:
+      q_tm1: Q-values at the state the action was taken in, ``(num_actions,)``.
+      a_tm1: the action taken, int scalar.
+      r_t: the reward received.
+      discount_t: the discount on the next state's value (0 cuts it).
+      q_t: Q-values at the next state, ``(num_actions,)``.
+      probs_a_t: the policy's probabilities at the next state, ``(num_actions,)``.
+
+    Returns:
+      float scalar TD error.
+    """
+    q_tm1, q_t, probs_a_t = (jnp.asarray(x) for x in (q_tm1, q_t, probs_a_t))
+    check_rank(
+        "expected_sarsa_td_error",
+        ["q_tm1", "q_t", "probs_a_t", "a_tm1", "r_t", "discount_t"],
+        [q_tm1, q_t, probs_a_t, a_tm1, r_t, discount_t],
+        [1, 1, 1, 0, 0, 0],
+    )
+    # A fixed order of the sum (unrolled), the same in every compilation.
+    expected = probs_a_t[0] * q_t[0]
+    for a in range(1, q_t.shape[0]):
+        expected = expected + probs_a_t[a] * q_t[a]
+    bootstrap = jax.lax.optimization_barrier(discount_t * expected)
+    return (r_t + bootstrap) - take(q_tm1, a_tm1)

@@ -1,0 +1,41 @@
+"""Environments: adapters, the registry, and the built-in tasks.
+
+* ``_adapter``: :class:`EnvAdapter`, everything qjax knows about one task,
+  and :func:`from_gymnax`, which builds one from a gymnax ``Environment``;
+* ``_registry``: :func:`register_env`, :func:`registered_envs`,
+  :func:`env_adapter`;
+* ``_builtin``: the ids registered out of the box, by family:
+  ``_classic_control`` (CartPole, MountainCar, Acrobot, Pendulum);
+* ``_buckets``, ``_discretize``: the article's discretizer, which turns a
+  Box task's features into a table row.
+"""
+
+from qjax.envs._adapter import (
+    MAX_BOX_FEATURES,
+    AdapterError,
+    Box,
+    Discrete,
+    EnvAdapter,
+    from_gymnax,
+)
+from qjax.envs._registry import (
+    env_adapter,
+    is_registered,
+    register_env,
+    registered_envs,
+    unregister_env,
+)
+
+__all__ = [
+    "MAX_BOX_FEATURES",
+    "AdapterError",
+    "Box",
+    "Discrete",
+    "EnvAdapter",
+    "env_adapter",
+    "from_gymnax",
+    "is_registered",
+    "register_env",
+    "registered_envs",
+    "unregister_env",
+]

@@ -1,0 +1,46 @@
+"""The tasks qjax registers out of the box, under Gymnasium's ids where it has them.
+
+Each line names a task and the factory of its adapter; the factories live
+with their family (``_classic_control``, ``_toy_text``, ``_misc``) and run on
+first use. Ids of gymnax tasks that a table cannot hold are refused with the
+reason.
+"""
+
+from __future__ import annotations
+
+from qjax.envs import _classic_control as cc
+from qjax.envs._registry import freeze_builtins, refuse, register_builtin
+
+# Gym's registrations: CartPole-v0 has a 200-step limit and is solved at an
+# average return of 195 over 100 episodes; CartPole-v1 has 500 and 475.
+register_builtin("CartPole-v0", lambda: cc.cartpole("CartPole-v0", 200, 195.0))
+register_builtin("CartPole-v1", lambda: cc.cartpole("CartPole-v1", 500, 475.0))
+register_builtin("MountainCar-v0", cc.mountain_car)
+register_builtin("MountainCarContinuous-v0", cc.mountain_car_continuous)
+register_builtin("Acrobot-v1", cc.acrobot)
+register_builtin("Pendulum-v1", cc.pendulum)
+
+_IMAGE = (
+    "its observation is a {shape} image ({size} binary features, so about 2**{size}"
+    " table rows); use a function approximator instead"
+)
+for _env_id, _shape in (
+    ("Asterix-MinAtar", (10, 10, 4)),
+    ("Breakout-MinAtar", (10, 10, 4)),
+    ("Freeway-MinAtar", (10, 10, 7)),
+    ("Seaquest-MinAtar", (10, 10, 10)),
+    ("SpaceInvaders-MinAtar", (10, 10, 6)),
+):
+    _size = _shape[0] * _shape[1] * _shape[2]
+    refuse(_env_id, _IMAGE.format(shape="x".join(map(str, _shape)), size=_size))
+refuse("MNISTBandit-bsuite", "its observation is a 28x28 MNIST image")
+refuse("Pong-misc", "its observation is a 30x40x3 image")
+refuse(
+    "MetaMaze-misc",
+    "its observation has 15 features (a local view, the last action and reward)",
+)
+refuse("PointRobot-misc", "its action is continuous in two dimensions")
+refuse("Reacher-misc", "its observation has 8 continuous features and its action 2")
+refuse("Swimmer-misc", "its observation has 16 continuous features and its action 2")
+
+freeze_builtins()

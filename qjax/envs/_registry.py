@@ -1,0 +1,144 @@
+"""The registry of environments: ``env_id -> EnvAdapter``, gymnax-style.
+
+Built-in tasks are registered by name with a factory that runs on first use
+(importing gymnax or Gymnasium starts JAX's backend, which ``import qjax``
+must not do; see :func:`qjax.use_cpu_cores`). :func:`register_env` adds a
+user's gymnax environment and checks it at once: an environment qjax cannot
+use is refused at registration, with the reason. Ids that are known but
+cannot be tabulated (MinAtar's images) are refused with the reason too.
+
+Reference: gymnax ``registration.py`` (``make`` and ``registered_envs``).
+"""
+
+from __future__ import annotations
+
+import functools
+from collections.abc import Callable
+from typing import Any
+
+from qjax.envs._adapter import AdapterError, EnvAdapter, from_gymnax
+
+_FACTORIES: dict[str, Callable[[], EnvAdapter]] = {}
+# Known ids that a table cannot hold, with the reason.
+_REFUSED: dict[str, str] = {}
+
+
+def register_builtin(env_id: str, factory: Callable[[], EnvAdapter]) -> None:
+    """Registers a built-in task whose adapter is built on first use."""
+    if env_id in _FACTORIES:
+        raise ValueError(f"env_id={env_id!r} is already registered")
+    _FACTORIES[env_id] = factory
+
+
+def refuse(env_id: str, reason: str) -> None:
+    """Marks a known id as one qjax cannot tabulate, with the reason."""
+    _REFUSED[env_id] = reason
+
+
+def register_env(
+    env_id: str, make: Callable[[], tuple[Any, Any]], **options: Any
+) -> EnvAdapter:
+    """Registers a gymnax environment under ``env_id``.
+
+    ``make()`` returns ``(env, env_params)`` of a gymnax ``Environment``
+    whose observation space is ``spaces.Discrete`` or a ``spaces.Box`` of at
+    most six finite dimensions (or that ``options`` map to such features with
+    ``observe=``). If its state has a ``legal_action_mask`` field (bool per
+    action), exploration draws only legal actions and max/argmax range only
+    over legal ones. The environment is checked now, by building its adapter.
+
+    Args:
+      env_id: a new id (a duplicate is refused).
+      make: ``() -> (env, env_params)``.
+      **options: keyword arguments of :func:`qjax.envs.from_gymnax`
+        (``threshold``, ``defaults``, ``observe``/``features``, ``obs_low``/
+        ``obs_high``, ``time_limit``, ``score``, ``drawing``, ...).
+
+    Returns:
+      The :class:`~qjax.envs.EnvAdapter`, as ``qjax.env_adapter(env_id)``
+      will return it.
+
+    Raises:
+      ValueError: for a duplicate id, a ``make`` that is not callable or does
+        not return ``(env, env_params)``, or an environment qjax cannot use
+        (the message says why).
+
+    Example:
+      >>> import gymnax, qjax
+      >>> adapter = qjax.register_env(
+      ...     "MyLake-v0", lambda: gymnax.make("FrozenLake-misc")
+      ... )
+      >>> adapter.features.n, adapter.num_actions
+      (16, 4)
+    """
+    if not isinstance(env_id, str) or not env_id:
+        raise ValueError(f"register_env: env_id={env_id!r} must be a non-empty string")
+    if env_id in _FACTORIES or env_id in _REFUSED:
+        raise ValueError(
+            f"register_env: env_id={env_id!r} is already registered; pick another id"
+        )
+    if not callable(make):
+        raise ValueError(f"register_env: make={make!r} must be a callable")
+    made = make()
+    if not (isinstance(made, tuple) and len(made) == 2):
+        raise ValueError(
+            f"register_env({env_id!r}): make() returned {type(made).__name__}; it must"
+            " return (env, env_params) of a gymnax Environment"
+        )
+    try:
+        adapter = from_gymnax(env_id, *made, **options)
+    except TypeError as error:  # an unknown option
+        raise ValueError(f"register_env({env_id!r}): {error}") from None
+    except AdapterError as error:
+        raise ValueError(f"register_env refused {env_id!r}: {error}") from None
+    _FACTORIES[env_id] = lambda: adapter
+    env_adapter.cache_clear()
+    return adapter
+
+
+def unregister_env(env_id: str) -> None:
+    """Removes an id added with :func:`register_env` (built-ins stay)."""
+    if env_id not in _FACTORIES:
+        raise ValueError(f"unregister_env: env_id={env_id!r} is not registered")
+    if env_id in _BUILTIN:
+        raise ValueError(f"unregister_env: {env_id!r} is built in")
+    del _FACTORIES[env_id]
+    env_adapter.cache_clear()
+
+
+def registered_envs() -> tuple[str, ...]:
+    """The ids :func:`env_adapter` accepts (built-in first, then the user's)."""
+    from qjax.envs import _builtin  # noqa: F401 - registers the built-in tasks
+
+    return tuple(_FACTORIES)
+
+
+@functools.cache
+def env_adapter(env_id: str) -> EnvAdapter:
+    """The :class:`~qjax.envs.EnvAdapter` of a registered ``env_id``.
+
+    Raises:
+      ValueError: for an unknown id, or one that cannot be tabulated (why).
+    """
+    ids = registered_envs()
+    if env_id in _REFUSED:
+        raise ValueError(f"env_id={env_id!r} cannot be tabulated: {_REFUSED[env_id]}")
+    if not isinstance(env_id, str) or env_id not in _FACTORIES:
+        raise ValueError(
+            f"env_id={env_id!r} is not registered; registered: {', '.join(ids)}"
+            " (qjax.register_env adds one)"
+        )
+    return _FACTORIES[env_id]()
+
+
+def is_registered(env_id: Any) -> bool:
+    registered_envs()
+    return isinstance(env_id, str) and env_id in _FACTORIES
+
+
+_BUILTIN: set[str] = set()
+
+
+def freeze_builtins() -> None:
+    """Called once the built-in tasks are registered: they cannot be removed."""
+    _BUILTIN.update(_FACTORIES)

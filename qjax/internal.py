@@ -1,0 +1,47 @@
+"""Semi-public internals of the training loop, for those who drive it by hand.
+
+Not part of the curated ``qjax`` namespace, but documented and kept stable
+within a minor version (as equinox's ``internal``): the seed-study runner and
+the command line drive the loop chunk by chunk through these, and so can a
+user who wants to checkpoint or inspect it.
+
+* :class:`TrainState`: everything the loop carries for one seed;
+* :func:`init_state`, :func:`run_chunk`, :func:`run_until_stopped`,
+  :func:`finalize`, :func:`num_episodes_done`: the loop in pieces
+  (``train(key, config) == finalize(run_until_stopped(init_state(key,
+  config), config), config)``);
+* :data:`CHUNK_STEPS`: transitions per chunk;
+* :func:`epsilon_greedy_from_bits`: the policy, from given random words;
+* :class:`TDInputs`: what the loop hands an algorithm's ``td_error``;
+* :class:`QCells`: how the loop carries a small Q-table cell by cell.
+"""
+
+from qjax.algorithms._algorithm import TDInputs
+from qjax.algorithms._policy import epsilon_greedy_from_bits
+from qjax.training._tables import QCells
+from qjax.training._train import (
+    CHUNK_STEPS,
+    TrainState,
+    as_key,
+    finalize,
+    init_state,
+    num_episodes_done,
+    run_chunk,
+    run_until_stopped,
+    schedules,
+)
+
+__all__ = [
+    "CHUNK_STEPS",
+    "QCells",
+    "TDInputs",
+    "TrainState",
+    "as_key",
+    "epsilon_greedy_from_bits",
+    "finalize",
+    "init_state",
+    "num_episodes_done",
+    "run_chunk",
+    "run_until_stopped",
+    "schedules",
+]

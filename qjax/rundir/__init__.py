@@ -1,0 +1,2 @@
+"""Run directories: what ``qjax train`` writes and reads back (``_rundir``),
+every file written atomically (``_atomic``)."""

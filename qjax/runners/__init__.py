@@ -1,0 +1,8 @@
+"""Runners: many seeds and many configs at once.
+
+* ``_study``: ``study``/``Study``, sharded seed studies that skip stopped
+  seeds, with progress and checkpoints;
+* ``_sweep``: grid sweeps over config fields;
+* ``_presets``: named configurations;
+* ``_xla``: the opt-in XLA:CPU option that compiles a loop chunk as one kernel.
+"""
