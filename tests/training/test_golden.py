@@ -8,7 +8,8 @@ the textbook bootstrap and every preset) is trained on fixed keys through
 count, transitions, solve episode and the hashes of its Q-table, episode
 lengths and returns must be the pinned ones, bit for bit. (A single seed's
 compilation may round differently from a batch's, as Pendulum's sin and cos
-do, so the seed-by-seed runs have their own pinned values.)
+do, so each of the three ways has its own pinned values; for every other case
+they are equal.)
 """
 
 from __future__ import annotations
@@ -17,7 +18,6 @@ import json
 import pathlib
 import sys
 
-import jax
 import pytest
 
 GOLDEN = pathlib.Path(__file__).resolve().parent / "golden"
@@ -56,4 +56,4 @@ def test_vmap_train(name):
 
 @pytest.mark.parametrize("name", NAMES)
 def test_study(name):
-    _check(name, qjax.study(KEY(), CASES[name](), NUM_SEEDS))
+    _check(name, qjax.study(KEY(), CASES[name](), NUM_SEEDS), "study")

@@ -49,7 +49,7 @@ def train_batched(config):
 
 def train_single(config):
     """Seed by seed, stacked: a single seed's compilation rounds sin and cos
-    (Pendulum) differently from a batch's, so both are pinned."""
+    (Pendulum) differently from a batch's, so each way is pinned."""
     keys = jax.random.split(KEY(), NUM_SEEDS)
     train = jax.jit(qjax.train)
     results = [train(keys[i], config) for i in range(NUM_SEEDS)]
@@ -63,6 +63,7 @@ def main() -> None:
         out[name] = {
             "batched": fingerprint(train_batched(config)),
             "single": fingerprint(train_single(config)),
+            "study": fingerprint(qjax.study(KEY(), config, NUM_SEEDS)),
         }
         print(name, out[name]["batched"]["num_episodes"])
     OUT.write_text(json.dumps(out, indent=1) + "\n")
