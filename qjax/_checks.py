@@ -13,6 +13,12 @@ from typing import Any
 
 import chex
 import jax.numpy as jnp
+import numpy as np
+
+
+def is_int(value: Any) -> bool:
+    """Whether ``value`` is an integer (Python or NumPy), not a bool."""
+    return isinstance(value, int | np.integer) and not isinstance(value, bool)
 
 
 def check_rank(where: str, names: Sequence[str], values: Sequence[Any], ranks) -> None:

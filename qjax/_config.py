@@ -16,6 +16,7 @@ from typing import Any
 import jax
 import numpy as np
 
+from qjax._checks import is_int as _is_int
 from qjax.algorithms import ALGORITHMS, TIE_BREAKS
 from qjax.envs import Box, Discrete, EnvAdapter, env_adapter, is_registered
 from qjax.envs._buckets import edges_for
@@ -327,10 +328,6 @@ jax.tree_util.register_pytree_with_keys(
 
 
 # --- validation ------------------------------------------------------------------
-
-
-def _is_int(value: Any) -> bool:
-    return isinstance(value, int | np.integer) and not isinstance(value, bool)
 
 
 def _validate_static(config: Config, spec: EnvAdapter) -> None:

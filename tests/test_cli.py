@@ -27,16 +27,20 @@ import pytest
 from PIL import Image
 
 import qjax
-import qjax.cli._main
-from qjax.cli._main import main
 from qjax.analysis._stats import summarize
+from qjax.cli import _flags, _train
+from qjax.cli._main import main, parse
 
 QJAX = [sys.executable, "-m", "qjax"]
 TIMEOUT = 300
 SMALL = ["--max-episodes", "150", "--seeds", "3"]
 SMALL_CONFIG = qjax.Config(max_episodes=150)
-# Long enough (about a second of device time) to interrupt it reliably.
-RESUMABLE = ["--max-episodes", "1500", "--streak-to-end", "None", "--seeds", "2"]
+# Long enough (about a second of device time) to interrupt it reliably; Double
+# Q-learning, so that results.npz holds q_tables.
+RESUMABLE = [
+    "--max-episodes", "1500", "--streak-to-end", "None", "--seeds", "2",
+    "--algorithm", "double_q_learning",
+]  # fmt: skip
 RUN_FILES = {
     "config.json",
     "run.json",
@@ -91,7 +95,7 @@ def finish(process: subprocess.Popen) -> subprocess.CompletedProcess:
 def load_result(run_dir: pathlib.Path) -> tuple[qjax.TrainResult, dict]:
     with np.load(run_dir / "results.npz", allow_pickle=False) as data:
         arrays = {name: data[name] for name in data.files}
-    result = qjax.TrainResult(**{f: arrays[f] for f in qjax.TrainResult._fields})
+    result = qjax.TrainResult(**{f: arrays.get(f) for f in qjax.TrainResult._fields})
     return result, arrays
 
 
@@ -152,6 +156,7 @@ def test_train_writes_the_run_directory(trained):
     assert not any(p.name.endswith(".tmp") for p in run_dir.iterdir())
 
     result, arrays = load_result(run_dir)
+    assert "q_tables" not in arrays  # one table: Q-learning
     assert result.episode_length.shape == (3, 150)
     assert result.q_table.shape == (3, 1, 1, 6, 3, 2)
     np.testing.assert_array_equal(arrays["seed_index"], np.arange(3))
@@ -254,14 +259,19 @@ def test_evaluate_matches_qjax_evaluate(trained, env):
     rows = _table(completed.stdout)
     assert set(rows) == {"0", "1", "2", "all"}
     result, _ = load_result(run_dir)
-    evaluate = jax.jit(qjax.evaluate, static_argnums=(3,))
+    evaluate = jax.jit(
+        qjax.evaluate, static_argnums=(3,), static_argnames=("return_lengths",)
+    )
     for i in range(3):
-        returns = np.asarray(
-            evaluate(jax.random.key(3), result.q_table[i], SMALL_CONFIG, 20)
+        returns, lengths = evaluate(
+            jax.random.key(3), result.q_table[i], SMALL_CONFIG, 20, return_lengths=True
         )
+        returns, lengths = np.asarray(returns), np.asarray(lengths)
         mean_length, min_length, mean_return, min_return = rows[str(i)]
         assert mean_return == pytest.approx(returns.mean(), abs=0.005)
         assert min_return == pytest.approx(returns.min())
+        assert mean_length == pytest.approx(lengths.mean(), abs=0.005)
+        assert min_length == lengths.min()
         # CartPole pays 1 per step: lengths equal returns.
         assert (mean_length, min_length) == (mean_return, min_return)
 
@@ -285,10 +295,18 @@ def test_render_random_policy(tmp_path, env, in_process):
         # At most the article's 100 steps; it stops when the pole falls.
         assert 2 <= gif.n_frames <= 101
         assert f"{gif.n_frames} frames" in completed.stdout
+    # The random policy is qjax.rollout's (q_table None, epsilon 1).
+    config = qjax.Config(env_id="CartPole-v0", max_time_steps=100)
+    trajectory = qjax.rollout(jax.random.key(0), None, config, epsilon=1.0)
+    with Image.open(tmp_path / "random.gif") as gif:
+        assert gif.n_frames == int(trajectory.length) + 1
+    if bool(trajectory.terminated):
+        assert qjax.env_adapter("CartPole-v0").terminated in completed.stdout
     short = in_process(["render", "--out", "short.gif", "--steps", "5"])
     assert short.returncode == 0, short.stderr
     with Image.open("short.gif") as gif:
         assert gif.n_frames == 6  # no random episode ends within 5 steps
+    assert "stopped at --steps 5" in short.stdout
 
 
 @pytest.mark.skipif(not HAS_FFMPEG, reason="needs imageio-ffmpeg")
@@ -353,7 +371,14 @@ def test_interrupted_run_resumes_to_the_uninterrupted_result(tmp_path, env, in_p
     for name in ("episode_length", "streak", "num_episodes", "num_steps"):
         np.testing.assert_array_equal(getattr(got, name), getattr(want, name))
     np.testing.assert_array_equal(got.solved_episode, want.solved_episode)
-    for name in ("q_table", "episode_return", "explore_rate", "learning_rate"):
+    assert got.q_tables.shape == (2, 2, 1, 1, 6, 3, 2)  # Double Q's two tables
+    for name in (
+        "q_table",
+        "q_tables",
+        "episode_return",
+        "explore_rate",
+        "learning_rate",
+    ):
         np.testing.assert_allclose(
             getattr(got, name), getattr(want, name), rtol=0, atol=1e-4
         )
@@ -395,6 +420,13 @@ MORE_BAD_INPUT = {
     "no run dir": (["evaluate"], "RUN_DIR"),
     "no command": ([], "train"),
     "unknown command": (["trian"], "train"),
+    "algorithm": (["train", "--algorithm", "dqn"], "--algorithm", "sarsa"),
+    "tie break": (["train", "--tie-break", "last"], "--tie-break", "random"),
+    "preset": (["train", "--preset", "fast"], "--preset", "cartpole-v1-tuned"),
+    "preset env": (["train", "--preset", "article", "--env-id", "x"], "--env-id"),
+    "bootstrap": (["train", "--bootstrap", "x"], "--bootstrap", "textbook"),
+    "no value": (["train", "--discount"], "--discount", "FLOAT"),
+    "switch value": (["train", "--force=1"], "--force"),
 }
 
 
@@ -429,8 +461,8 @@ def test_more_bad_input_exits_2_and_writes_nothing(in_process, tmp_path, name):
 def test_help_lists_every_config_field(env, in_process):
     completed = in_process(["train", "--help"])
     assert completed.returncode == 0, completed.stderr
-    for field in qjax.cli._main.CONFIG_FLAG_NAMES:
-        assert qjax.cli._main.flag(field) in completed.stdout
+    for field in _flags.CONFIG_FLAG_NAMES:
+        assert _flags.flag(field) in completed.stdout
     assert "--discount FLOAT" in completed.stdout
     assert "1 1 6 3" in completed.stdout  # the default buckets
     assert "--explore-schedule" not in completed.stdout  # Python-only fields
@@ -515,3 +547,91 @@ def test_unusable_run_directories_fail_cleanly(trained, tmp_path, env, in_proces
         assert_one_line_error(completed, 1, text)
     after = {p: p.read_bytes() for p in tmp_path.rglob("*") if p.is_file()}
     assert after == before  # nothing was written or removed
+
+
+# --- flags from the Config and the task's defaults -----------------------------------
+
+
+def test_help_shows_the_tasks_defaults(in_process):
+    mountain_car = qjax.Config(env_id="MountainCar-v0")
+    completed = in_process(["train", "--env-id", "MountainCar-v0", "--help"])
+    assert completed.returncode == 0, completed.stderr
+    text = " ".join(completed.stdout.split())
+    assert f"(default: {mountain_car.max_episodes})" in text
+    assert "(default: " + " ".join(map(str, mountain_car.buckets)) + ")" in text
+    assert "--algorithm {q_learning,sarsa,expected_sarsa,double_q_learning}" in text
+    assert "--tie-break {first,random}" in text
+    assert "--preset" in text
+
+
+def test_flags_left_out_keep_the_tasks_or_presets_defaults(in_process):
+    def config(*args):
+        _, parsed, _ = parse(["train", *args])
+        return _train.config_from_flags(parsed)
+
+    assert config() == qjax.Config()
+    assert config("--env-id", "MountainCar-v0") == qjax.Config(env_id="MountainCar-v0")
+    assert config("--algorithm", "sarsa", "--tie-break", "random") == qjax.Config(
+        algorithm="sarsa", tie_break="random"
+    )
+    tuned = qjax.preset("cartpole-v1-tuned")
+    assert config("--preset", "cartpole-v1-tuned") == tuned
+    # Flags override the preset's values, before or after --preset.
+    assert config("--discount", "0.9", "--preset", "cartpole-v1-tuned") == (
+        tuned.replace(discount=0.9)
+    )
+    assert config("--preset", "mountaincar-v0", "--max-episodes", "7") == (
+        qjax.preset("mountaincar-v0").replace(max_episodes=7)
+    )
+
+
+def test_task_run_with_another_algorithm(in_process, tmp_path):
+    """MountainCar keeps its defaults for the flags left out; Sarsa, random ties."""
+    args = ["train", "--env-id", "MountainCar-v0", "--max-episodes", "20"]
+    args += ["--algorithm", "sarsa", "--tie-break", "random", "--seeds", "2"]
+    completed = in_process([*args, "--out", "mc", "--no-progress"])
+    assert completed.returncode == 0, completed.stderr
+    want = qjax.Config(
+        env_id="MountainCar-v0", max_episodes=20, algorithm="sarsa", tie_break="random"
+    )
+    data = json.loads((tmp_path / "mc" / "config.json").read_text())
+    assert qjax.Config(**data) == want
+    assert data["algorithm"] == "sarsa" and data["tie_break"] == "random"
+    result, arrays = load_result(tmp_path / "mc")
+    assert "q_tables" not in arrays
+    key = jax.random.split(jax.random.key(0), 2)[1]
+    expected = jax.jit(qjax.train)(key, want)
+    np.testing.assert_array_equal(result.episode_length[1], expected.episode_length)
+    assert (tmp_path / "mc" / "learning_curve.png").exists()
+    # Given again with --resume, a flag must agree; left out, it is not looked at.
+    rerun = in_process(["train", "--resume", "mc", "--algorithm", "q_learning"])
+    assert_one_line_error(rerun, 2, "--algorithm", "sarsa")
+    again = in_process(["train", "--resume", "mc", "--algorithm", "sarsa"])
+    assert again.returncode == 0, again.stderr
+
+
+def test_a_task_without_drawing_skips_policy_gif(in_process, tmp_path, monkeypatch):
+    from qjax.envs import _registry
+
+    adapter = qjax.env_adapter("FrozenLake-v1")
+    blind = "BlindLake-v0"
+    monkeypatch.setitem(
+        _registry._FACTORIES,
+        blind,
+        lambda: adapter._replace(env_id=blind, drawing=None),
+    )
+    qjax.env_adapter.cache_clear()
+    try:
+        args = ["train", "--env-id", blind, "--max-episodes", "30", "--out", "lake"]
+        completed = in_process([*args, "--no-progress"])
+        assert completed.returncode == 0, completed.stderr
+        assert "policy.gif skipped" in completed.stdout
+        assert not (tmp_path / "lake" / "policy.gif").exists()
+        evaluated = in_process(["evaluate", "lake", "--episodes", "10"])
+        assert evaluated.returncode == 0, evaluated.stderr
+        if adapter.score == "success":
+            assert "success" in evaluated.stdout
+        drawn = in_process(["render", "lake", "--out", "lake.gif"])
+        assert_one_line_error(drawn, 2, "cannot draw")
+    finally:
+        qjax.env_adapter.cache_clear()

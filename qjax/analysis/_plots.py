@@ -29,6 +29,7 @@ CARTPOLE_V0_THRESHOLD = 195.0
 _FIGSIZE = (7.0, 4.0)
 _DPI = 100
 _SUFFIXES = (".png", ".svg", ".pdf")
+_SCORES = ("length", "return", "success")
 
 # gids of the artists, so that callers and tests can find them on an Axes.
 MEDIAN_GID = "median"
@@ -47,8 +48,16 @@ def plot_learning_curve(
     per_seed: bool = False,
     label: str | None = None,
     title: str | None = None,
+    score: str = "length",
+    window: int = 100,
 ) -> Axes:
     """Episode length per episode: the median over seeds and its 25-75% band.
+
+    With ``score="return"`` the values are episode returns instead (any
+    finite number); with ``score="success"`` they are episode returns too, and
+    the curve shows each seed's success rate, the share of its last ``window``
+    episodes with a return > 0 (an :class:`~qjax.envs.EnvAdapter`'s ``score``
+    says which a task wants).
 
     At each episode the statistics run over the seeds *still training* at that
     episode. Seeds stop once their streak of long episodes is long enough, so
@@ -70,6 +79,9 @@ def plot_learning_curve(
       per_seed: also draw each seed's curve as a thin line.
       label: legend label of the median line (to compare studies on one Axes).
       title: Axes title.
+      score: ``"length"`` (the default), ``"return"`` or ``"success"``: what
+        the values are and what is plotted (see above).
+      window: episodes per success rate (``score="success"`` only).
 
     Returns:
       The Axes. Its artists carry gids: ``"median"`` (the median line),
@@ -98,8 +110,23 @@ def plot_learning_curve(
         episode_length = result.episode_length
         if num_episodes is None:
             num_episodes = result.num_episodes
-    lengths = _lengths_2d(episode_length, where)
+        if score != "length":
+            episode_length = result.episode_return
+    if score not in _SCORES:
+        raise ValueError(
+            f"{where}: score={score!r}; allowed: {', '.join(map(repr, _SCORES))}"
+        )
+    if not isinstance(window, int | np.integer) or window < 1:
+        raise ValueError(f"{where}: window={window!r} must be an integer >= 1")
+    if score != "length" and num_episodes is None:
+        raise ValueError(
+            f"{where}: score={score!r} needs num_episodes (a return of 0 can be"
+            " an episode that ran)"
+        )
+    lengths = _lengths_2d(episode_length, where, signed=score != "length")
     ran = _ran_mask(lengths, num_episodes, where)
+    if score == "success":
+        lengths = _success_rate(lengths > 0, ran, int(window))
     horizon = int(ran.sum(axis=1).max())
     if horizon == 0:
         raise ValueError(f"{where}: no seed ran any episode")
@@ -154,9 +181,18 @@ def plot_learning_curve(
         _threshold_line(ax, float(threshold))
 
     ax.set_xlabel("episode")
-    ax.set_ylabel("episode length (steps)")
+    ax.set_ylabel(
+        {
+            "length": "episode length (steps)",
+            "return": "episode return",
+            "success": f"success rate (last {int(window)} episodes)",
+        }[score]
+    )
     ax.set_xlim(0, max(horizon - 1, 1))
-    ax.set_ylim(bottom=0)
+    if score == "length":
+        ax.set_ylim(bottom=0)
+    elif score == "success":
+        ax.set_ylim(0, 1.02)
     if title is not None:
         ax.set_title(title)
     ax.grid(True, alpha=0.3)
@@ -342,7 +378,18 @@ def _threshold_line(ax: Axes, threshold: float) -> None:
     )
 
 
-def _lengths_2d(episode_length: ArrayLike, where: str) -> np.ndarray:
+def _success_rate(success: np.ndarray, ran: np.ndarray, window: int) -> np.ndarray:
+    """Per seed and episode: the share of successes in the last ``window`` run."""
+    hits = np.cumsum(np.where(ran, success, False), axis=1, dtype=np.float64)
+    before = np.zeros_like(hits)
+    before[:, window:] = hits[:, :-window]
+    count = np.minimum(np.arange(1, success.shape[1] + 1), window)
+    return (hits - before) / count
+
+
+def _lengths_2d(
+    episode_length: ArrayLike, where: str, *, signed: bool = False
+) -> np.ndarray:
     lengths = np.asarray(episode_length)
     if lengths.ndim == 1:
         lengths = lengths[None]
@@ -356,6 +403,10 @@ def _lengths_2d(episode_length: ArrayLike, where: str) -> np.ndarray:
             f"{where}: episode_length must be numeric, got dtype {lengths.dtype}"
         )
     lengths = lengths.astype(np.float64)
+    if signed:
+        if not np.all(np.isfinite(lengths)):
+            raise ValueError(f"{where}: the episode returns must be finite")
+        return lengths
     if not np.all(np.isfinite(lengths)) or lengths.min() < 0:
         raise ValueError(
             f"{where}: episode_length must hold finite values >= 0 (0: not run)"

@@ -6,6 +6,12 @@
   :func:`env_adapter`;
 * ``_builtin``: the ids registered out of the box, by family:
   ``_classic_control`` (CartPole, MountainCar, Acrobot, Pendulum);
+  ``_toy_text`` (FrozenLake-v1, FrozenLake8x8-v1, FrozenLake-misc,
+  CliffWalking-v1, Blackjack-v1; the last two wrap Gymnasium's functional JAX
+  environments); ``_misc`` (FourRooms-misc, DeepSea-bsuite, Catch-bsuite,
+  UmbrellaChain-bsuite, DiscountingChain-bsuite, BernoulliBandit-misc,
+  GaussianBandit-misc, each with a documented table row); and the ids a
+  table cannot hold (MinAtar's images, MemoryChain, ...), refused with why;
 * ``_buckets``, ``_discretize``: the article's discretizer, which turns a
   Box task's features into a table row.
 """

@@ -83,6 +83,9 @@ class EnvAdapter(NamedTuple):
         reward, terminated, truncated)``: one step for a discrete action in
         ``[0, num_actions)``; ``terminated`` is the task's own end,
         ``truncated`` its time limit.
+      env_action: ``(action, num_actions) -> the environment's action``: the
+        identity for discrete actions, an evenly spaced value for a
+        continuous one.
       features: :class:`Box` or :class:`Discrete`: how ``features`` become a
         table row.
       num_actions: the task's number of discrete actions (for a continuous
@@ -113,6 +116,7 @@ class EnvAdapter(NamedTuple):
     params: Any
     reset: Callable[[jax.Array], tuple[jax.Array, Any]]
     step: Callable[..., tuple[jax.Array, Any, jax.Array, jax.Array, jax.Array]]
+    env_action: Callable[[jax.Array, int], jax.Array]
     features: Box | Discrete
     num_actions: int
     continuous_action: tuple[float, float] | None
@@ -343,6 +347,7 @@ def from_gymnax(
         params=params,
         reset=reset,
         step=step,
+        env_action=to_env_action,
         features=features,
         num_actions=int(num_actions),
         continuous_action=continuous_action,

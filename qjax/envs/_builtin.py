@@ -9,6 +9,8 @@ reason.
 from __future__ import annotations
 
 from qjax.envs import _classic_control as cc
+from qjax.envs import _misc as misc
+from qjax.envs import _toy_text as tt
 from qjax.envs._registry import freeze_builtins, refuse, register_builtin
 
 # Gym's registrations: CartPole-v0 has a 200-step limit and is solved at an
@@ -19,6 +21,24 @@ register_builtin("MountainCar-v0", cc.mountain_car)
 register_builtin("MountainCarContinuous-v0", cc.mountain_car_continuous)
 register_builtin("Acrobot-v1", cc.acrobot)
 register_builtin("Pendulum-v1", cc.pendulum)
+
+# Toy text, with Gymnasium's maps, limits and thresholds.
+register_builtin("FrozenLake-v1", tt.frozen_lake)
+register_builtin(
+    "FrozenLake8x8-v1", lambda: tt.frozen_lake("FrozenLake8x8-v1", "8x8", 0.85)
+)
+register_builtin("FrozenLake-misc", tt.frozen_lake_misc)
+register_builtin("CliffWalking-v1", tt.cliff_walking)
+register_builtin("Blackjack-v1", tt.blackjack)
+
+# gymnax's misc and bsuite tasks that a table can hold.
+register_builtin("FourRooms-misc", misc.four_rooms)
+register_builtin("DeepSea-bsuite", misc.deep_sea)
+register_builtin("Catch-bsuite", misc.catch)
+register_builtin("UmbrellaChain-bsuite", misc.umbrella_chain)
+register_builtin("DiscountingChain-bsuite", misc.discounting_chain)
+register_builtin("BernoulliBandit-misc", misc.bernoulli_bandit)
+register_builtin("GaussianBandit-misc", misc.gaussian_bandit)
 
 _IMAGE = (
     "its observation is a {shape} image ({size} binary features, so about 2**{size}"
@@ -33,6 +53,18 @@ for _env_id, _shape in (
 ):
     _size = _shape[0] * _shape[1] * _shape[2]
     refuse(_env_id, _IMAGE.format(shape="x".join(map(str, _shape)), size=_size))
+refuse(
+    "MemoryChain-bsuite",
+    "its reward depends on a context bit shown only in the first observation; a"
+    " table over the observation has no memory of it (and a table over the hidden"
+    " state would skip what the task tests)",
+)
+refuse(
+    "SimpleBandit-bsuite",
+    "gymnax reshuffles its arms' rewards at every reset and an episode is one"
+    " pull, so every arm returns 0.5 on average: there is nothing to learn from"
+    " a table (bsuite fixes the arms once per run)",
+)
 refuse("MNISTBandit-bsuite", "its observation is a 28x28 MNIST image")
 refuse("Pong-misc", "its observation is a 30x40x3 image")
 refuse(

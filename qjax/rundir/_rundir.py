@@ -8,9 +8,11 @@ A run directory holds:
 * ``checkpoint.npz``: the loop states of an unfinished run (removed once the
   run is finished).
 * ``results.npz``: the :class:`~qjax.TrainResult` of every seed (leading axis:
-  seeds), the PRNG seed and each seed's key.
+  seeds), the PRNG seed and each seed's key; ``q_tables`` only for an
+  algorithm with several tables (Double Q-learning).
 * ``summary.json``, ``learning_curve.png``, ``policy.gif``: derived from the
-  results.
+  results; ``policy.gif`` only for a task qjax can draw
+  (``EnvAdapter.drawing`` is not None).
 
 Every file is written under a temporary name in the same directory and moved
 into place with ``os.replace``, so a crash leaves either the old file or the
@@ -31,8 +33,9 @@ from typing import Any
 
 import numpy as np
 
-from qjax.rundir._atomic import _fsync_dir, atomic_file
+from qjax._checks import is_int
 from qjax._config import Config
+from qjax.rundir._atomic import _fsync_dir, atomic_file
 from qjax.training._train import TrainResult
 
 CONFIG_FILE = "config.json"
@@ -233,16 +236,12 @@ def read_run_info(run_dir: pathlib.Path) -> RunInfo:
             f" reads {FORMAT_VERSION}"
         )
     num_seeds, seed = data.get("num_seeds"), data.get("seed")
-    if not _is_int(num_seeds) or num_seeds < 1 or not _is_int(seed) or seed < 0:
+    if not is_int(num_seeds) or num_seeds < 1 or not is_int(seed) or seed < 0:
         raise RunDirError(
             f"{path}: num_seeds={num_seeds!r} must be an integer >= 1 and"
             f" seed={seed!r} an integer >= 0"
         )
     return RunInfo(num_seeds=num_seeds, seed=seed)
-
-
-def _is_int(value: Any) -> bool:
-    return isinstance(value, int) and not isinstance(value, bool)
 
 
 def read_run(run_dir: pathlib.Path) -> tuple[Config, RunInfo]:
@@ -379,7 +378,11 @@ def write_results(
     ``jax.random.key_data`` of ``jax.random.split(jax.random.key(seed), n)``)
     and ``train_seconds`` (device time spent training, over all sessions).
     """
-    arrays = {name: np.asarray(value) for name, value in result._asdict().items()}
+    arrays = {
+        name: np.asarray(value)
+        for name, value in result._asdict().items()
+        if value is not None  # q_tables of a one-table algorithm
+    }
     arrays.update(
         seed=np.asarray(info.seed, np.int64),
         seed_index=np.arange(info.num_seeds, dtype=np.int32),
@@ -405,6 +408,15 @@ def read_results(
     expected.update({k: ((n, episodes), t) for k, t in _PER_EPISODE.items()})
     expected.update({k: ((n,), t) for k, t in _PER_SEED.items()})
     expected["seed"] = ((), np.int64)
+    num_tables = _num_tables(config)
+    if num_tables > 1:
+        shape = (n, num_tables, *config.buckets, config.num_actions)
+        expected["q_tables"] = (shape, np.float32)
+    elif "q_tables" in arrays:
+        raise RunDirError(
+            f"{path} holds q_tables, but {config.algorithm} learns one table"
+            f" ({run_dir / CONFIG_FILE})"
+        )
     for name, (shape, dtype) in expected.items():
         if name not in arrays:
             raise RunDirError(f"{path} lacks the array {name!r}")
@@ -419,13 +431,14 @@ def read_results(
         raise RunDirError(
             f"{path} has seed {int(arrays['seed'])}, {run_dir / RUN_FILE} {info.seed}"
         )
-    result = TrainResult(**{name: arrays[name] for name in TrainResult._fields})
+    result = TrainResult(**{name: arrays.get(name) for name in TrainResult._fields})
     lengths = result.episode_length.astype(np.int64)
     if (
         np.any(result.num_episodes < 1)
         or np.any(result.num_episodes > episodes)
         or np.any(lengths.sum(axis=1) != result.num_steps)
         or not np.all(np.isfinite(result.q_table))
+        or (result.q_tables is not None and not np.all(np.isfinite(result.q_tables)))
     ):
         raise RunDirError(
             f"{path} is inconsistent: episode counts, lengths and step totals"
@@ -433,6 +446,12 @@ def read_results(
         )
     seconds = float(arrays["train_seconds"]) if "train_seconds" in arrays else 0.0
     return result, seconds
+
+
+def _num_tables(config: Config) -> int:
+    from qjax.algorithms import algorithm
+
+    return algorithm(config.algorithm).num_tables
 
 
 # --- the state of a directory ---------------------------------------------------------

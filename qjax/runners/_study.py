@@ -260,11 +260,19 @@ class Study:
     def _steps_done(self) -> int:
         return int(np.asarray(self.states.num_steps, np.int64).sum())
 
+    def episodes_done(self) -> np.ndarray:
+        """int64 ``(num_seeds,)``: episodes each seed has completed so far.
+
+        As ``qjax.training.num_episodes_done`` of each seed's loop state: every
+        episode run, once a seed has stopped.
+        """
+        done = np.asarray(_episodes_done(self.states), np.int64)
+        return done[: self.num_seeds]
+
     def progress(self) -> StudyProgress:
         """Where the study stands now."""
         steps = self._steps_done()
-        done = np.asarray(_episodes_done(self.states), np.int64)
-        episodes = int(done[: self.num_seeds].sum())
+        episodes = int(self.episodes_done().sum())
         stopped = self.num_seeds - int(self._num_active.sum())
         wasted = 1.0 - steps / self.lane_steps if self.lane_steps else 0.0
         return StudyProgress(

@@ -398,12 +398,13 @@ def _far_end(mask: np.ndarray, origin: np.ndarray) -> np.ndarray:
 
 
 def test_render_tasks_are_qjax_envs():
-    assert set(_render._TASKS) == set(qjax.env_ids())
+    drawn = {e for e in qjax.registered_envs() if qjax.env_adapter(e).drawing}
+    assert {"CartPole-v0", "CartPole-v1", *NEW_ENV_IDS} <= drawn
 
 
 @pytest.mark.parametrize("env_id", NEW_ENV_IDS)
 def test_new_env_frames_shape_and_step_text(env_id):
-    dim = qjax.env_spec(env_id).obs_dim
+    dim = qjax.env_adapter(env_id).obs_dim
     out = frames(np.zeros((3, dim)), env_id=env_id, title=env_id)
     assert out.shape == (3, HEIGHT, WIDTH, 3) and out.dtype == np.uint8
     changed_rows, changed_cols = np.nonzero(np.any(out[0] != out[1], axis=-1))
@@ -502,7 +503,7 @@ def test_pendulum_angle_wraps():
 
 @pytest.mark.parametrize("env_id", NEW_ENV_IDS)
 def test_new_env_blitted_frames_match_full_redraws(env_id):
-    dim = qjax.env_spec(env_id).obs_dim
+    dim = qjax.env_adapter(env_id).obs_dim
     obs = np.random.default_rng(0).uniform(-1, 1, size=(3, dim))
     out = frames(obs, env_id=env_id)
     for t in range(3):
@@ -517,7 +518,7 @@ def test_new_env_blitted_frames_match_full_redraws(env_id):
 
 @pytest.mark.parametrize("env_id", NEW_ENV_IDS)
 def test_new_env_gif_from_a_rollout(tmp_path, env_id):
-    config = qjax.Config(env_id=env_id, buckets=(1,) * qjax.env_spec(env_id).obs_dim)
+    config = qjax.Config(env_id=env_id, buckets=(1,) * qjax.env_adapter(env_id).obs_dim)
     q_table = jnp.zeros(config.buckets + (config.num_actions,))
     trajectory = qjax.rollout(jax.random.key(0), q_table, config)
     obs = np.asarray(trajectory.obs[:12])

@@ -13,6 +13,7 @@ from article_reference import article_bounds, bucketize, make_env, rate
 from article_reference import solved_episode as reference_solved_episode
 
 import qjax
+import qjax.internal
 import qjax.training._train
 
 DEFAULT = qjax.Config()
@@ -217,9 +218,9 @@ def test_jit_and_no_jit_agree_and_legacy_keys_work():
 
 
 def test_legacy_keys_start_like_typed_keys():
-    typed = qjax.init_state(jax.random.key(0), SMALL)
+    typed = qjax.internal.init_state(jax.random.key(0), SMALL)
     for legacy in (jax.random.PRNGKey(0), np.array([0, 0], np.uint32)):
-        assert_trees_equal(qjax.init_state(legacy, SMALL), typed)
+        assert_trees_equal(qjax.internal.init_state(legacy, SMALL), typed)
 
 
 def test_vmap_over_keys_reproduces_single_seeds(batch, keys):
@@ -259,23 +260,23 @@ def test_non_config_raises_type_error(config):
 
 # --- the loop's pieces: chunks, stopped seeds, summary-only -----------------------
 
-run_chunk_jit = jax.jit(qjax.run_chunk)
-finalize_jit = jax.jit(qjax.finalize)
-init_jit = jax.jit(qjax.init_state)
+run_chunk_jit = jax.jit(qjax.internal.run_chunk)
+finalize_jit = jax.jit(qjax.internal.finalize)
+init_jit = jax.jit(qjax.internal.init_state)
 
 
 @jax.jit
 def _train_from(key, q_table, config):
     """qjax.train, but starting from a given Q-table (flat rows)."""
-    ts = qjax.init_state(key, config)._replace(q_table=q_table)
-    return qjax.finalize(qjax.run_until_stopped(ts, config), config)
+    ts = qjax.internal.init_state(key, config)._replace(q_tables=(q_table,))
+    return qjax.internal.finalize(qjax.internal.run_until_stopped(ts, config), config)
 
 
 @jax.jit
 def _train_summary_only(key, config):
-    ts = qjax.init_state(key, config, record_episodes=False)
-    ts = qjax.run_until_stopped(ts, config)
-    return ts, qjax.finalize(ts, config)
+    ts = qjax.internal.init_state(key, config, record_episodes=False)
+    ts = qjax.internal.run_until_stopped(ts, config)
+    return ts, qjax.internal.finalize(ts, config)
 
 
 def _drive(key, config):
@@ -294,7 +295,7 @@ def test_driving_chunks_equals_train_and_stopped_seeds_are_frozen():
     ts, chunks = _drive(key, DEFAULT)
     expected = train_jit(key, DEFAULT)
     assert_trees_equal(finalize_jit(ts, DEFAULT), expected)
-    assert int(qjax.num_episodes_done(ts)) == int(expected.num_episodes)
+    assert int(qjax.internal.num_episodes_done(ts)) == int(expected.num_episodes)
 
     # Once stopped, a seed is frozen: more chunks change nothing at all.
     later = ts
@@ -376,10 +377,10 @@ def _greedy_reference(key, config, q_table, num_episodes):
     """The article's loop with epsilon = 0 in NumPy on Gymnasium's CartPole.
 
     Episode ``e`` starts where qjax's does: gymnax's reset with the seed's
-    ``reset_key`` folded with ``e`` (see ``qjax.TrainState``).
+    ``reset_key`` folded with ``e`` (see ``qjax.internal.TrainState``).
     """
     spec = config.env
-    reset_key = qjax.init_state(key, config).reset_key
+    reset_key = qjax.internal.init_state(key, config).reset_key
     env = make_env(config.env_id).unwrapped
     env.reset(seed=0)
     bounds = article_bounds(env)

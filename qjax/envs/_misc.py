@@ -1,0 +1,382 @@
+"""gymnax's misc and bsuite tasks that a table can hold, each with a documented row.
+
+* ``FourRooms-misc`` (Sutton, Precup & Singh, 1999): the 13x13 map of four
+  rooms, start (4, 1) and goal (8, 9) fixed (gymnax's defaults). The row is
+  the agent's cell ``y * 13 + x`` from ``env_state.pos`` (169 rows, the walls'
+  never visited; the observation repeats the fixed goal). Stochastic: with
+  probability 1/3 * 4/3 a uniformly random action replaces the chosen one.
+  Reward 1 at the goal, which ends the episode; 500-step limit (gymnax's).
+* ``DeepSea-bsuite`` (Osband et al., 2019): an 8x8 grid descended one row
+  per step, so every episode lasts 8 steps. The observation is a one-hot
+  image; the row is ``env_state.row * 8 + env_state.column`` (the row reaches
+  8 when the episode ends: 9 * 8 = 72 rows). gymnax's defaults: deterministic
+  moves and rewards, a fixed per-cell action mapping (from key 0); +1 for
+  "right" at the bottom-right cell, a cost of 0.01 / 8 for each "right".
+* ``Catch-bsuite``: a ball falls down a 10x5 board, one row per step, from a
+  random column (stochastic at reset); the paddle on the bottom row moves
+  left, stays or moves right. The observation is an image; the row is
+  ``(ball_y * 5 + ball_x) * 5 + paddle_x`` from ``env_state`` (250 rows).
+  Reward +1 for a catch, -1 for a miss, when the ball reaches the bottom row,
+  which ends the episode (9 steps).
+* ``UmbrellaChain-bsuite``: the first action (take the umbrella or not)
+  decides the +1/-1 at the end of a 10-step chain; the steps between pay a
+  random +-1 (a stochastic distraction). The observation shows ``need`` and
+  ``has`` umbrella and the time left: the row is ``(time * 2 + need) * 2 +
+  has`` from those (11 * 4 = 44 rows).
+* ``DiscountingChain-bsuite``: the first action picks a chain whose single
+  reward arrives after 1, 3, 10, 30 or 100 steps (chain 0's is 1.1, the
+  others' 1); deterministic, never terminates, truncated at 100 steps. The
+  observation shows the chosen chain (-1 before the choice) and the time: the
+  row is ``(context + 1) * 101 + time`` (6 * 101 = 606 rows).
+* ``BernoulliBandit-misc`` (Wang et al., 2017): two arms paying 1 with
+  probability 0.1 and 0.9, which is which drawn at every reset, for 100
+  pulls. A table cannot see the draw, but the observation shows the last
+  action and reward: the row is 0 at the first pull and ``1 + 2 * last_action
+  + last_reward`` after (5 rows), so a table can learn win-stay, lose-shift.
+* ``GaussianBandit-misc``: arm 0 pays 0, arm 1 pays ``mu + 0.1 noise`` with
+  ``mu ~ N(-1, 1)`` drawn at every reset, for 100 pulls. The row is 0 at the
+  first pull, 1 after pulling arm 0, 2 after arm 1 paid at most 0 and 3 after
+  it paid more (4 rows): try arm 1 once, keep it if it paid.
+
+Refused in ``_builtin``: ``MemoryChain-bsuite`` (its context is shown only
+once; a table has no memory) and ``SimpleBandit-bsuite`` (gymnax reshuffles
+the arms at every one-pull episode, so no arm is better on average).
+
+Each factory's ``defaults`` learn the task; the numbers next to them were
+measured with ``study(key(0), Config(env_id=...), 16)`` and 200 greedy
+episodes per seed.
+"""
+
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+
+from qjax.envs._adapter import Discrete, EnvAdapter, from_gymnax
+
+
+def _drawing(name: str, *args):
+    from qjax.rendering import _grids
+
+    return getattr(_grids, name)(*args)
+
+
+# --- FourRooms -----------------------------------------------------------------
+
+_ROOMS = 13
+
+
+def _four_rooms_row(obs, env_state) -> jax.Array:
+    del obs
+    pos = jnp.asarray(env_state.pos, jnp.int32)
+    return pos[0] * _ROOMS + pos[1]
+
+
+def four_rooms() -> EnvAdapter:
+    import gymnax
+    import numpy as np
+
+    env, params = gymnax.make("FourRooms-misc")
+    goal = tuple(int(v) for v in np.asarray(env.goal_fixed))
+    return from_gymnax(
+        "FourRooms-misc",
+        env,
+        params,
+        observe=_four_rooms_row,
+        features=Discrete(_ROOMS * _ROOMS, "cell of the 13x13 map (y * 13 + x)"),
+        score="success",
+        terminated="the agent reached the goal",
+        defaults=FOUR_ROOMS_DEFAULTS,
+        drawing=_drawing("four_rooms", np.asarray(env.env_map), goal),
+        description="find the goal in four rooms (13x13, slippery, 500 steps)",
+    )
+
+
+FOUR_ROOMS_DEFAULTS = dict(
+    max_episodes=200,
+    max_time_steps=500,
+    streak_to_end=None,
+    bootstrap="textbook",
+    discount=0.95,
+    min_learning_rate=0.5,
+    max_learning_rate=0.5,
+    decay_constant=20.0,
+    tie_break="random",
+)
+
+
+# --- DeepSea -------------------------------------------------------------------
+
+
+def _deep_sea_row(size: int):
+    def row(obs, env_state) -> jax.Array:
+        del obs
+        return (
+            jnp.asarray(env_state.row, jnp.int32) * size
+            + jnp.asarray(env_state.column, jnp.int32)
+        ).reshape(())
+
+    return row
+
+
+def deep_sea() -> EnvAdapter:
+    import gymnax
+
+    env, params = gymnax.make("DeepSea-bsuite")
+    size = env.size
+    return from_gymnax(
+        "DeepSea-bsuite",
+        env,
+        params,
+        observe=_deep_sea_row(size),
+        features=Discrete((size + 1) * size, f"(row 0..{size}, column) of the grid"),
+        score="return",
+        terminated="the agent reached the bottom row",
+        defaults=DEEP_SEA_DEFAULTS,
+        description=f"dive to the bottom-right of a {size}x{size} deep sea (bsuite)",
+    )
+
+
+DEEP_SEA_DEFAULTS = dict(
+    max_episodes=1500,
+    max_time_steps=8,
+    streak_to_end=None,
+    bootstrap="textbook",
+    discount=1.0,
+    min_explore_rate=0.0,
+    max_explore_rate=1.0,
+    decay_constant=500.0,
+    min_learning_rate=0.5,
+    max_learning_rate=0.5,
+)
+
+
+# --- Catch ---------------------------------------------------------------------
+
+
+def _catch_row(columns: int):
+    def row(obs, env_state) -> jax.Array:
+        del obs
+        ball_x = jnp.asarray(env_state.ball_x, jnp.int32)
+        ball_y = jnp.asarray(env_state.ball_y, jnp.int32)
+        paddle_x = jnp.asarray(env_state.paddle_x, jnp.int32)
+        return ((ball_y * columns + ball_x) * columns + paddle_x).reshape(())
+
+    return row
+
+
+def catch() -> EnvAdapter:
+    import gymnax
+
+    env, params = gymnax.make("Catch-bsuite")
+    rows, columns = env.rows, env.columns
+    return from_gymnax(
+        "Catch-bsuite",
+        env,
+        params,
+        observe=_catch_row(columns),
+        features=Discrete(
+            rows * columns * columns, "(ball row, ball column, paddle column)"
+        ),
+        score="return",
+        terminated="the ball reached the bottom row",
+        defaults=CATCH_DEFAULTS,
+        description=f"catch a falling ball with a paddle ({rows}x{columns}, bsuite)",
+    )
+
+
+CATCH_DEFAULTS = dict(
+    max_episodes=2000,
+    max_time_steps=10,
+    streak_to_end=None,
+    bootstrap="textbook",
+    discount=0.99,
+    decay_constant=200.0,
+    min_learning_rate=0.5,
+    max_learning_rate=0.5,
+)
+
+
+# --- UmbrellaChain -------------------------------------------------------------
+
+
+def _umbrella_row(obs, env_state) -> jax.Array:
+    del obs
+    time = jnp.asarray(env_state.time, jnp.int32)
+    need = jnp.asarray(env_state.need_umbrella, jnp.int32)
+    has = jnp.asarray(env_state.has_umbrella, jnp.int32)
+    return ((time * 2 + need) * 2 + has).reshape(())
+
+
+def umbrella_chain() -> EnvAdapter:
+    import gymnax
+
+    env, params = gymnax.make("UmbrellaChain-bsuite")
+    length = int(params.chain_length)
+    return from_gymnax(
+        "UmbrellaChain-bsuite",
+        env,
+        params,
+        observe=_umbrella_row,
+        features=Discrete((length + 1) * 4, "(time, need umbrella, has umbrella)"),
+        score="return",
+        terminated=f"the chain ended ({length} steps)",
+        defaults=UMBRELLA_DEFAULTS,
+        description=f"take the umbrella if rain is coming, {length} steps ahead"
+        " (bsuite)",
+    )
+
+
+UMBRELLA_DEFAULTS = dict(
+    max_episodes=1000,
+    max_time_steps=10,
+    streak_to_end=None,
+    bootstrap="textbook",
+    discount=1.0,
+    decay_constant=100.0,
+    min_learning_rate=0.1,
+    max_learning_rate=0.5,
+)
+
+
+# --- DiscountingChain ----------------------------------------------------------
+
+
+def _discounting_row(limit: int):
+    def row(obs, env_state) -> jax.Array:
+        del obs
+        context = jnp.asarray(env_state.context, jnp.int32)
+        time = jnp.asarray(env_state.time, jnp.int32)
+        return ((context + 1) * (limit + 1) + jnp.clip(time, 0, limit)).reshape(())
+
+    return row
+
+
+def discounting_chain() -> EnvAdapter:
+    import gymnax
+
+    env, params = gymnax.make("DiscountingChain-bsuite")
+    limit = int(params.max_steps_in_episode)
+    return from_gymnax(
+        "DiscountingChain-bsuite",
+        env,
+        params,
+        observe=_discounting_row(limit),
+        features=Discrete(
+            (env.n_actions + 1) * (limit + 1), "(chosen chain + 1, time)"
+        ),
+        score="return",
+        terminated="never (the chain ends at its time limit)",
+        defaults=DISCOUNTING_DEFAULTS,
+        description="pick the chain whose delayed reward is worth most (bsuite)",
+    )
+
+
+DISCOUNTING_DEFAULTS = dict(
+    max_episodes=300,
+    max_time_steps=100,
+    streak_to_end=None,
+    bootstrap="textbook",
+    discount=1.0,
+    decay_constant=50.0,
+    min_learning_rate=0.5,
+    max_learning_rate=0.5,
+)
+
+
+# --- Bandits -------------------------------------------------------------------
+
+
+def _float_clock(cls):
+    """``cls`` with ``get_obs`` fed a float clock.
+
+    qjax's adapter makes every state's ``time`` an int32 (see
+    ``from_gymnax``); gymnax's bandits keep a float one and ``lax.select`` it
+    against a float in ``get_obs``, which then fails. This subclass converts
+    the clock back for the observation only.
+    """
+
+    class FloatClock(cls):
+        def get_obs(self, state, params, key=None):
+            state = state.replace(time=jnp.asarray(state.time, jnp.float32))
+            return super().get_obs(state, params, key)
+
+    FloatClock.__name__ = cls.__name__
+    return FloatClock
+
+
+def _bernoulli_row(obs, env_state) -> jax.Array:
+    del obs
+    first = jnp.asarray(env_state.time) == 0
+    action = jnp.asarray(env_state.last_action, jnp.int32).reshape(())
+    reward = jnp.asarray(env_state.last_reward, jnp.int32).reshape(())
+    return jnp.where(first, 0, 1 + 2 * action + reward)
+
+
+def bernoulli_bandit() -> EnvAdapter:
+
+    from gymnax.environments.misc.bernoulli_bandit import BernoulliBandit
+
+    env = _float_clock(BernoulliBandit)()
+    params = env.default_params
+    return from_gymnax(
+        "BernoulliBandit-misc",
+        env,
+        params,
+        observe=_bernoulli_row,
+        features=Discrete(5, "first pull, or (last action, last reward)"),
+        time_limit=int(params.max_steps_in_episode),
+        score="return",
+        terminated="never (the bandit ends at its time limit)",
+        defaults=BANDIT_DEFAULTS,
+        description="two Bernoulli arms (0.1 / 0.9, swapped at random each episode)",
+    )
+
+
+def _gaussian_row(obs, env_state) -> jax.Array:
+    del obs
+    first = jnp.asarray(env_state.time) == 0
+    action = jnp.asarray(env_state.last_action, jnp.int32).reshape(())
+    paid = jnp.asarray(env_state.last_reward).reshape(()) > 0
+    return jnp.where(first, 0, jnp.where(action == 0, 1, 2 + paid.astype(jnp.int32)))
+
+
+def gaussian_bandit() -> EnvAdapter:
+    from gymnax.environments.misc.gaussian_bandit import GaussianBandit
+
+    env = _float_clock(GaussianBandit)()
+    params = env.default_params
+    return from_gymnax(
+        "GaussianBandit-misc",
+        env,
+        params,
+        observe=_gaussian_row,
+        features=Discrete(4, "first pull, last arm 0, arm 1 paid <= 0, paid > 0"),
+        time_limit=int(params.max_steps_in_episode),
+        score="return",
+        terminated="never (the bandit ends at its time limit)",
+        defaults=GAUSSIAN_DEFAULTS,
+        description="a safe arm (0) and a Gaussian arm (mean drawn each episode)",
+    )
+
+
+BANDIT_DEFAULTS = dict(
+    max_episodes=500,
+    max_time_steps=100,
+    streak_to_end=None,
+    bootstrap="textbook",
+    discount=0.95,
+    decay_constant=50.0,
+    min_learning_rate=0.05,
+    max_learning_rate=0.3,
+)
+
+# Undiscounted: trying arm 1 costs about 1 now and pays about 8 over the
+# episode when its mean is positive (16% of episodes).
+GAUSSIAN_DEFAULTS = dict(
+    BANDIT_DEFAULTS,
+    discount=1.0,
+    max_episodes=1000,
+    decay_constant=100.0,
+    min_learning_rate=0.02,
+)

@@ -1,0 +1,392 @@
+"""Toy text: FrozenLake (4x4, 8x8), CliffWalking and Blackjack, under Gymnasium's ids.
+
+* ``FrozenLake-v1`` and ``FrozenLake8x8-v1``: gymnax's ``FrozenLake`` with
+  Gymnasium's maps, slippery dynamics (the intended move with probability
+  1/3, each perpendicular move with 1/3: a stochastic task) and time limits
+  (100 and 200 steps). The row is the cell, ``row * ncol + col``. Reward 1 at
+  the goal, 0 elsewhere; an episode ends in a hole or at the goal. Gymnasium's
+  solve rule: an average return of 0.70 (4x4) and 0.85 (8x8) over 100
+  episodes; the score is the success rate. ``FrozenLake-misc`` is gymnax's
+  own registration (the 4x4 map with its defaults, the same task).
+* ``CliffWalking-v1``: Gymnasium's functional JAX ``CliffWalkingFunctional``
+  (the 4x12 grid of Sutton & Barto's Example 6.6, deterministic): -1 per
+  step, -100 and back to the start for a step into the cliff, the episode
+  ends at the goal. The row is the cell, ``row * 12 + col``. Gymnasium sets
+  no time limit; qjax sets none either (``time_limit=None``) and its
+  ``max_time_steps`` default bounds a training episode instead.
+* ``Blackjack-v1``: Gymnasium's functional JAX ``BlackjackFunctional`` with
+  Gymnasium's ``Blackjack-v1`` rules (Sutton & Barto's: ``sab=True``, no
+  natural bonus; an infinite deck, a stochastic task). The observation (player
+  sum, dealer's showing card, usable ace) becomes the row ``(s * 10 + (d -
+  1)) * 2 + a`` with ``s = clip(player sum, 4, 22) - 4`` (22 stands for any
+  bust), ``d`` in 1..10 (1 is an ace) and ``a`` the usable-ace flag: 19 * 10
+  * 2 = 380 rows. An episode ends when the player sticks or busts; there is no
+  time limit.
+
+:class:`FunctionalEnv` wraps a Gymnasium functional environment
+(``gymnasium.functional.FuncEnv``: ``initial``, ``transition``,
+``observation``, ``reward``, ``terminal``) as a gymnax ``Environment``: its
+state is the functional state plus gymnax's ``time`` step counter. The
+functional environments differ in which functions take an rng: CliffWalking's
+``observation``, ``terminal`` and ``reward`` take none, Blackjack's take one
+before ``params``; the wrapper reads each signature and passes the step's key
+where one is taken, as Gymnasium's ``FunctionalJaxEnv`` does (one key per
+step, used by ``transition`` and the others alike).
+"""
+
+from __future__ import annotations
+
+import inspect
+from typing import Any
+
+import jax
+import jax.numpy as jnp
+from flax import struct
+from gymnax.environments import environment, spaces
+
+from qjax.envs._adapter import Discrete, EnvAdapter, from_gymnax
+
+# Gymnasium's standard maps (gymnasium/envs/toy_text/frozen_lake.py MAPS).
+FROZEN_LAKE_MAPS = {
+    "4x4": ("SFFF", "FHFH", "FFFH", "HFFG"),
+    "8x8": (
+        "SFFFFFFF",
+        "FFFFFFFF",
+        "FFFHFFFF",
+        "FFFFFHFF",
+        "FFFHFFFF",
+        "FHHFFFHF",
+        "FHFFHFHF",
+        "FFFHFFFG",
+    ),
+}
+
+# Blackjack's derived state: player sums 4..21 and 22 for a bust.
+BLACKJACK_MIN_SUM = 4
+BLACKJACK_SUMS = 19
+BLACKJACK_ROWS = BLACKJACK_SUMS * 10 * 2
+
+
+@struct.dataclass
+class FunctionalState(environment.EnvState):
+    """A functional environment's state and gymnax's step counter."""
+
+    inner: Any
+
+
+@struct.dataclass
+class FunctionalParams(environment.EnvParams):
+    """gymnax's parameters; the functional environment's own stay static."""
+
+    # Only gymnax's own ``step`` reads this; qjax's adapters set their limit.
+    max_steps_in_episode: int = 1_000_000
+
+
+def _takes_rng(function) -> bool:
+    return "rng" in inspect.signature(function).parameters
+
+
+class FunctionalEnv(environment.Environment):
+    """A Gymnasium functional JAX environment as a gymnax ``Environment``.
+
+    Args:
+      func_env: a ``gymnasium.functional.FuncEnv`` written in JAX.
+      func_params: its parameters (static: Blackjack branches on them in
+        Python), or None.
+      num_actions: its number of discrete actions.
+      num_states: the size of its discrete observation (for
+        ``observation_space``), or None for a Box observation.
+      action_shape: the shape ``transition`` wants each action in (``(1,)``
+        for CliffWalking); gymnax's integer actions are reshaped to it.
+      canonical: ``state -> state`` that fixes the dtypes and shapes of the
+        functional state, so that ``initial`` and ``transition`` give the
+        same pytree (a loop carry must keep one type).
+      name: the id reported by ``name``.
+    """
+
+    def __init__(
+        self,
+        func_env: Any,
+        func_params: Any,
+        *,
+        num_actions: int,
+        num_states: int | None,
+        action_shape: tuple[int, ...] = (),
+        canonical=lambda state: state,
+        name: str = "functional",
+    ):
+        super().__init__()
+        self.func_env = func_env
+        self.func_params = func_params
+        self.n_actions = num_actions
+        self.num_states = num_states
+        self.action_shape = action_shape
+        self.canonical = canonical
+        self._name = name
+        self._rng = {
+            fn: _takes_rng(getattr(func_env, fn))
+            for fn in ("observation", "terminal", "reward")
+        }
+
+    def _call(self, fn: str, *args, key):
+        function = getattr(self.func_env, fn)
+        if self._rng[fn]:
+            return function(*args, key, params=self.func_params)
+        return function(*args, params=self.func_params)
+
+    @property
+    def default_params(self) -> FunctionalParams:
+        return FunctionalParams()
+
+    @property
+    def name(self) -> str:
+        return self._name
+
+    @property
+    def num_actions(self) -> int:
+        return self.n_actions
+
+    def reset_env(self, key, params):
+        del params
+        inner = self.canonical(self.func_env.initial(key, params=self.func_params))
+        obs = self._call("observation", inner, key=key)
+        return obs, FunctionalState(time=jnp.int32(0), inner=inner)
+
+    def step_env(self, key, state, action, params):
+        del params
+        action = jnp.asarray(action, jnp.int32).reshape(self.action_shape)
+        inner = self.canonical(
+            self.func_env.transition(state.inner, action, key, params=self.func_params)
+        )
+        obs = self._call("observation", inner, key=key)
+        reward = self._call("reward", state.inner, action, inner, key=key)
+        terminated = self._call("terminal", inner, key=key)
+        reward = jnp.asarray(reward, jnp.float32).reshape(())
+        terminated = jnp.asarray(terminated, jnp.bool_).reshape(())
+        next_state = FunctionalState(time=state.time + 1, inner=inner)
+        return obs, next_state, reward, terminated, {}
+
+    def is_terminated(self, state, params):
+        del params
+        key = jax.random.key(0)
+        return jnp.asarray(self._call("terminal", state.inner, key=key), jnp.bool_)
+
+    def action_space(self, params=None) -> spaces.Discrete:
+        return spaces.Discrete(self.n_actions)
+
+    def observation_space(self, params) -> spaces.Space:
+        if self.num_states is not None:
+            return spaces.Discrete(self.num_states)
+        return spaces.Box(0, 32, (3,), jnp.int32)
+
+
+def _drawing(name: str, *args):
+    # Imported when the adapter is built: matplotlib is needed only to draw.
+    from qjax.rendering import _grids
+
+    return getattr(_grids, name)(*args)
+
+
+# --- FrozenLake --------------------------------------------------------------
+
+# FrozenLake-v1: 2,000 undiscounted-ish episodes (discount 0.99), exploration
+# 1 -> 0.01 and learning 0.5 -> 0.1 (decay constant 200), textbook bootstrap,
+# no early stop; tie_break="random" so that an all-zero row does not always
+# walk left into the map's edge. Measured with study(key(0), Config(env_id),
+# 16) and 200 greedy episodes per seed: see the module's callers (README) and
+# the numbers next to each default.
+FROZEN_LAKE_DEFAULTS = dict(
+    max_episodes=3000,
+    max_time_steps=100,
+    streak_to_end=None,
+    bootstrap="textbook",
+    discount=0.99,
+    min_learning_rate=0.05,
+    max_learning_rate=0.5,
+    decay_constant=300.0,
+    tie_break="random",
+)
+FROZEN_LAKE_8X8_DEFAULTS = dict(
+    max_episodes=4000,
+    max_time_steps=200,
+    streak_to_end=None,
+    bootstrap="textbook",
+    discount=0.99,
+    min_learning_rate=0.05,
+    max_learning_rate=0.5,
+    decay_constant=400.0,
+    tie_break="random",
+)
+
+
+def frozen_lake(
+    env_id: str = "FrozenLake-v1", map_name: str = "4x4", threshold: float = 0.70
+) -> EnvAdapter:
+    from gymnax.environments.misc.frozen_lake import FrozenLake
+
+    desc = FROZEN_LAKE_MAPS[map_name]
+    env = FrozenLake(desc=desc, is_slippery=True)
+    # Gymnasium's registrations: 100 steps (4x4) and 200 steps (8x8).
+    limit = 200 if map_name == "8x8" else 100
+    params = env.default_params.replace(max_steps_in_episode=limit)
+    defaults = FROZEN_LAKE_8X8_DEFAULTS if map_name == "8x8" else FROZEN_LAKE_DEFAULTS
+    size = len(desc)
+    return from_gymnax(
+        env_id,
+        env,
+        params,
+        threshold=threshold,
+        score="success",
+        terminated="the agent fell into a hole or reached the goal",
+        defaults=defaults,
+        drawing=_drawing("frozen_lake", desc),
+        description=f"cross a slippery {size}x{size} frozen lake to the goal"
+        f" ({limit} steps, solved at {threshold:g})",
+    )
+
+
+def frozen_lake_misc() -> EnvAdapter:
+    import gymnax
+
+    env, params = gymnax.make("FrozenLake-misc")
+    desc = FROZEN_LAKE_MAPS["4x4"]
+    return from_gymnax(
+        "FrozenLake-misc",
+        env,
+        params,
+        threshold=0.70,
+        score="success",
+        terminated="the agent fell into a hole or reached the goal",
+        defaults=FROZEN_LAKE_DEFAULTS,
+        drawing=_drawing("frozen_lake", desc),
+        description="gymnax's FrozenLake (slippery 4x4, 100 steps)",
+    )
+
+
+# --- CliffWalking ------------------------------------------------------------
+
+
+def _cliff_canonical(state):
+    # transition() returns fallen of shape (1,) and an int32 last action;
+    # initial() returns Python values: make both the same pytree.
+    return state._replace(
+        player_position=jnp.asarray(state.player_position, jnp.int32).reshape(2),
+        last_action=jnp.asarray(state.last_action, jnp.int32).reshape(()),
+        fallen=jnp.asarray(state.fallen, jnp.bool_).reshape(1),
+    )
+
+
+def _cell(obs, env_state) -> jax.Array:
+    del env_state
+    return jnp.asarray(obs, jnp.int32).reshape(())
+
+
+def cliff_walking() -> EnvAdapter:
+    from gymnasium.envs.tabular.cliffwalking import CliffWalkingFunctional
+
+    env = FunctionalEnv(
+        CliffWalkingFunctional(),
+        None,
+        num_actions=4,
+        num_states=48,
+        action_shape=(1,),
+        canonical=_cliff_canonical,
+        name="CliffWalking-v1",
+    )
+    return from_gymnax(
+        "CliffWalking-v1",
+        env,
+        env.default_params,
+        observe=_cell,
+        features=Discrete(48, "cell of the 4x12 grid (row * 12 + col)"),
+        # Gymnasium registers CliffWalking-v1 with no time limit and no
+        # threshold; the default max_time_steps below bounds each training
+        # episode instead (a random walk can take thousands of steps).
+        time_limit=None,
+        score="return",
+        terminated="the agent reached the goal",
+        # Q-learning (Sutton & Barto's Example 6.6 learner): undiscounted,
+        # exploration 1 -> 0.01 over the first episodes, learning rate 0.5,
+        # episodes cut at 100 steps (a truncation: textbook bootstrap goes on).
+        # Measured, 16 seeds: greedy return -13 (the optimal path) for all.
+        defaults=dict(
+            max_episodes=300,
+            max_time_steps=100,
+            streak_to_end=None,
+            bootstrap="textbook",
+            discount=1.0,
+            min_learning_rate=0.5,
+            max_learning_rate=0.5,
+            decay_constant=20.0,
+        ),
+        drawing=_drawing("cliff_walking"),
+        description="walk along a cliff to the goal (4x12, -1 a step, -100 a fall;"
+        " no time limit)",
+    )
+
+
+# --- Blackjack ---------------------------------------------------------------
+
+
+def _blackjack_canonical(state):
+    return state._replace(
+        dealer_hand=jnp.asarray(state.dealer_hand, jnp.float32).reshape(21),
+        player_hand=jnp.asarray(state.player_hand, jnp.float32).reshape(21),
+        dealer_cards=jnp.asarray(state.dealer_cards, jnp.int32).reshape(()),
+        player_cards=jnp.asarray(state.player_cards, jnp.int32).reshape(()),
+        done=jnp.asarray(state.done, jnp.int32).reshape(()),
+    )
+
+
+def blackjack_row(obs, env_state=None) -> jax.Array:
+    """The table row of a Blackjack observation (player sum, dealer card, ace)."""
+    del env_state
+    obs = jnp.asarray(obs, jnp.int32)
+    player = jnp.clip(obs[0], BLACKJACK_MIN_SUM, BLACKJACK_MIN_SUM + BLACKJACK_SUMS - 1)
+    dealer = jnp.clip(obs[1], 1, 10) - 1
+    ace = jnp.clip(obs[2], 0, 1)
+    return ((player - BLACKJACK_MIN_SUM) * 10 + dealer) * 2 + ace
+
+
+def blackjack() -> EnvAdapter:
+    from gymnasium.envs.tabular.blackjack import BlackjackFunctional, BlackJackParams
+
+    env = FunctionalEnv(
+        BlackjackFunctional(),
+        # Gymnasium's Blackjack-v1: sab=True, natural=False.
+        BlackJackParams(natural=False, sutton_and_barto=True),
+        num_actions=2,
+        num_states=None,
+        canonical=_blackjack_canonical,
+        name="Blackjack-v1",
+    )
+    return from_gymnax(
+        "Blackjack-v1",
+        env,
+        env.default_params,
+        observe=blackjack_row,
+        features=Discrete(
+            BLACKJACK_ROWS,
+            "(player sum 4..21 or 22 for bust, dealer card 1..10, usable ace)",
+        ),
+        time_limit=None,
+        score="return",
+        terminated="the player stuck or went bust",
+        defaults=BLACKJACK_DEFAULTS,
+        description="play Blackjack against the dealer (Sutton & Barto's rules,"
+        " stick 0 / hit 1)",
+    )
+
+
+BLACKJACK_DEFAULTS = dict(
+    max_episodes=20_000,
+    max_time_steps=20,
+    streak_to_end=None,
+    bootstrap="textbook",
+    discount=1.0,
+    max_explore_rate=0.5,
+    min_explore_rate=0.05,
+    min_learning_rate=0.01,
+    max_learning_rate=0.1,
+    decay_constant=2000.0,
+)

@@ -1,0 +1,141 @@
+"""gymnax's misc and bsuite tasks: rows, limits, training, and the refused ids."""
+
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+import qjax
+
+# (number of rows, number of actions, time limit)
+SHAPES = {
+    "FourRooms-misc": (169, 4, 500),
+    "DeepSea-bsuite": (72, 2, 8),
+    "Catch-bsuite": (250, 3, 1000),
+    "UmbrellaChain-bsuite": (44, 2, 100),
+    "DiscountingChain-bsuite": (606, 5, 100),
+    "BernoulliBandit-misc": (5, 2, 100),
+    "GaussianBandit-misc": (4, 2, 100),
+}
+REFUSED = {
+    "MemoryChain-bsuite": "memory",
+    "SimpleBandit-bsuite": "reshuffles",
+    "Breakout-MinAtar": "image",
+    "MNISTBandit-bsuite": "MNIST",
+    "Pong-misc": "image",
+}
+
+
+@pytest.mark.parametrize("env_id", sorted(SHAPES))
+def test_adapter_facts(env_id):
+    rows, actions, limit = SHAPES[env_id]
+    adapter = qjax.env_adapter(env_id)
+    assert adapter.features.n == rows
+    assert adapter.num_actions == actions
+    assert adapter.time_limit == limit
+    config = qjax.Config(env_id=env_id)
+    assert config.num_states == rows and config.num_actions == actions
+
+
+@pytest.mark.parametrize("env_id", sorted(SHAPES))
+def test_rows_stay_in_range(env_id):
+    """A random policy's rows stay in [0, n) over a few hundred steps."""
+    adapter = qjax.env_adapter(env_id)
+    n, count = adapter.features.n, adapter.num_actions
+
+    def body(carry, key):
+        row, env_state = carry
+        k_action, k_step, k_reset = jax.random.split(key, 3)
+        action = jax.random.randint(k_action, (), 0, count)
+        row, env_state, reward, term, trunc = adapter.step(
+            k_step, env_state, action, count
+        )
+        new_row, new_state = adapter.reset(k_reset)
+        done = term | trunc
+        env_state = jax.tree.map(
+            lambda a, b: jnp.where(done, a, b), new_state, env_state
+        )
+        return (jnp.where(done, new_row, row), env_state), (row, reward, done)
+
+    first = adapter.reset(jax.random.key(0))
+    keys = jax.random.split(jax.random.key(1), 300)
+    _, (rows, rewards, dones) = jax.jit(lambda c, k: jax.lax.scan(body, c, k))(
+        first, keys
+    )
+    rows = np.asarray(rows)
+    assert ((rows >= 0) & (rows < n)).all()
+    assert np.isfinite(np.asarray(rewards)).all()
+    assert np.asarray(dones).any()
+
+
+def test_catch_rows_decode_the_state():
+    adapter = qjax.env_adapter("Catch-bsuite")
+    row, env_state = adapter.reset(jax.random.key(3))
+    assert int(row) == int(env_state.ball_x) * 5 + 2  # ball on row 0, paddle mid
+    row, env_state, *_ = adapter.step(jax.random.key(4), env_state, jnp.int32(2), 3)
+    expected = (1 * 5 + int(env_state.ball_x)) * 5 + 3
+    assert int(row) == expected
+
+
+def test_deep_sea_optimal_path():
+    adapter = qjax.env_adapter("DeepSea-bsuite")
+    _, env_state = adapter.reset(jax.random.key(0))
+    mapping = np.asarray(env_state.action_mapping)
+    total = 0.0
+    for t in range(8):
+        action = mapping[int(env_state.row), int(env_state.column)]
+        row, env_state, reward, term, trunc = adapter.step(
+            jax.random.key(t), env_state, jnp.int32(action), 2
+        )
+        total += float(reward)
+    assert bool(term) and int(row) == 8 * 8 + 7
+    np.testing.assert_allclose(total, 0.99, rtol=1e-5)
+
+
+def test_bandit_rows():
+    adapter = qjax.env_adapter("BernoulliBandit-misc")
+    row, env_state = adapter.reset(jax.random.key(0))
+    assert int(row) == 0
+    row, env_state, reward, *_ = adapter.step(
+        jax.random.key(1), env_state, jnp.int32(1), 2
+    )
+    assert int(row) == 1 + 2 + int(reward)
+    adapter = qjax.env_adapter("GaussianBandit-misc")
+    row, env_state = adapter.reset(jax.random.key(0))
+    assert int(row) == 0
+    row, env_state, *_ = adapter.step(jax.random.key(1), env_state, jnp.int32(0), 2)
+    assert int(row) == 1
+
+
+@pytest.mark.parametrize("env_id", sorted(SHAPES))
+def test_train_jit_vmap_and_study_agree(env_id):
+    config = qjax.Config(env_id=env_id, max_episodes=6, max_time_steps=50)
+    key = jax.random.key(7)
+    keys = jax.random.split(key, 2)
+    batched = jax.vmap(qjax.train, in_axes=(0, None))(keys, config)
+    studied = qjax.study(key, config, 2)
+    one = jax.jit(qjax.train)(keys[0], config)
+    for a, b in zip(jax.tree.leaves(batched), jax.tree.leaves(studied), strict=True):
+        np.testing.assert_array_equal(np.asarray(a), np.asarray(b))
+    for a, b in zip(jax.tree.leaves(one), jax.tree.leaves(batched), strict=True):
+        np.testing.assert_array_equal(np.asarray(a), np.asarray(b)[0])
+    assert int(one.num_episodes) == 6
+
+
+@pytest.mark.parametrize(("env_id", "why"), sorted(REFUSED.items()))
+def test_refused_ids_say_why(env_id, why):
+    with pytest.raises(ValueError, match=why):
+        qjax.env_adapter(env_id)
+    with pytest.raises(ValueError, match="cannot be tabulated"):
+        qjax.Config(env_id=env_id)
+
+
+def test_four_rooms_frame():
+    config = qjax.Config(env_id="FourRooms-misc", max_episodes=5)
+    q_table = jnp.zeros((config.num_states, config.num_actions))
+    trajectory = qjax.rollout(jax.random.key(0), q_table, config)
+    obs = np.asarray(trajectory.obs[:4])
+    images = qjax.frames(obs, env_id="FourRooms-misc", size=(200, 200))
+    assert images.shape == (4, 200, 200, 3) and images.std() > 0

@@ -1,0 +1,116 @@
+"""Every algorithm through the one loop: reproducible however batched, and
+behaving as the textbook says (maximization bias, legal actions, fresh
+randomness per transition)."""
+
+from __future__ import annotations
+
+import jax
+import numpy as np
+import optax
+import pytest
+import toy_envs
+
+import qjax
+
+SHORT = qjax.Config(max_episodes=60, streak_to_end=5)
+train_jit = jax.jit(qjax.train)
+
+
+def _register(env_id, env_class):
+    if not qjax.envs.is_registered(env_id):
+        env = env_class()
+        qjax.register_env(env_id, lambda: (env, env.default_params))
+
+
+@pytest.fixture(scope="module")
+def toys():
+    _register("test/CoinFlips-v0", toy_envs.CoinFlips)
+    _register("test/MaximizationBias-v0", toy_envs.MaximizationBias)
+    _register("test/Forbidden-v0", toy_envs.Forbidden)
+
+
+def _assert_same(a, b, what):
+    for name, x, y in zip(a._fields, a, b, strict=True):
+        if x is None:
+            assert y is None, f"{what}: {name}"
+            continue
+        np.testing.assert_array_equal(np.asarray(x), np.asarray(y), f"{what}: {name}")
+
+
+@pytest.mark.parametrize("algorithm", qjax.ALGORITHMS)
+@pytest.mark.parametrize("tie_break", qjax.TIE_BREAKS)
+def test_train_vmap_study_agree(algorithm, tie_break):
+    config = SHORT.replace(algorithm=algorithm, tie_break=tie_break)
+    key = jax.random.key(3)
+    keys = jax.random.split(key, 5)
+    batched = jax.jit(jax.vmap(qjax.train, in_axes=(0, None)))(keys, config)
+    studied = qjax.study(key, config, 5)
+    _assert_same(batched, studied, "vmap vs study")
+    for i in (0, 3):
+        single = train_jit(keys[i], config)
+        _assert_same(single, jax.tree.map(lambda x: x[i], batched), f"seed {i}")
+    assert (batched.q_tables is not None) == (algorithm == "double_q_learning")
+    if batched.q_tables is not None:
+        np.testing.assert_allclose(
+            batched.q_table, batched.q_tables.mean(axis=1), rtol=1e-6
+        )
+
+
+def test_algorithms_learn_cartpole():
+    key = jax.random.key(0)
+    for algorithm in qjax.ALGORITHMS:
+        result = qjax.study(key, qjax.Config(algorithm=algorithm), 16)
+        solved = np.asarray(result.solved_episode) >= 0
+        assert solved.mean() >= 0.75, algorithm
+
+
+def test_step_key_is_fresh_every_transition(toys):
+    # 100 fair coin flips per episode: Binomial(100, 1/2). A key reused for a
+    # whole episode would pay 0 or 100.
+    config = qjax.Config(env_id="test/CoinFlips-v0", max_episodes=50)
+    result = train_jit(jax.random.key(0), config)
+    returns = np.asarray(result.episode_return)
+    assert np.all(np.asarray(result.episode_length) == 100)
+    assert 30 < returns.min() and returns.max() < 70
+    assert abs(returns.mean() - 50) < 3
+
+
+def test_illegal_actions_are_never_taken(toys):
+    config = qjax.Config(
+        env_id="test/Forbidden-v0",
+        max_episodes=30,
+        explore_schedule=optax.constant_schedule(0.5),
+    )
+    for algorithm in qjax.ALGORITHMS:
+        result = train_jit(jax.random.key(1), config.replace(algorithm=algorithm))
+        # Action 0 would pay +100 per step; only action 1 (-1) was ever taken.
+        np.testing.assert_array_equal(result.episode_return, -10.0)
+        assert float(result.q_table[0, 0]) == 0.0 < -float(result.q_table[0, 1])
+        # The greedy policy ranges over legal actions only, though Q[., 0] > Q[., 1].
+        returns = qjax.evaluate(jax.random.key(2), result.q_table, config, 3)
+        np.testing.assert_array_equal(returns, -10.0)
+
+
+def test_double_q_removes_maximization_bias(toys):
+    """Sutton & Barto, Figure 6.5: with epsilon = 0.1, alpha = 0.1, gamma = 1,
+    Q-learning takes "left" in A far more often than the optimal 5% early on;
+    Double Q-learning stays close to it."""
+    config = qjax.Config(
+        env_id="test/MaximizationBias-v0",
+        max_episodes=100,
+        discount=1.0,
+        bootstrap="textbook",
+        streak_to_end=None,
+        tie_break="random",
+        explore_schedule=optax.constant_schedule(0.1),
+        learning_schedule=optax.constant_schedule(0.1),
+    )
+    left = {}
+    for algorithm in ("q_learning", "double_q_learning"):
+        result = qjax.study(jax.random.key(0), config.replace(algorithm=algorithm), 500)
+        # An episode that went left lasts two steps.
+        left[algorithm] = (np.asarray(result.episode_length) == 2).mean(axis=0)
+    early = slice(5, 30)
+    assert left["q_learning"][early].mean() > 0.25
+    assert left["double_q_learning"][early].mean() < 0.15
+    assert left["double_q_learning"][-20:].mean() < 0.12
