@@ -16,7 +16,10 @@ learned transitions per second (the sum of episode lengths over the run time),
 the share of work spent on stopped seeds, and peak resident memory; and, as
 baselines, the article's Python loop on Gymnasium (a few seeds), gymnax's
 CartPole stepped by a random policy vmapped over 1,024 seeds, and a plain
-``jax.vmap(qjax.train)`` over 1,024 seeds. Figures go to a JSON file too.
+``jax.vmap(qjax.train)`` over 1,024 seeds. Then 1,024-seed studies of Sarsa,
+Expected Sarsa and Double Q-learning on the article's task and of FrozenLake-v1
+and CliffWalking-v1 with their defaults, each next to its task stepped by
+random actions through the same adapter. Figures go to a JSON file too.
 """
 
 from __future__ import annotations
@@ -45,7 +48,11 @@ def _peak_rss_mib() -> float:
 
 
 def worker_study(
-    num_seeds: int, summary_only: bool, max_episodes: int | None, fused: bool = False
+    num_seeds: int,
+    summary_only: bool,
+    max_episodes: int | None,
+    fused: bool = False,
+    config: dict | None = None,
 ) -> dict:
     if fused:  # before qjax and JAX start (see qjax/runners/_xla.py)
         os.environ["QJAX_FUSE_LOOPS"] = "1"
@@ -54,11 +61,10 @@ def worker_study(
     devices = qjax.use_cpu_cores()
     import jax
 
-    config = (
-        qjax.Config()
-        if max_episodes is None
-        else qjax.Config(max_episodes=max_episodes)
-    )
+    fields = dict(config or {})
+    if max_episodes is not None:
+        fields["max_episodes"] = max_episodes
+    config = qjax.Config(**fields)
     start = time.perf_counter()
     study = qjax.Study(jax.random.key(0), config, num_seeds, summary_only=summary_only)
     jax.block_until_ready(study.states)
@@ -76,6 +82,7 @@ def worker_study(
     progress = study.progress()
     return {
         "num_seeds": num_seeds,
+        "config": fields,
         "summary_only": summary_only,
         "fused": fused,
         "block_seeds": study.block,
@@ -162,6 +169,52 @@ def worker_gymnax_random(num_seeds: int, num_steps: int) -> dict:
     }
 
 
+def worker_env_random(env_id: str, num_seeds: int, num_steps: int) -> dict:
+    """A registered task stepped by uniformly random actions, through its adapter
+    (episodes restart when they end), vmapped over seeds: the environment's own
+    cost, the floor under any learner's."""
+    import jax
+    import jax.numpy as jnp
+
+    import qjax
+
+    adapter = qjax.env_adapter(env_id)
+    num_actions = qjax.Config(env_id=env_id).num_actions
+
+    def run(key):
+        _, state = adapter.reset(key)
+
+        def step(state, key):
+            act_key, step_key, reset_key = jax.random.split(key, 3)
+            action = jax.random.randint(act_key, (), 0, num_actions)
+            _, new, reward, terminated, truncated = adapter.step(
+                step_key, state, action, num_actions
+            )
+            _, fresh = adapter.reset(reset_key)
+            done = terminated | truncated
+            state = jax.tree.map(lambda f, n: jnp.where(done, f, n), fresh, new)
+            return state, reward
+
+        _, rewards = jax.lax.scan(step, state, jax.random.split(key, num_steps))
+        return jnp.sum(rewards)
+
+    keys = jax.random.split(jax.random.key(0), num_seeds)
+    compiled = jax.jit(jax.vmap(run)).lower(keys).compile()
+    jax.block_until_ready(compiled(keys))
+    runs = []
+    for _ in range(3):
+        start = time.perf_counter()
+        jax.block_until_ready(compiled(keys))
+        runs.append(time.perf_counter() - start)
+    run_s = statistics.median(runs)
+    return {
+        "env_id": env_id,
+        "num_seeds": num_seeds,
+        "run_s": run_s,
+        "env_steps_per_s": num_seeds * num_steps / run_s,
+    }
+
+
 def worker_article(num_seeds: int, max_episodes: int | None) -> dict:
     sys.path.insert(0, str(ROOT / "tests"))
     import article_reference
@@ -186,8 +239,19 @@ WORKERS = {
     "study": worker_study,
     "vmap_train": worker_vmap_train,
     "gymnax_random": worker_gymnax_random,
+    "env_random": worker_env_random,
     "article": worker_article,
 }
+
+# The other algorithms on the article's task, and the textbook's tasks with
+# their defaults: one study of each, next to the same task stepped at random.
+OTHER_STUDIES = (
+    {"algorithm": "sarsa"},
+    {"algorithm": "expected_sarsa"},
+    {"algorithm": "double_q_learning"},
+    {"env_id": "FrozenLake-v1"},
+    {"env_id": "CliffWalking-v1"},
+)
 
 
 # --- orchestration -------------------------------------------------------------------
@@ -270,6 +334,24 @@ def main(argv: list[str] | None = None) -> int:
         )
         report["million_summary_only"] = row
         print(_study_line(row), flush=True)
+    report["other_studies"] = []
+    other_seeds = 8 if args.smoke else 1024
+    random_rates: dict[str, float] = {}
+    for fields in OTHER_STUDIES:
+        row = _median_runs(
+            "study", repeats, num_seeds=other_seeds, summary_only=False,
+            max_episodes=max_episodes, config=fields,
+        )  # fmt: skip
+        env_id = fields.get("env_id", "CartPole-v0")
+        if env_id not in random_rates:
+            random_rates[env_id] = _median_runs(
+                "env_random", repeats, env_id=env_id, num_seeds=other_seeds,
+                num_steps=gymnax_steps,
+            )["env_steps_per_s"]  # fmt: skip
+        row["random_env_steps_per_s"] = random_rates[env_id]
+        row["over_random_stepping"] = row["transitions_per_s"] / random_rates[env_id]
+        report["other_studies"].append(row)
+        print(_study_line(row), flush=True)
     report["article"] = _median_runs(
         "article", repeats, num_seeds=article_seeds, max_episodes=max_episodes
     )
@@ -307,14 +389,23 @@ def _study_line(row: dict) -> str:
     mode = "summary" if row.get("summary_only") else "full"
     if row.get("fused"):
         mode += ", fused loops"
+    fields = row.get("runs", [row])[0].get("config") or {}
+    what = ", ".join(f"{k}={v}" for k, v in fields.items() if k != "max_episodes")
+    extra = ""
+    if "over_random_stepping" in row:
+        extra = (
+            f", {row['over_random_stepping']:.1f}x random stepping"
+            f" ({row['random_env_steps_per_s'] / 1e6:.1f} M/s)"
+        )
     return (
-        f"study {int(row['num_seeds']):>9,} seeds ({mode}, {int(row['devices'])} dev,"
+        f"study {what or 'Config()'}: "
+        f"{int(row['num_seeds']):>9,} seeds ({mode}, {int(row['devices'])} dev,"
         f" blocks of {int(row['block_seeds'])}):"
         f" compile {row['compile_s']:.2f} s, setup {row['setup_s']:.2f} s,"
         f" run {row['run_s']:.2f} s, end-to-end {row['end_to_end_s']:.2f} s,"
         f" {row['transitions_per_s'] / 1e6:.1f} M transitions/s,"
         f" wasted {100 * row['wasted_fraction']:.1f}%,"
-        f" peak RSS {row['peak_rss_mib']:.0f} MiB"
+        f" peak RSS {row['peak_rss_mib']:.0f} MiB" + extra
     )
 
 

@@ -73,13 +73,18 @@ def _derived(doc: str) -> Any:
 
 @dataclasses.dataclass(frozen=True)
 class Config:
-    """Hyperparameters of the article's tabular Q-learner.
+    """Hyperparameters of a tabular TD learner on one task.
 
     ``Config()`` is the setup of "Balancing CartPole with Machine Learning"
-    (Sean Saito): CartPole-v0, buckets (1, 1, 6, 3), per-episode rates
-    ``1 - log10((episode + 1) / 25)`` clipped to [0.01, 1] (exploration) and
-    [0.1, 0.5] (learning), discount 0.99, at most 1,000 episodes of at most 250
-    steps, stopping once more than 120 consecutive episodes last 200 steps.
+    (Sean Saito): CartPole-v0, Q-learning, buckets (1, 1, 6, 3), per-episode
+    rates ``1 - log10((episode + 1) / 25)`` clipped to [0.01, 1] (exploration)
+    and [0.1, 0.5] (learning), discount 0.99, at most 1,000 episodes of at most
+    250 steps, stopping once more than 120 consecutive episodes last 200 steps.
+
+    Every field but ``env_id`` defaults to :data:`~qjax.TASK_DEFAULT`: the
+    task's own setting (its :class:`~qjax.envs.EnvAdapter`'s ``defaults``, the
+    values that learn it) where it has one, else the article's. So
+    ``Config(env_id="FrozenLake-v1")`` learns FrozenLake with no other field.
 
     Static fields (shapes, loop lengths, switches) are pytree metadata; float
     fields are pytree leaves and may be arrays of equal shape for ``vmap``.
@@ -91,6 +96,8 @@ class Config:
       >>> config = qjax.Config(discount=0.95)
       >>> config.num_states, config.num_actions
       (18, 2)
+      >>> qjax.Config(env_id="MountainCar-v0").buckets
+      (80, 80)
     """
 
     # --- static: shapes, loop lengths and switches -------------------------------

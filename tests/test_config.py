@@ -212,6 +212,9 @@ def test_vmap_over_stacked_configs_equals_separate_runs():
     _, _, batched, singles = _sweep()
     for i, single in enumerate(singles):
         for name, value in single._asdict().items():
+            if value is None:  # q_tables, for one-table algorithms
+                assert getattr(batched, name) is None
+                continue
             np.testing.assert_allclose(
                 getattr(batched, name)[i], value, rtol=1e-6, atol=1e-7, err_msg=name
             )

@@ -39,6 +39,8 @@ MAX_BOX_FEATURES = 6
 # A Discrete observation (or derived state) with more rows than this is refused.
 MAX_ROWS = 1 << 20
 SCORES = ("length", "return", "success")
+# A Box bound this large (or infinite) means the dimension is unbounded.
+_UNBOUNDED = 1e30
 
 
 class Box(NamedTuple):
@@ -388,7 +390,10 @@ def _features_of_space(env_id, space, obs_low, obs_high, names):
     high = tuple(float(v) for v in (obs_high if obs_high is not None else high))
     if len(low) != size or len(high) != size:
         raise AdapterError(f"{env_id}: obs_low and obs_high need {size} values each")
-    unbounded = [i for i in range(size) if not math.isfinite(low[i] - high[i])]
+    # gymnax marks an unbounded dimension with float32's largest value.
+    unbounded = [
+        i for i in range(size) if not max(abs(low[i]), abs(high[i])) < _UNBOUNDED
+    ]
     if unbounded:
         raise AdapterError(
             f"{env_id}: observation dimension(s) {unbounded} are unbounded; pass"

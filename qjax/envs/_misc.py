@@ -92,6 +92,7 @@ def four_rooms() -> EnvAdapter:
     )
 
 
+# Measured, 16 seeds: greedy success 1.0 for every seed, ~3 s per study.
 FOUR_ROOMS_DEFAULTS = dict(
     max_episodes=200,
     max_time_steps=500,
@@ -137,6 +138,8 @@ def deep_sea() -> EnvAdapter:
     )
 
 
+# Measured, 16 seeds: median greedy return 0.99 (the optimum); some seeds
+# never find the reward (min 0.0). ~2 s per study.
 DEEP_SEA_DEFAULTS = dict(
     max_episodes=1500,
     max_time_steps=8,
@@ -185,6 +188,7 @@ def catch() -> EnvAdapter:
     )
 
 
+# Measured, 16 seeds: greedy return 1.0 (every catch) for every seed, ~3 s.
 CATCH_DEFAULTS = dict(
     max_episodes=2000,
     max_time_steps=10,
@@ -227,6 +231,8 @@ def umbrella_chain() -> EnvAdapter:
     )
 
 
+# Measured, 16 seeds: median greedy return 0.95 (optimum 1 plus noise; min
+# 0.31), ~1 s per study.
 UMBRELLA_DEFAULTS = dict(
     max_episodes=1000,
     max_time_steps=10,
@@ -272,6 +278,7 @@ def discounting_chain() -> EnvAdapter:
     )
 
 
+# Measured, 16 seeds: greedy return 1.1 (chain 0, the optimum) for every seed.
 DISCOUNTING_DEFAULTS = dict(
     max_episodes=300,
     max_time_steps=100,
@@ -360,6 +367,8 @@ def gaussian_bandit() -> EnvAdapter:
     )
 
 
+# BernoulliBandit, measured, 16 seeds: median greedy return 81.6 per 100 pulls
+# (win-stay lose-shift; min 50.8), ~1 s per study.
 BANDIT_DEFAULTS = dict(
     max_episodes=500,
     max_time_steps=100,
@@ -373,6 +382,8 @@ BANDIT_DEFAULTS = dict(
 
 # Undiscounted: trying arm 1 costs about 1 now and pays about 8 over the
 # episode when its mean is positive (16% of episodes).
+# GaussianBandit, measured, 16 seeds: median greedy return 0.0 (never tries
+# arm 1; min -51.8, max 4.7): NOT yet a learning default.
 GAUSSIAN_DEFAULTS = dict(
     BANDIT_DEFAULTS,
     discount=1.0,

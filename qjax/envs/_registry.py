@@ -73,6 +73,7 @@ def register_env(
     """
     if not isinstance(env_id, str) or not env_id:
         raise ValueError(f"register_env: env_id={env_id!r} must be a non-empty string")
+    registered_envs()  # the built-in ids first, so that none is taken
     if env_id in _FACTORIES or env_id in _REFUSED:
         raise ValueError(
             f"register_env: env_id={env_id!r} is already registered; pick another id"
@@ -98,6 +99,7 @@ def register_env(
 
 def unregister_env(env_id: str) -> None:
     """Removes an id added with :func:`register_env` (built-ins stay)."""
+    registered_envs()
     if env_id not in _FACTORIES:
         raise ValueError(f"unregister_env: env_id={env_id!r} is not registered")
     if env_id in _BUILTIN:

@@ -143,7 +143,8 @@ def test_time_limits_and_thresholds_match_gym(env_id, max_steps, threshold):
     assert spec.params.max_steps_in_episode == max_steps
     assert spec.num_actions == make_env(env_id).action_space.n == 2
     assert spec.obs_dim == make_env(env_id).observation_space.shape[0] == 4
-    assert qjax.Config(env_id=env_id).horizon == min(250, max_steps)
+    # CartPole-v0: the article's 250-step loop, cut at 200; v1 defaults to 500.
+    assert qjax.Config(env_id=env_id).horizon == max_steps
 
 
 def test_registered_envs():

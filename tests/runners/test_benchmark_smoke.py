@@ -46,4 +46,15 @@ def test_benchmark_smoke_writes_every_figure(tmp_path):
             "over_gymnax_random",
             "over_vmap_train",
         }
+    others = report["other_studies"]
+    assert [row["runs"][0]["config"] for row in others] == [
+        {"algorithm": "sarsa", "max_episodes": 40},
+        {"algorithm": "expected_sarsa", "max_episodes": 40},
+        {"algorithm": "double_q_learning", "max_episodes": 40},
+        {"env_id": "FrozenLake-v1", "max_episodes": 40},
+        {"env_id": "CliffWalking-v1", "max_episodes": 40},
+    ]
+    for row in others:
+        assert row["transitions_per_s"] > 0 and row["over_random_stepping"] > 0
     assert "study" in proc.stdout and "ratios" in proc.stdout
+    assert "FrozenLake-v1" in proc.stdout

@@ -106,7 +106,8 @@ def test_shapes_and_dtypes():
         "num_steps": ((), jnp.int32),
         "solved_episode": ((), jnp.int32),
     }
-    assert set(result._fields) == set(expected)
+    assert set(result._fields) == set(expected) | {"q_tables"}
+    assert result.q_tables is None  # one table: Q-learning
     for name, (shape, dtype) in expected.items():
         value = getattr(result, name)
         assert value.shape == shape, name

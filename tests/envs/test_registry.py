@@ -1,0 +1,149 @@
+"""The registry: register_env checks an environment at once and refuses, with
+the reason, what qjax cannot use; registered tasks work everywhere."""
+
+from __future__ import annotations
+
+import gymnax
+import jax
+import numpy as np
+import pytest
+
+import qjax
+
+
+@pytest.fixture
+def clean_ids():
+    added = []
+    yield added
+    for env_id in added:
+        qjax.unregister_env(env_id)
+
+
+def test_register_a_gymnax_env_and_train_on_it(clean_ids):
+    adapter = qjax.register_env(
+        "test/Lake-v0",
+        lambda: gymnax.make("FrozenLake-misc"),
+        defaults={"max_episodes": 30, "bootstrap": "textbook"},
+        score="success",
+    )
+    clean_ids.append("test/Lake-v0")
+    assert "test/Lake-v0" in qjax.registered_envs()
+    assert qjax.env_adapter("test/Lake-v0") is adapter
+    assert isinstance(adapter.features, qjax.Discrete) and adapter.features.n == 16
+    assert adapter.num_actions == 4 and adapter.time_limit == 100
+    config = qjax.Config(env_id="test/Lake-v0")
+    assert config.buckets == (16,) and config.max_episodes == 30
+    assert config.bootstrap == "textbook"
+    result = jax.jit(qjax.train)(jax.random.key(0), config)
+    assert result.q_table.shape == (16, 4)
+    assert int(result.num_episodes) == 30
+
+
+def test_duplicate_ids_are_refused(clean_ids):
+    with pytest.raises(ValueError, match="'CartPole-v0' is already registered"):
+        qjax.register_env("CartPole-v0", lambda: gymnax.make("CartPole-v1"))
+    qjax.register_env("test/Twice-v0", lambda: gymnax.make("FrozenLake-misc"))
+    clean_ids.append("test/Twice-v0")
+    with pytest.raises(ValueError, match="already registered"):
+        qjax.register_env("test/Twice-v0", lambda: gymnax.make("FrozenLake-misc"))
+
+
+@pytest.mark.parametrize(
+    "gymnax_id,reason",
+    [
+        ("Breakout-MinAtar", r"observation is an image of shape \(10, 10, 4\)"),
+        ("MetaMaze-misc", r"observation is a vector of shape \(15,\)"),
+        ("Reacher-misc", r"action is a Box of shape \(2,\)"),
+        ("CartPole-v1", r"dimension\(s\) \[1, 3\] are unbounded"),
+    ],
+)
+def test_unusable_envs_are_refused_at_registration(gymnax_id, reason):
+    with pytest.raises(ValueError, match=f"register_env refused 'test/x'.*{reason}"):
+        qjax.register_env("test/x", lambda: gymnax.make(gymnax_id))
+    assert "test/x" not in qjax.registered_envs()
+
+
+def test_unbounded_box_with_bounds_is_accepted(clean_ids):
+    adapter = qjax.register_env(
+        "test/Pole-v0",
+        lambda: gymnax.make("CartPole-v1"),
+        obs_low=(-4.8, -1.0, -0.42, -2.0),
+        obs_high=(4.8, 1.0, 0.42, 2.0),
+    )
+    clean_ids.append("test/Pole-v0")
+    assert adapter.features.low == (-4.8, -1.0, -0.42, -2.0)
+    # A Box task needs its buckets: the article's (1, 1, 6, 3) fit four features.
+    assert qjax.Config(env_id="test/Pole-v0").num_states == 18
+
+
+@pytest.mark.parametrize(
+    "make,match",
+    [
+        ("not callable", "make='not callable' must be a callable"),
+        (lambda: 3, "make\\(\\) returned int"),
+    ],
+)
+def test_bad_make_is_refused(make, match):
+    with pytest.raises(ValueError, match=match):
+        qjax.register_env("test/bad", make)
+
+
+def test_bad_options_are_refused():
+    with pytest.raises(ValueError, match="unexpected keyword argument 'colour'"):
+        qjax.register_env("test/bad", lambda: gymnax.make("FrozenLake-misc"), colour=1)
+    with pytest.raises(ValueError, match="score='speed'"):
+        qjax.register_env(
+            "test/bad", lambda: gymnax.make("FrozenLake-misc"), score="speed"
+        )
+    with pytest.raises(ValueError, match="register_env: env_id=''"):
+        qjax.register_env("", lambda: gymnax.make("FrozenLake-misc"))
+
+
+def test_defaults_naming_unknown_fields_are_reported(clean_ids):
+    qjax.register_env(
+        "test/Typo-v0", lambda: gymnax.make("FrozenLake-misc"), defaults={"gamma": 1}
+    )
+    clean_ids.append("test/Typo-v0")
+    with pytest.raises(ValueError, match=r"unknown fields \['gamma'\]"):
+        qjax.Config(env_id="test/Typo-v0")
+
+
+@pytest.mark.parametrize(
+    "env_id", ["Breakout-MinAtar", "Pong-misc", "MNISTBandit-bsuite"]
+)
+def test_known_untabulable_ids_say_why(env_id):
+    with pytest.raises(
+        ValueError, match=f"Config.env_id='{env_id}' cannot be tabulated"
+    ):
+        qjax.Config(env_id=env_id)
+
+
+def test_unknown_id_lists_the_registered_ones():
+    with pytest.raises(
+        ValueError, match="'CartPole-v9' is not registered;.*CartPole-v0"
+    ):
+        qjax.Config(env_id="CartPole-v9")
+
+
+def test_builtins_cannot_be_unregistered():
+    with pytest.raises(ValueError, match="built in"):
+        qjax.unregister_env("CartPole-v0")
+    with pytest.raises(ValueError, match="not registered"):
+        qjax.unregister_env("test/never")
+
+
+def test_replace_env_id_follows_the_new_task_defaults():
+    config = qjax.Config(discount=0.9).replace(env_id="MountainCar-v0")
+    assert config.buckets == (80, 80) and config.bootstrap == "textbook"
+    assert config.discount == 0.9  # set by the user: kept
+    back = config.replace(env_id="CartPole-v0")
+    assert back.buckets == (1, 1, 6, 3) and back.discount == 0.9
+    assert qjax.Config().replace(env_id="CartPole-v0") == qjax.Config()
+
+
+@pytest.mark.parametrize("env_id", ["CartPole-v0", "MountainCar-v0", "Pendulum-v1"])
+def test_every_default_is_resolved(env_id):
+    config = qjax.Config(env_id=env_id)
+    for name in ("buckets", "max_episodes", "discount", "algorithm", "obs_low"):
+        assert getattr(config, name) is not qjax.TASK_DEFAULT
+    np.testing.assert_array_equal(config.obs_low, qjax.env_adapter(env_id).features.low)
