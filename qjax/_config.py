@@ -18,7 +18,7 @@ import numpy as np
 
 from qjax._checks import is_int as _is_int
 from qjax.algorithms import ALGORITHMS, TIE_BREAKS
-from qjax.envs import Box, Discrete, EnvAdapter, env_adapter, is_registered
+from qjax.envs import Discrete, EnvAdapter, env_adapter
 from qjax.envs._buckets import edges_for
 
 BOOTSTRAP_MODES = ("article", "textbook")

@@ -16,8 +16,8 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from qjax.rundir._atomic import atomic_path
 from qjax.analysis._stats import _solved_array
+from qjax.rundir._atomic import atomic_path
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes

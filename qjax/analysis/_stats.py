@@ -25,6 +25,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
+from qjax._checks import is_int as _is_int
+
 # Keep one bootstrap batch at about this many resampled values (memory bound for
 # studies of very many seeds).
 _BOOTSTRAP_BATCH_VALUES = 1 << 22
@@ -444,10 +446,6 @@ def _check_bootstrap_args(
         )
     if not _is_int(seed) or seed < 0:
         raise ValueError(f"{where}: seed={seed!r} must be an integer >= 0")
-
-
-def _is_int(value: Any) -> bool:
-    return isinstance(value, int | np.integer) and not isinstance(value, bool)
 
 
 def _values(

@@ -143,6 +143,14 @@ class EnvAdapter(NamedTuple):
         return self.time_limit
 
 
+def _strong(time: Any) -> jax.Array:
+    """A clock as a strongly typed scalar of its own kind (int32 or float32)."""
+    array = jnp.asarray(time)
+    if jnp.issubdtype(array.dtype, jnp.floating):
+        return array.astype(jnp.float32)
+    return array.astype(jnp.int32)
+
+
 def _observation(obs, env_state) -> jax.Array:
     del env_state
     return jnp.asarray(obs, jnp.float32)
@@ -302,11 +310,12 @@ def from_gymnax(
 
     def reset(key: jax.Array) -> tuple[jax.Array, Any]:
         obs, env_state = env.reset_env(key, params)
-        # gymnax starts the clock at a Python 0 (a weakly typed int): make it a
-        # plain int32, so loop states saved to NumPy and loaded back have the
-        # same types and reuse the compiled functions.
+        # gymnax starts the clock at a Python 0 (a weakly typed number): make
+        # it a plain int32 (float32 for a float clock, as gymnax's bandits
+        # keep), so loop states saved to NumPy and loaded back have the same
+        # types and reuse the compiled functions.
         if hasattr(env_state, "time"):
-            env_state = env_state.replace(time=jnp.asarray(env_state.time, jnp.int32))
+            env_state = env_state.replace(time=_strong(env_state.time))
         return observe(obs, env_state), env_state
 
     def step(key: jax.Array, env_state: Any, action: jax.Array, count: int):

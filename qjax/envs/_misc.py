@@ -294,24 +294,6 @@ DISCOUNTING_DEFAULTS = dict(
 # --- Bandits -------------------------------------------------------------------
 
 
-def _float_clock(cls):
-    """``cls`` with ``get_obs`` fed a float clock.
-
-    qjax's adapter makes every state's ``time`` an int32 (see
-    ``from_gymnax``); gymnax's bandits keep a float one and ``lax.select`` it
-    against a float in ``get_obs``, which then fails. This subclass converts
-    the clock back for the observation only.
-    """
-
-    class FloatClock(cls):
-        def get_obs(self, state, params, key=None):
-            state = state.replace(time=jnp.asarray(state.time, jnp.float32))
-            return super().get_obs(state, params, key)
-
-    FloatClock.__name__ = cls.__name__
-    return FloatClock
-
-
 def _bernoulli_row(obs, env_state) -> jax.Array:
     del obs
     first = jnp.asarray(env_state.time) == 0
@@ -324,7 +306,7 @@ def bernoulli_bandit() -> EnvAdapter:
 
     from gymnax.environments.misc.bernoulli_bandit import BernoulliBandit
 
-    env = _float_clock(BernoulliBandit)()
+    env = BernoulliBandit()
     params = env.default_params
     return from_gymnax(
         "BernoulliBandit-misc",
@@ -351,7 +333,7 @@ def _gaussian_row(obs, env_state) -> jax.Array:
 def gaussian_bandit() -> EnvAdapter:
     from gymnax.environments.misc.gaussian_bandit import GaussianBandit
 
-    env = _float_clock(GaussianBandit)()
+    env = GaussianBandit()
     params = env.default_params
     return from_gymnax(
         "GaussianBandit-misc",

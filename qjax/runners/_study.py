@@ -38,9 +38,9 @@ from jax.sharding import Mesh, NamedSharding
 from jax.sharding import PartitionSpec as P
 from jax.typing import ArrayLike
 
-from qjax.runners import _xla
-from qjax._checks import check_config
+from qjax._checks import check_config, is_int
 from qjax._config import Config
+from qjax.runners import _xla
 from qjax.training._train import (
     CHUNK_STEPS,
     TrainResult,
@@ -138,12 +138,12 @@ class Study:
         block_seeds: int | None = None,
     ) -> None:
         check_config(config, "Study")
-        if not isinstance(num_seeds, int | np.integer) or num_seeds < 1:
+        if not is_int(num_seeds) or num_seeds < 1:
             raise ValueError(f"num_seeds={num_seeds!r} must be an integer >= 1")
         if block_seeds is None:
             fused = _xla.OPTION in os.environ.get("XLA_FLAGS", "")
             block_seeds = FUSED_BLOCK_SEEDS if fused else BLOCK_SEEDS
-        if not isinstance(block_seeds, int) or block_seeds < 1:
+        if not is_int(block_seeds) or block_seeds < 1:
             raise ValueError(f"block_seeds={block_seeds!r} must be an integer >= 1")
         self.config = config
         self.num_seeds = int(num_seeds)
@@ -207,9 +207,7 @@ class Study:
           num_chunks: chunks of ``CHUNK_STEPS`` transitions per running seed;
             None picks a count that keeps the call near TARGET_CALL_SECONDS.
         """
-        if num_chunks is not None and (
-            not isinstance(num_chunks, int | np.integer) or num_chunks < 1
-        ):
+        if num_chunks is not None and (not is_int(num_chunks) or num_chunks < 1):
             raise ValueError(f"num_chunks={num_chunks!r} must be an integer >= 1")
         if self.done:
             return

@@ -31,7 +31,9 @@ def _batch(num_actions: int, seed: int = 0):
 @pytest.mark.parametrize("num_actions", [2, 3, 5])
 def test_sarsa_matches_rlax(num_actions):
     q_tm1, a_tm1, r_t, discount_t, q_t, _, a_t = _batch(num_actions)
-    got = jax.jit(jax.vmap(qjax.sarsa_td_error))(q_tm1, a_tm1, r_t, discount_t, q_t, a_t)
+    got = jax.jit(jax.vmap(qjax.sarsa_td_error))(
+        q_tm1, a_tm1, r_t, discount_t, q_t, a_t
+    )
     want = jax.vmap(rlax.sarsa)(q_tm1, a_tm1, r_t, discount_t, q_t, a_t)
     np.testing.assert_allclose(got, want, rtol=1e-6, atol=1e-6)
 
@@ -43,9 +45,9 @@ def test_expected_sarsa_matches_rlax(num_actions, tie_break):
     if tie_break == "random":  # ties matter only when there are some
         q_t = jnp.round(q_t)
     epsilon = jnp.linspace(0.0, 1.0, BATCH)
-    probs = jax.vmap(
-        lambda q, e: qjax.epsilon_greedy_probs(q, e, tie_break=tie_break)
-    )(q_t, epsilon)
+    probs = jax.vmap(lambda q, e: qjax.epsilon_greedy_probs(q, e, tie_break=tie_break))(
+        q_t, epsilon
+    )
     np.testing.assert_allclose(probs.sum(-1), 1.0, rtol=1e-6)
     got = jax.jit(jax.vmap(qjax.expected_sarsa_td_error))(
         q_tm1, a_tm1, r_t, discount_t, q_t, probs

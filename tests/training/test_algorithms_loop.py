@@ -48,7 +48,8 @@ def test_train_vmap_study_agree(algorithm, tie_break):
     _assert_same(batched, studied, "vmap vs study")
     for i in (0, 3):
         single = train_jit(keys[i], config)
-        _assert_same(single, jax.tree.map(lambda x: x[i], batched), f"seed {i}")
+        row = jax.tree.map(lambda x, i=i: x[i], batched)
+        _assert_same(single, row, f"seed {i}")
     assert (batched.q_tables is not None) == (algorithm == "double_q_learning")
     if batched.q_tables is not None:
         np.testing.assert_allclose(

@@ -1,4 +1,4 @@
-"""qjax.training._random: the training loop's per-transition bits are JAX's own fold_in."""
+"""qjax.training._random: the loop's per-transition bits are JAX's own fold_in."""
 
 from __future__ import annotations
 

@@ -73,7 +73,9 @@ class MaximizationBias(environment.Environment):
         position = jnp.where(in_a, jnp.where(action == 1, 1, 2), 2)
         reward = jnp.where(in_a, 0.0, -0.1 + jax.random.normal(key))
         new = BiasState(
-            position=position, legal_action_mask=self._mask(position), time=state.time + 1
+            position=position,
+            legal_action_mask=self._mask(position),
+            time=state.time + 1,
         )
         return position, new, reward, position == 2, {}
 
