@@ -42,9 +42,8 @@ Refused in ``_builtin``: ``MemoryChain-bsuite`` (its context is shown only
 once; a table has no memory) and ``SimpleBandit-bsuite`` (gymnax reshuffles
 the arms at every one-pull episode, so no arm is better on average).
 
-Each factory's ``defaults`` learn the task; the numbers next to them were
-measured with ``study(key(0), Config(env_id=...), 16)`` and 200 greedy
-episodes per seed.
+Each factory's ``defaults`` learn the task; ``benchmarks/defaults.py``
+measures what they reach, and the README shows its figures.
 """
 
 from __future__ import annotations
@@ -92,7 +91,6 @@ def four_rooms() -> EnvAdapter:
     )
 
 
-# Measured, 16 seeds: greedy success 1.0 for every seed, ~3 s per study.
 FOUR_ROOMS_DEFAULTS = dict(
     max_episodes=200,
     max_time_steps=500,
@@ -138,8 +136,6 @@ def deep_sea() -> EnvAdapter:
     )
 
 
-# Measured, 16 seeds: median greedy return 0.99 (the optimum); some seeds
-# never find the reward (min 0.0). ~2 s per study.
 DEEP_SEA_DEFAULTS = dict(
     max_episodes=1500,
     max_time_steps=8,
@@ -188,7 +184,6 @@ def catch() -> EnvAdapter:
     )
 
 
-# Measured, 16 seeds: greedy return 1.0 (every catch) for every seed, ~3 s.
 CATCH_DEFAULTS = dict(
     max_episodes=2000,
     max_time_steps=10,
@@ -231,8 +226,6 @@ def umbrella_chain() -> EnvAdapter:
     )
 
 
-# Measured, 16 seeds: median greedy return 0.95 (optimum 1 plus noise; min
-# 0.31), ~1 s per study.
 UMBRELLA_DEFAULTS = dict(
     max_episodes=1000,
     max_time_steps=10,
@@ -278,7 +271,6 @@ def discounting_chain() -> EnvAdapter:
     )
 
 
-# Measured, 16 seeds: greedy return 1.1 (chain 0, the optimum) for every seed.
 DISCOUNTING_DEFAULTS = dict(
     max_episodes=300,
     max_time_steps=100,
@@ -349,8 +341,6 @@ def gaussian_bandit() -> EnvAdapter:
     )
 
 
-# BernoulliBandit, measured, 16 seeds: median greedy return 81.6 per 100 pulls
-# (win-stay lose-shift; min 50.8), ~1 s per study.
 BANDIT_DEFAULTS = dict(
     max_episodes=500,
     max_time_steps=100,
@@ -362,14 +352,17 @@ BANDIT_DEFAULTS = dict(
     max_learning_rate=0.3,
 )
 
-# Undiscounted: trying arm 1 costs about 1 now and pays about 8 over the
-# episode when its mean is positive (16% of episodes).
-# GaussianBandit, measured, 16 seeds: median greedy return 0.0 (never tries
-# arm 1; min -51.8, max 4.7): NOT yet a learning default.
+# Discounted (0.98): the derived state has no clock, so with a discount of 1
+# the values bootstrapped across the time limit grow without bound. Trying
+# arm 1 costs about 1 now and pays about 0.5 per pull afterwards in the 16% of
+# episodes where its mean is positive (an optimal reactive policy makes about
+# +7 per episode); the greedy policies mostly settle on the safe arm (measured
+# in the README).
 GAUSSIAN_DEFAULTS = dict(
     BANDIT_DEFAULTS,
-    discount=1.0,
+    discount=0.98,
     max_episodes=1000,
     decay_constant=100.0,
     min_learning_rate=0.02,
+    max_learning_rate=0.2,
 )

@@ -12,9 +12,10 @@ Reference: gymnax ``registration.py`` (``make`` and ``registered_envs``).
 
 from __future__ import annotations
 
-import functools
 from collections.abc import Callable
 from typing import Any
+
+import jax
 
 from qjax.envs._adapter import AdapterError, EnvAdapter, from_gymnax
 
@@ -80,20 +81,22 @@ def register_env(
         )
     if not callable(make):
         raise ValueError(f"register_env: make={make!r} must be a callable")
-    made = make()
+    with jax.ensure_compile_time_eval():
+        made = make()
     if not (isinstance(made, tuple) and len(made) == 2):
         raise ValueError(
             f"register_env({env_id!r}): make() returned {type(made).__name__}; it must"
             " return (env, env_params) of a gymnax Environment"
         )
     try:
-        adapter = from_gymnax(env_id, *made, **options)
+        with jax.ensure_compile_time_eval():
+            adapter = from_gymnax(env_id, *made, **options)
     except TypeError as error:  # an unknown option
         raise ValueError(f"register_env({env_id!r}): {error}") from None
     except AdapterError as error:
         raise ValueError(f"register_env refused {env_id!r}: {error}") from None
     _FACTORIES[env_id] = lambda: adapter
-    env_adapter.cache_clear()
+    _ADAPTERS[env_id] = adapter
     return adapter
 
 
@@ -105,7 +108,7 @@ def unregister_env(env_id: str) -> None:
     if env_id in _BUILTIN:
         raise ValueError(f"unregister_env: {env_id!r} is built in")
     del _FACTORIES[env_id]
-    env_adapter.cache_clear()
+    _ADAPTERS.pop(env_id, None)
 
 
 def registered_envs() -> tuple[str, ...]:
@@ -115,7 +118,11 @@ def registered_envs() -> tuple[str, ...]:
     return tuple(_FACTORIES)
 
 
-@functools.cache
+# Adapters built so far: each is built once, so that every Config of a task
+# shares its functions (and so its compiled programs).
+_ADAPTERS: dict[str, EnvAdapter] = {}
+
+
 def env_adapter(env_id: str) -> EnvAdapter:
     """The :class:`~qjax.envs.EnvAdapter` of a registered ``env_id``.
 
@@ -130,7 +137,11 @@ def env_adapter(env_id: str) -> EnvAdapter:
             f"env_id={env_id!r} is not registered; registered: {', '.join(ids)}"
             " (qjax.register_env adds one)"
         )
-    return _FACTORIES[env_id]()
+    if env_id not in _ADAPTERS:
+        # Built outside any trace, even when first asked for inside one.
+        with jax.ensure_compile_time_eval():
+            _ADAPTERS[env_id] = _FACTORIES[env_id]()
+    return _ADAPTERS[env_id]
 
 
 def is_registered(env_id: Any) -> bool:

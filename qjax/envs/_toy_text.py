@@ -192,9 +192,6 @@ def _drawing(name: str, *args):
 # FrozenLake-v1: 3,000 episodes, discount 0.99, exploration 1 -> 0.01 and
 # learning 0.5 -> 0.05 (decay constant 300), textbook bootstrap, no early
 # stop; tie_break="random" so that an all-zero row does not always walk left.
-# Measured (study(key(0), Config(env_id), 16), 200 greedy episodes per seed):
-# greedy success 0.765 for every seed (the optimum is about 0.74), ~26 s for
-# the first call with compilation on 2 shared CPU cores.
 FROZEN_LAKE_DEFAULTS = dict(
     max_episodes=3000,
     max_time_steps=100,
@@ -206,8 +203,6 @@ FROZEN_LAKE_DEFAULTS = dict(
     decay_constant=300.0,
     tie_break="random",
 )
-# FrozenLake8x8-v1: measured, 16 seeds: median greedy success 0.865 (0.735 to
-# 0.900; the optimum is about 0.91), but ~27 s per 16-seed study on 2 CPUs.
 FROZEN_LAKE_8X8_DEFAULTS = dict(
     max_episodes=4000,
     max_time_steps=200,
@@ -310,7 +305,6 @@ def cliff_walking() -> EnvAdapter:
         # Q-learning (Sutton & Barto's Example 6.6 learner): undiscounted,
         # exploration 1 -> 0.01 over the first episodes, learning rate 0.5,
         # episodes cut at 100 steps (a truncation: textbook bootstrap goes on).
-        # Measured, 16 seeds: greedy return -13 (the optimal path) for all.
         defaults=dict(
             max_episodes=300,
             max_time_steps=100,
@@ -380,7 +374,6 @@ def blackjack() -> EnvAdapter:
     )
 
 
-# Blackjack-v1: not yet measured after the last change (20,000 episodes).
 BLACKJACK_DEFAULTS = dict(
     max_episodes=20_000,
     max_time_steps=20,

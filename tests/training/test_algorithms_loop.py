@@ -94,11 +94,11 @@ def test_illegal_actions_are_never_taken(toys):
 
 def test_double_q_removes_maximization_bias(toys):
     """Sutton & Barto, Figure 6.5: with epsilon = 0.1, alpha = 0.1, gamma = 1,
-    Q-learning takes "left" in A far more often than the optimal 5% early on;
-    Double Q-learning stays close to it."""
+    Q-learning takes "left" in A far more often than the optimal 5% for its
+    first hundred episodes; Double Q-learning soon comes close to it."""
     config = qjax.Config(
         env_id="test/MaximizationBias-v0",
-        max_episodes=100,
+        max_episodes=300,
         discount=1.0,
         bootstrap="textbook",
         streak_to_end=None,
@@ -111,7 +111,10 @@ def test_double_q_removes_maximization_bias(toys):
         result = qjax.study(jax.random.key(0), config.replace(algorithm=algorithm), 500)
         # An episode that went left lasts two steps.
         left[algorithm] = (np.asarray(result.episode_length) == 2).mean(axis=0)
-    early = slice(5, 30)
-    assert left["q_learning"][early].mean() > 0.25
-    assert left["double_q_learning"][early].mean() < 0.15
-    assert left["double_q_learning"][-20:].mean() < 0.12
+    # Measured with 1,000 seeds: 0.90 and 0.24 over episodes 10-49, 0.12 and
+    # 0.07 over the last 50 (the optimum, epsilon / 2, is 0.05).
+    early = slice(10, 50)
+    assert left["q_learning"][early].mean() > 0.7
+    assert left["double_q_learning"][early].mean() < 0.4
+    assert left["double_q_learning"][-50:].mean() < 0.1
+    assert left["q_learning"][-50:].mean() > left["double_q_learning"][-50:].mean()

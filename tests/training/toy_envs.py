@@ -81,7 +81,9 @@ class MaximizationBias(environment.Environment):
 
     def reset_env(self, key, params):
         position = jnp.int32(0)
-        return position, BiasState(position, self._mask(position), 0)
+        return position, BiasState(
+            position=position, legal_action_mask=self._mask(position), time=0
+        )
 
     def observation_space(self, params):
         return spaces.Discrete(3)
@@ -105,11 +107,15 @@ class Forbidden(environment.Environment):
 
     def step_env(self, key, state, action, params):
         reward = jnp.where(action == 0, 100.0, -1.0)
-        new = ForbiddenState(state.legal_action_mask, state.time + 1)
+        new = ForbiddenState(
+            legal_action_mask=state.legal_action_mask, time=state.time + 1
+        )
         return jnp.int32(0), new, reward, jnp.bool_(False), {}
 
     def reset_env(self, key, params):
-        return jnp.int32(0), ForbiddenState(jnp.array([False, True]), 0)
+        return jnp.int32(0), ForbiddenState(
+            legal_action_mask=jnp.array([False, True]), time=0
+        )
 
     def observation_space(self, params):
         return spaces.Discrete(1)
