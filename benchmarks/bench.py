@@ -148,10 +148,16 @@ def worker_gymnax_random(num_seeds: int, num_steps: int) -> dict:
         _, rewards = jax.lax.scan(step, state, jax.random.split(key, num_steps))
         return jnp.sum(rewards)
 
+    return _time_stepping(run, num_seeds, num_steps)
+
+
+def _time_stepping(run, num_seeds: int, num_steps: int) -> dict:
+    """Compiles ``vmap(run)`` over seeds' keys, then times it (median of 3)."""
+    import jax
+
     keys = jax.random.split(jax.random.key(0), num_seeds)
-    fn = jax.jit(jax.vmap(run))
     start = time.perf_counter()
-    compiled = fn.lower(keys).compile()
+    compiled = jax.jit(jax.vmap(run)).lower(keys).compile()
     compile_seconds = time.perf_counter() - start
     jax.block_until_ready(compiled(keys))
     runs = []
@@ -159,12 +165,12 @@ def worker_gymnax_random(num_seeds: int, num_steps: int) -> dict:
         start = time.perf_counter()
         jax.block_until_ready(compiled(keys))
         runs.append(time.perf_counter() - start)
-    run = statistics.median(runs)
+    run_s = statistics.median(runs)
     return {
         "num_seeds": num_seeds,
         "compile_s": compile_seconds,
-        "run_s": run,
-        "env_steps_per_s": num_seeds * num_steps / run,
+        "run_s": run_s,
+        "env_steps_per_s": num_seeds * num_steps / run_s,
         "peak_rss_mib": _peak_rss_mib(),
     }
 
@@ -198,21 +204,7 @@ def worker_env_random(env_id: str, num_seeds: int, num_steps: int) -> dict:
         _, rewards = jax.lax.scan(step, state, jax.random.split(key, num_steps))
         return jnp.sum(rewards)
 
-    keys = jax.random.split(jax.random.key(0), num_seeds)
-    compiled = jax.jit(jax.vmap(run)).lower(keys).compile()
-    jax.block_until_ready(compiled(keys))
-    runs = []
-    for _ in range(3):
-        start = time.perf_counter()
-        jax.block_until_ready(compiled(keys))
-        runs.append(time.perf_counter() - start)
-    run_s = statistics.median(runs)
-    return {
-        "env_id": env_id,
-        "num_seeds": num_seeds,
-        "run_s": run_s,
-        "env_steps_per_s": num_seeds * num_steps / run_s,
-    }
+    return {"env_id": env_id, **_time_stepping(run, num_seeds, num_steps)}
 
 
 def worker_article(num_seeds: int, max_episodes: int | None) -> dict:

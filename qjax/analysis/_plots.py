@@ -23,8 +23,8 @@ if TYPE_CHECKING:
     from matplotlib.axes import Axes
     from matplotlib.figure import Figure
 
-# CartPole-v0's "solved" average return (= average episode length).
-CARTPOLE_V0_THRESHOLD = 195.0
+# The default of threshold, score and window: the task's own (its adapter's).
+TASK = "task"
 
 _FIGSIZE = (7.0, 4.0)
 _DPI = 100
@@ -43,13 +43,14 @@ def plot_learning_curve(
     episode_length: Any,
     *,
     num_episodes: ArrayLike | None = None,
-    threshold: float | None = CARTPOLE_V0_THRESHOLD,
+    threshold: float | None | str = TASK,
     ax: Axes | None = None,
     per_seed: bool = False,
     label: str | None = None,
     title: str | None = None,
-    score: str = "length",
-    window: int = 100,
+    score: str = TASK,
+    window: int | str = TASK,
+    env_id: str = "CartPole-v0",
 ) -> Axes:
     """Episode length per episode: the median over seeds and its 25-75% band.
 
@@ -73,15 +74,17 @@ def plot_learning_curve(
         :class:`~qjax.TrainResult` also works and brings its ``num_episodes``.
       num_episodes: episodes each seed ran, ``(num_seeds,)`` (a scalar for one
         seed); None infers them from the trailing zeros.
-      threshold: the dashed "solved" line (195: CartPole-v0's average over 100
-        episodes); None draws none.
+      threshold: the dashed "solved" line; None draws none; default: the
+        task's (``env_adapter(env_id).threshold``, 195 for CartPole-v0).
       ax: Axes to draw on; None makes a new figure (``ax.figure``).
       per_seed: also draw each seed's curve as a thin line.
       label: legend label of the median line (to compare studies on one Axes).
       title: Axes title.
-      score: ``"length"`` (the default), ``"return"`` or ``"success"``: what
-        the values are and what is plotted (see above).
-      window: episodes per success rate (``score="success"`` only).
+      score: ``"length"``, ``"return"`` or ``"success"``: what the values are
+        and what is plotted (see above); default: the task's.
+      window: episodes per success rate (``score="success"`` only); default:
+        the task's solve window.
+      env_id: the task whose defaults apply (CartPole-v0: episode length, 195).
 
     Returns:
       The Axes. Its artists carry gids: ``"median"`` (the median line),
@@ -100,6 +103,13 @@ def plot_learning_curve(
       >>> qjax.save_figure(ax.figure, "learning_curve.png")  # doctest: +SKIP
     """
     where = "plot_learning_curve"
+    if TASK in (threshold, score, window):
+        from qjax.envs import env_adapter
+
+        adapter = env_adapter(env_id)
+        threshold = adapter.threshold if threshold == TASK else threshold
+        score = adapter.score if score == TASK else score
+        window = adapter.window if window == TASK else window
     if hasattr(episode_length, "episode_length"):  # a TrainResult
         result = episode_length
         if result.episode_length is None:

@@ -537,7 +537,6 @@ def _write_outputs(
     from qjax.analysis._plots import plot_learning_curve, save_figure
     from qjax.analysis._stats import summarize
 
-    adapter = config.env
     summary = summarize(result, max_episodes=config.max_episodes)
     total_steps = summary["total_steps"]
     timing = {
@@ -545,15 +544,9 @@ def _write_outputs(
         "transitions_per_s": total_steps / train_seconds if train_seconds else None,
         **timing,
     }
-    values = (
-        result.episode_length if adapter.score == "length" else (result.episode_return)
-    )
     ax = plot_learning_curve(
-        values,
-        num_episodes=result.num_episodes,
-        threshold=adapter.threshold,
-        score=adapter.score,
-        window=adapter.window,
+        result,
+        env_id=config.env_id,
         title=f"{config.env_id}, {summary['num_seeds']} seed"
         f"{'s' if summary['num_seeds'] != 1 else ''}",
     )

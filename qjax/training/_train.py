@@ -241,13 +241,14 @@ def init_state(
 # the speed on the CPU. XLA's CPU runtime runs a loop body as a sequence of
 # small kernels, one after the other while every buffer they touch is at most
 # 512 bytes, through a thread pool otherwise; for kernels of a few nanoseconds
-# that hand-off costs more than the work (about 6 us per transition, measured
-# with benchmarks/bench.py). So the body carries only per-seed scalars (under
-# vmap: one array element per seed): the loop state's fields that change per
-# transition, the Q-table cell by cell (qjax.training._tables.QCells), and the random
-# bits, computed in the body from the seed's counter one transition ahead
-# (qjax.training._random) rather than sliced from a per-chunk array. With blocks of up
-# to 128 seeds (qjax.runners._study) no buffer exceeds 512 bytes.
+# that hand-off costs more than the work (the README's performance section
+# has the figures). So the body carries only per-seed scalars (under vmap:
+# one array element per seed): the loop state's fields that change per
+# transition, the Q-table cell by cell (qjax.training._tables.QCells), and
+# the random bits, computed in the body from the seed's counter one
+# transition ahead (qjax.training._random) rather than sliced from a
+# per-chunk array. With blocks of up to 128 seeds (qjax.runners._study) no
+# buffer exceeds 512 bytes.
 
 
 class _Running(NamedTuple):

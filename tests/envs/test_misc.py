@@ -6,6 +6,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
+from agreement import assert_train_vmap_study_agree
 
 import qjax
 
@@ -113,16 +114,9 @@ def test_bandit_rows():
 @pytest.mark.parametrize("env_id", sorted(SHAPES))
 def test_train_jit_vmap_and_study_agree(env_id):
     config = qjax.Config(env_id=env_id, max_episodes=6, max_time_steps=50)
-    key = jax.random.key(7)
-    keys = jax.random.split(key, 2)
-    batched = jax.vmap(qjax.train, in_axes=(0, None))(keys, config)
-    studied = qjax.study(key, config, 2)
-    one = jax.jit(qjax.train)(keys[0], config)
-    for a, b in zip(jax.tree.leaves(batched), jax.tree.leaves(studied), strict=True):
-        np.testing.assert_array_equal(np.asarray(a), np.asarray(b))
-    for a, b in zip(jax.tree.leaves(one), jax.tree.leaves(batched), strict=True):
-        np.testing.assert_array_equal(np.asarray(a), np.asarray(b)[0])
-    assert int(one.num_episodes) == 6
+    result = assert_train_vmap_study_agree(config, jax.random.key(7), 2, (0,))
+    assert np.all(np.asarray(result.num_episodes) == 6)
+    assert np.isfinite(np.asarray(result.q_table)).all()
 
 
 @pytest.mark.parametrize(("env_id", "why"), sorted(REFUSED.items()))

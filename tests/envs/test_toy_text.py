@@ -17,6 +17,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
+from agreement import assert_train_vmap_study_agree
 
 import qjax
 from qjax.envs import _toy_text
@@ -298,17 +299,9 @@ def test_adapter_facts(env_id):
 @pytest.mark.parametrize("env_id", NEW_IDS)
 def test_train_jit_vmap_and_study_agree(env_id):
     config = qjax.Config(env_id=env_id, max_episodes=12)
-    key = jax.random.key(5)
-    keys = jax.random.split(key, 2)
-    batched = jax.vmap(qjax.train, in_axes=(0, None))(keys, config)
-    studied = qjax.study(key, config, 2)
-    one = jax.jit(qjax.train)(keys[1], config)
-    for a, b in zip(jax.tree.leaves(batched), jax.tree.leaves(studied), strict=True):
-        np.testing.assert_array_equal(np.asarray(a), np.asarray(b))
-    for a, b in zip(jax.tree.leaves(one), jax.tree.leaves(batched), strict=True):
-        np.testing.assert_array_equal(np.asarray(a), np.asarray(b)[1])
-    assert int(one.num_episodes) == 12
-    assert np.isfinite(np.asarray(one.q_table)).all()
+    result = assert_train_vmap_study_agree(config, jax.random.key(5), 2, (1,))
+    assert np.all(np.asarray(result.num_episodes) == 12)
+    assert np.isfinite(np.asarray(result.q_table)).all()
 
 
 @pytest.mark.parametrize(

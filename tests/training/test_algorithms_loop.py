@@ -9,6 +9,7 @@ import numpy as np
 import optax
 import pytest
 import toy_envs
+from agreement import assert_train_vmap_study_agree
 
 import qjax
 
@@ -29,27 +30,11 @@ def toys():
     _register("test/Forbidden-v0", toy_envs.Forbidden)
 
 
-def _assert_same(a, b, what):
-    for name, x, y in zip(a._fields, a, b, strict=True):
-        if x is None:
-            assert y is None, f"{what}: {name}"
-            continue
-        np.testing.assert_array_equal(np.asarray(x), np.asarray(y), f"{what}: {name}")
-
-
 @pytest.mark.parametrize("algorithm", qjax.ALGORITHMS)
 @pytest.mark.parametrize("tie_break", qjax.TIE_BREAKS)
 def test_train_vmap_study_agree(algorithm, tie_break):
     config = SHORT.replace(algorithm=algorithm, tie_break=tie_break)
-    key = jax.random.key(3)
-    keys = jax.random.split(key, 5)
-    batched = jax.jit(jax.vmap(qjax.train, in_axes=(0, None)))(keys, config)
-    studied = qjax.study(key, config, 5)
-    _assert_same(batched, studied, "vmap vs study")
-    for i in (0, 3):
-        single = train_jit(keys[i], config)
-        row = jax.tree.map(lambda x, i=i: x[i], batched)
-        _assert_same(single, row, f"seed {i}")
+    batched = assert_train_vmap_study_agree(config, jax.random.key(3), 5, (0, 3))
     assert (batched.q_tables is not None) == (algorithm == "double_q_learning")
     if batched.q_tables is not None:
         np.testing.assert_allclose(
