@@ -119,7 +119,29 @@ def main(argv: list[str] | None = None) -> int:
     tmp.write_text(json.dumps(report, indent=1) + "\n")
     os.replace(tmp, args.json)
     print(f"wrote {args.json}")
+    print(markdown(report["tasks"]))
     return 0
+
+
+def markdown(rows: list[dict]) -> str:
+    """The README's table of environments."""
+    what = {"success": "success rate", "length": "episode length", "return": "return"}
+    lines = [
+        "| `env_id` | table | greedy score: median (worst, best) | seeds at"
+        " threshold | training episodes (median) | wall time |",
+        "|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        digits = 2 if r["score"] == "success" or abs(r["median"]) < 10 else 1
+        reached = r["seeds_reaching_threshold"]
+        at = "–" if reached is None else f"{reached}/{NUM_SEEDS} ≥ {r['threshold']:g}"
+        lines.append(
+            f"| `{r['env_id']}` | {r['rows']:,} × {r['actions']} |"
+            f" {what[r['score']]} {r['median']:.{digits}f} ({r['worst']:.{digits}f},"
+            f" {r['best']:.{digits}f}) | {at} | {r['median_episodes']:,.0f} |"
+            f" {r['wall_s']:.0f} s |"
+        )
+    return "\n".join(lines)
 
 
 if __name__ == "__main__":

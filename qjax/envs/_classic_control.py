@@ -111,25 +111,27 @@ def mountain_car_continuous() -> EnvAdapter:
         obs_low=(float(params.min_position), -float(params.max_speed)),
         obs_high=(float(params.max_position), float(params.max_speed)),
         feature_names=("position", "velocity"),
-        num_actions=3,
+        num_actions=2,
         # Gym's registration: 999 steps, solved at 90.
         time_limit=999,
         threshold=90.0,
         terminated="the car reached the flag",
-        # Force -1, 0, +1: the discrete car of MountainCar-v0 with an energy
-        # cost (0.1 force^2 per step) and +100 at the flag. Undiscounted, a
-        # 40 x 40 grid and some exploration early, so that the flag is found
-        # before the energy cost teaches the car to stand still.
+        # Two forces, -1 and +1: every step then costs 0.1 (the energy cost,
+        # 0.1 force^2), so the all-zero table is optimistic and explores as
+        # MountainCar-v0's does, until the flag (+100) is found; a zero force
+        # would be a costless action that the zero table settles on. A 40 x 40
+        # grid, discount 0.99, epsilon 0.1 -> 0, alpha 0.5 -> 0.02.
         defaults=dict(
             buckets=(40, 40),
-            max_episodes=3000,
+            num_actions=2,
+            max_episodes=1500,
             max_time_steps=999,
             streak_to_end=None,
             bootstrap="textbook",
             discount=0.99,
-            max_explore_rate=0.5,
+            max_explore_rate=0.1,
             min_explore_rate=0.0,
-            min_learning_rate=0.05,
+            min_learning_rate=0.02,
             decay_constant=300.0,
         ),
         drawing=_drawing("MOUNTAIN_CAR"),
