@@ -610,17 +610,14 @@ def test_task_run_with_another_algorithm(in_process, tmp_path):
     assert again.returncode == 0, again.stderr
 
 
-def test_a_task_without_drawing_skips_policy_gif(in_process, tmp_path, monkeypatch):
-    from qjax.envs import _registry
+def test_a_task_without_drawing_skips_policy_gif(in_process, tmp_path):
+    import gymnax
 
-    adapter = qjax.env_adapter("FrozenLake-v1")
-    blind = "BlindLake-v0"
-    monkeypatch.setitem(
-        _registry._FACTORIES,
-        blind,
-        lambda: adapter._replace(env_id=blind, drawing=None),
+    blind = "test/BlindLake-v0"  # registered without a drawing
+    adapter = qjax.register_env(
+        blind, lambda: gymnax.make("FrozenLake-misc"), score="success"
     )
-    qjax.env_adapter.cache_clear()
+    assert adapter.drawing is None
     try:
         args = ["train", "--env-id", blind, "--max-episodes", "30", "--out", "lake"]
         completed = in_process([*args, "--no-progress"])
@@ -629,9 +626,8 @@ def test_a_task_without_drawing_skips_policy_gif(in_process, tmp_path, monkeypat
         assert not (tmp_path / "lake" / "policy.gif").exists()
         evaluated = in_process(["evaluate", "lake", "--episodes", "10"])
         assert evaluated.returncode == 0, evaluated.stderr
-        if adapter.score == "success":
-            assert "success" in evaluated.stdout
+        assert "success" in evaluated.stdout
         drawn = in_process(["render", "lake", "--out", "lake.gif"])
         assert_one_line_error(drawn, 2, "cannot draw")
     finally:
-        qjax.env_adapter.cache_clear()
+        qjax.unregister_env(blind)

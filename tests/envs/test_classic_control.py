@@ -182,8 +182,9 @@ def test_time_limits_and_thresholds_match_gymnasium(env_id):
     else:
         low, high = gym_env.action_space.low, gym_env.action_space.high
         assert spec.continuous_action == (float(low[0]), float(high[0])) == (-2, 2)
-    assert spec.obs_dim == len(spec.obs_low) == len(spec.obs_high)
-    assert len(spec.feature_names) == spec.obs_dim
+    features = spec.features
+    assert spec.obs_dim == len(features.low) == len(features.high)
+    assert len(features.names) == spec.obs_dim
 
 
 def test_pendulum_torques_spread_over_the_action_space():
