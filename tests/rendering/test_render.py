@@ -379,7 +379,7 @@ def _env_single(env_id: str, obs) -> np.ndarray:
 
 def _to_pixel(env_id: str, xy) -> np.ndarray:
     """World ``(x, y)`` to frame ``(column, row)`` for the default frame size."""
-    (x0, x1), (y0, y1) = _render._world_limits(env_id, HEIGHT / WIDTH)
+    (x0, x1), (y0, y1) = qjax.env_adapter(env_id).drawing.limits(HEIGHT / WIDTH)
     x, y = xy
     return np.array([(x - x0) / (x1 - x0) * WIDTH, (y1 - y) / (y1 - y0) * HEIGHT])
 
@@ -558,10 +558,19 @@ def test_new_env_bad_shapes_raise(tmp_path, env_id, shape, want):
 
 @pytest.mark.parametrize("env_id", ["MountainCar-v1", "cartpole", None])
 def test_unknown_env_id_raises(tmp_path, env_id):
-    with pytest.raises(ValueError, match="env_id=.*allowed: CartPole-v0"):
+    with pytest.raises(ValueError, match="env_id=.*registered: CartPole-v0"):
         frames(np.zeros((2, 4)), env_id=env_id)
     with pytest.raises(ValueError, match="env_id"):
         render_frame(np.zeros(4), 0, env_id=env_id)
     with pytest.raises(ValueError, match="env_id"):
         save_animation(tmp_path / "x.gif", np.zeros((2, 4)), env_id=env_id)
+    assert os.listdir(tmp_path) == []
+
+
+def test_a_task_without_drawing_says_which_can_be_drawn(tmp_path):
+    assert qjax.env_adapter("Blackjack-v1").drawing is None
+    with pytest.raises(ValueError, match="'Blackjack-v1' has no drawing;.*CartPole-v0"):
+        frames(np.zeros((2, 1)), env_id="Blackjack-v1")
+    with pytest.raises(ValueError, match="has no drawing"):
+        save_animation(tmp_path / "x.gif", np.zeros((2, 1)), env_id="Blackjack-v1")
     assert os.listdir(tmp_path) == []
