@@ -8,6 +8,7 @@ import warnings
 
 import hypothesis
 import jax
+import pytest
 
 # As equinox's tests do: an implicit rank promotion (e.g. adding a (4,) array
 # to a (4, 1) one) is an error, so shape mistakes cannot hide behind
@@ -46,3 +47,15 @@ def pytest_configure(config) -> None:
     # pytest resets warning filters around every test; register this one with it.
     config.addinivalue_line("filterwarnings", CARTPOLE_V0_WARNING)
     config.addinivalue_line("filterwarnings", TFP_WARNING)
+
+
+@pytest.fixture(autouse=True, scope="module")
+def _release_compiled_programs():
+    """Drops JAX's compiled programs after each test module.
+
+    The suite compiles hundreds of programs in one process; a module's
+    programs are not reused by the next one, and releasing them keeps the
+    process's compiled code (and XLA's memory for it) from piling up.
+    """
+    yield
+    jax.clear_caches()
