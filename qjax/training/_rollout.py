@@ -66,6 +66,10 @@ def rollout(
     Returns:
       A :class:`Trajectory` with ``T = config.horizon``.
     """
+    if isinstance(epsilon, bool) or not (
+        isinstance(epsilon, int | float) and 0.0 <= epsilon <= 1.0
+    ):
+        raise ValueError(f"rollout: epsilon={epsilon!r} must be a float in [0, 1]")
     spec = config.env
     if q_table is None:
         if epsilon != 1.0:

@@ -191,3 +191,11 @@ def test_bad_q_table_shape_raises(shape):
 def test_bad_num_episodes_raises(num_episodes):
     with pytest.raises(ValueError, match="num_episodes"):
         qjax.evaluate(jax.random.key(0), jnp.zeros(TABLE_SHAPE), CONFIG, num_episodes)
+
+
+@pytest.mark.parametrize("epsilon", [-0.1, 1.5, "0.5", True])
+def test_rollout_refuses_a_bad_epsilon(epsilon):
+    with pytest.raises(ValueError, match="rollout: epsilon=.* must be a float in"):
+        qjax.rollout(jax.random.key(0), None, CONFIG, epsilon=epsilon)
+    with pytest.raises(ValueError, match="q_table=None needs epsilon=1"):
+        qjax.rollout(jax.random.key(0), None, CONFIG)
