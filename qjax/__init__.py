@@ -11,9 +11,9 @@ registered gymnax environment, thousands of seeds at a time.
 The packages: ``qjax.envs`` (adapters, registry, tasks), ``qjax.algorithms``
 (TD rules, policies), ``qjax.training`` (the loop, rollouts), ``qjax.runners``
 (studies, sweeps, presets), ``qjax.analysis`` (statistics, plots),
-``qjax.rendering`` (animations), ``qjax.rundir`` (run directories),
-``qjax.cli`` (the ``qjax`` command); ``qjax.internal`` documents the loop's
-semi-public pieces.
+``qjax.rendering`` (animations, policy maps, Q-table heat maps),
+``qjax.rundir`` (run directories), ``qjax.cli`` (the ``qjax`` command);
+``qjax.internal`` documents the loop's semi-public pieces.
 """
 
 # Opt-in, before anything can start JAX's backend: see qjax/runners/_xla.py.
@@ -61,6 +61,19 @@ from qjax.envs import (
     unregister_env,
 )
 from qjax.envs._discretize import discretize, state_index, table_row
+from qjax.exact import (
+    MDP,
+    fraction_of_optimum,
+    greedy_policy,
+    greedy_value,
+    make_mdp,
+    mdp,
+    optimum,
+    policy_value,
+    value_iteration,
+)
+from qjax.rendering._policy_map import plot_policy_map
+from qjax.rendering._q_table import plot_q_table
 from qjax.rendering._render import frames, render_frame, save_animation
 from qjax.runners._presets import preset, preset_names
 from qjax.runners._study import Study, StudyProgress, study, use_cpu_cores
@@ -75,6 +88,7 @@ __version__ = "0.2.0"
 __all__ = [
     "ALGORITHMS",
     "BOOTSTRAP_MODES",
+    "MDP",
     "TASK_DEFAULT",
     "TIE_BREAKS",
     "Algorithm",
@@ -97,15 +111,24 @@ __all__ = [
     "epsilon_greedy_probs",
     "evaluate",
     "expected_sarsa_td_error",
+    "fraction_of_optimum",
     "frames",
     "from_gymnax",
     "fuse_small_loops",
     "greedy",
+    "greedy_policy",
+    "greedy_value",
     "grid_configs",
     "iqm",
     "log_decay_schedule",
+    "make_mdp",
+    "mdp",
+    "optimum",
     "plot_learning_curve",
+    "plot_policy_map",
+    "plot_q_table",
     "plot_solve_histogram",
+    "policy_value",
     "preset",
     "preset_names",
     "probability_of_improvement",
@@ -130,4 +153,5 @@ __all__ = [
     "train",
     "unregister_env",
     "use_cpu_cores",
+    "value_iteration",
 ]

@@ -36,6 +36,7 @@ MEDIAN_GID = "median"
 BAND_GID = "interquartile"
 SEED_GID = "seed"
 THRESHOLD_GID = "threshold"
+OPTIMUM_GID = "optimum"
 UNSOLVED_GID = "unsolved"
 
 
@@ -51,6 +52,7 @@ def plot_learning_curve(
     score: str = TASK,
     window: int | str = TASK,
     env_id: str = "CartPole-v0",
+    optimum: float | None = None,
 ) -> Axes:
     """Episode length per episode: the median over seeds and its 25-75% band.
 
@@ -85,15 +87,19 @@ def plot_learning_curve(
       window: episodes per success rate (``score="success"`` only); default:
         the task's solve window.
       env_id: the task whose defaults apply (CartPole-v0: episode length, 195).
+      optimum: the best value the plotted score can have in expectation, e.g.
+        the optimal policy's success probability computed exactly by value
+        iteration; drawn as a dotted "exact optimum" line. None draws none.
 
     Returns:
       The Axes. Its artists carry gids: ``"median"`` (the median line),
-      ``"interquartile"`` (the band), ``"seed"`` (per-seed lines) and
-      ``"threshold"``.
+      ``"interquartile"`` (the band), ``"seed"`` (per-seed lines),
+      ``"threshold"`` and ``"optimum"``. The y-limits include both lines.
 
     Raises:
       ValueError: for input of the wrong shape, negative lengths, bad
-        ``num_episodes``, or no episode that ran.
+        ``num_episodes``, no episode that ran, or an ``optimum`` that is not a
+        finite number.
 
     Example:
       >>> import jax, qjax
@@ -128,6 +134,14 @@ def plot_learning_curve(
         )
     if not isinstance(window, int | np.integer) or window < 1:
         raise ValueError(f"{where}: window={window!r} must be an integer >= 1")
+    if optimum is not None and (
+        isinstance(optimum, bool)
+        or not isinstance(optimum, int | float | np.integer | np.floating)
+        or not np.isfinite(optimum)
+    ):
+        raise ValueError(
+            f"{where}: optimum={optimum!r} must be a finite number (or None)"
+        )
     if score != "length" and num_episodes is None:
         raise ValueError(
             f"{where}: score={score!r} needs num_episodes (a return of 0 can be"
@@ -189,6 +203,8 @@ def plot_learning_curve(
             )
     if threshold is not None:
         _threshold_line(ax, float(threshold))
+    if optimum is not None:
+        _optimum_line(ax, float(optimum))
 
     ax.set_xlabel("episode")
     ax.set_ylabel(
@@ -203,6 +219,7 @@ def plot_learning_curve(
         ax.set_ylim(bottom=0)
     elif score == "success":
         ax.set_ylim(0, 1.02)
+    _include_reference_lines(ax)
     if title is not None:
         ax.set_title(title)
     ax.grid(True, alpha=0.3)
@@ -386,6 +403,40 @@ def _threshold_line(ax: Axes, threshold: float) -> None:
         gid=THRESHOLD_GID,
         zorder=2.5,
     )
+
+
+def _optimum_line(ax: Axes, optimum: float) -> None:
+    """The dotted "exact optimum" line, drawn once per Axes and value."""
+    for line in ax.lines:
+        if line.get_gid() == OPTIMUM_GID and line.get_ydata()[0] == optimum:
+            return
+    ax.axhline(
+        optimum,
+        color="#2c3e50",
+        linestyle=":",
+        linewidth=1.4,
+        label=f"exact optimum ({optimum:g})",
+        gid=OPTIMUM_GID,
+        zorder=2.5,
+    )
+
+
+def _include_reference_lines(ax: Axes) -> None:
+    """Widens the y-limits, if needed, to show the threshold and optimum lines."""
+    levels = [
+        float(line.get_ydata()[0])
+        for line in ax.lines
+        if line.get_gid() in (THRESHOLD_GID, OPTIMUM_GID)
+    ]
+    if not levels:
+        return
+    low, high = ax.get_ylim()
+    margin = 0.03 * max(high - low, max(levels) - min(levels), 1e-9)
+    if min(levels) < low:
+        low = min(levels) - margin
+    if max(levels) > high:
+        high = max(levels) + margin
+    ax.set_ylim(low, high)
 
 
 def _success_rate(success: np.ndarray, ran: np.ndarray, window: int) -> np.ndarray:

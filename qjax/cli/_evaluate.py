@@ -25,7 +25,9 @@ class Evaluate:
     jax.random.split(jax.random.key(K), N)[j], the same starts for every seed)
     and prints the mean and minimum episode length and return, and for a task
     scored by success (EnvAdapter.score) the success rate: the share of
-    episodes with a return > 0.
+    episodes with a return > 0. Where the task's MDP is known (qjax.mdp), also
+    the exact expected score of each greedy policy (no sampling: qjax.
+    greedy_value) and its fraction of the exact optimum (qjax.optimum).
     """
 
     run_dir: Annotated[
@@ -77,14 +79,48 @@ def run(args: Evaluate, argv: list[str], given: dict[str, list[str]]) -> int:
     )
     header = f"{'seed':>6} {'mean length':>12} {'min length':>11}"
     header += f" {'mean return':>12} {'min return':>11}"
-    print(header + (f" {'success':>8}" if success else ""))
     rows = [(str(i), lengths[j], returns[j]) for j, i in enumerate(indices)]
     if len(indices) > 1:
         rows.append(("all", lengths.reshape(-1), returns.reshape(-1)))
-    for name, length, ret in rows:
+    exact = _exact_scores(q_tables, config)
+    if exact is not None:
+        print(
+            header
+            + (f" {'success':>8}" if success else "")
+            + f" {'exact':>8} {'of optimum':>10}"
+        )
+    else:
+        print(header + (f" {'success':>8}" if success else ""))
+    for row, (name, length, ret) in enumerate(rows):
         line = (
             f"{name:>6} {length.mean():12.2f} {int(length.min()):11d}"
             f" {ret.mean():12.2f} {ret.min():11.2f}"
         )
-        print(line + (f" {float(np.mean(ret > 0)):8.3f}" if success else ""))
+        line += f" {float(np.mean(ret > 0)):8.3f}" if success else ""
+        if exact is not None:
+            values, fractions, _ = exact
+            value = values[row] if row < len(indices) else values.mean()
+            fraction = fractions[row] if row < len(indices) else fractions.mean()
+            line += f" {value:8.4f} {fraction:10.3f}"
+        print(line)
+    if exact is not None:
+        best = exact[2]
+        within = (
+            f"within {best.horizon} steps" if best.horizon is not None else "no limit"
+        )
+        print(
+            f"exact: the greedy policy's expected {best.score} {within}, from"
+            f" qjax.mdp; optimum {best.value:.4f} (qjax optimum {config.env_id})"
+        )
     return 0
+
+
+def _exact_scores(q_tables, config):
+    """(values, fractions, optimum) of each greedy policy, or None without an MDP."""
+    if config.env.model is None:
+        return None
+    from qjax.exact import fraction_of_optimum, greedy_value, optimum
+
+    best = optimum(config.env_id)
+    values = np.asarray(greedy_value(q_tables, config), np.float64)
+    return values, fraction_of_optimum(values, best.value), best

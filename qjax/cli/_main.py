@@ -3,7 +3,8 @@
 ``qjax train`` (:mod:`qjax.cli._train`) trains seeds of one
 :class:`~qjax.Config` with a :class:`~qjax.Study` and writes a run directory
 (see :mod:`qjax.rundir._rundir`); ``qjax evaluate`` (:mod:`qjax.cli._evaluate`)
-and ``qjax render`` (:mod:`qjax.cli._render`) read one back. Every ``Config``
+and ``qjax render`` (:mod:`qjax.cli._render`) read one back; ``qjax optimum``
+(:mod:`qjax.cli._optimum`) prints a task's exact optimum. Every ``Config``
 field is a flag of ``qjax train`` (:mod:`qjax.cli._flags`).
 
 A command line is checked by :func:`qjax.cli._flags.scan` before tyro parses
@@ -25,7 +26,7 @@ from typing import Any
 
 import tyro
 
-from qjax.cli import _evaluate, _flags, _render, _train
+from qjax.cli import _evaluate, _flags, _optimum, _render, _train
 from qjax.cli._flags import PROG, UsageError
 from qjax.rundir._rundir import RunDirError
 
@@ -35,6 +36,7 @@ COMMANDS: dict[str, ModuleType] = {
     "train": _train,
     "evaluate": _evaluate,
     "render": _render,
+    "optimum": _optimum,
 }
 DESCRIPTION = (
     "Tabular TD learning (the article's Q-learner of 'Balancing CartPole with"
@@ -50,6 +52,7 @@ def _top_help() -> str:
         "train": _train.TrainOptions.__doc__,
         "evaluate": _evaluate.Evaluate.__doc__,
         "render": _render.RenderOptions.__doc__,
+        "optimum": _optimum.OptimumOptions.__doc__,
     }
     for name in COMMANDS:
         lines.append(f"  {name:<9} {(docs[name] or '').strip().splitlines()[0]}")

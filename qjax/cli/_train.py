@@ -4,7 +4,7 @@ Parsing is two-pass (see :func:`parser_class`): ``--preset`` and ``--env-id``
 are read first, and the Config flags then default to that config's values.
 A run goes: plan (read, never write) -> write config.json and run.json ->
 ``Study.run`` with the progress bar and checkpoints -> results.npz -> the
-derived outputs (summary.json, learning_curve.png, policy.gif).
+derived outputs (summary.json, learning_curve.png, policy.gif, policy.png).
 """
 
 from __future__ import annotations
@@ -62,7 +62,12 @@ class TrainOptions:
     scores: episode length, return, or success rate; with the task's solved
     line) and policy.gif (seed 0's greedy policy for one episode: one frame
     per observation, the initial one included, so an episode of L steps has
-    L + 1 frames; skipped, with a note, for a task qjax cannot draw). While
+    L + 1 frames; skipped, with a note, for a task qjax cannot draw) and
+    policy.png (seed 0's greedy Q-table as a picture: for a grid task such as
+    FrozenLake, CliffWalking or FourRooms, the greedy policy's arrows over the
+    map on a heat map of max_a Q; for a Box task whose buckets vary in two
+    features, such as CartPole's (1, 1, 6, 3), the Q-table as one heat map per
+    action and the greedy action per cell; no file for other tasks). While
     training, checkpoint.npz is rewritten every --checkpoint-every seconds and
     on Ctrl-C, and removed once the results are written. Continue an
     interrupted run with qjax train --resume DIR: it ends with the same
@@ -533,7 +538,11 @@ def _write_outputs(
     timing: dict[str, float],
     wall_start: float,
 ) -> dict[str, Any]:
-    """Writes summary.json, learning_curve.png and policy.gif; returns the summary."""
+    """Writes summary.json, learning_curve.png, policy.gif and policy.png.
+
+    policy.gif needs a task qjax can draw, policy.png a grid task or a
+    two-feature Box table (see :func:`_policy_picture`). Returns the summary.
+    """
     from qjax.analysis._plots import plot_learning_curve, save_figure
     from qjax.analysis._stats import summarize
 
@@ -559,10 +568,27 @@ def _write_outputs(
         )  # fmt: skip
     else:
         print(f"{_rundir.POLICY_FILE} skipped: qjax cannot draw {config.env_id}")
+    picture = _policy_picture(result.q_table[0], config)
+    if picture is not None:
+        save_figure(picture, run_dir / _rundir.POLICY_MAP_FILE)
     timing["wall_s"] = time.perf_counter() - wall_start
     summary = {**summary, "timing": timing}
     _rundir.write_json(run_dir / _rundir.SUMMARY_FILE, summary)
     return summary
+
+
+def _policy_picture(q_table: np.ndarray, config: Config) -> Any:
+    """policy.png's figure of one seed's greedy Q-table, or None for no picture."""
+    from qjax.rendering._policy_map import has_policy_map, plot_policy_map
+    from qjax.rendering._q_table import has_q_table_map, plot_q_table
+
+    if has_policy_map(config.env_id):
+        rows = np.asarray(q_table).reshape(config.num_states, -1)
+        title = f"{config.env_id}: greedy policy of seed 0 ({config.algorithm})"
+        return plot_policy_map(config.env_id, q_table=rows, title=title).figure
+    if has_q_table_map(config):
+        return plot_q_table(q_table, config)
+    return None
 
 
 def _print_episodes(result: Any) -> None:

@@ -111,6 +111,9 @@ class EnvAdapter(NamedTuple):
       drawing: how a feature row is drawn (``qjax.rendering.Drawing``), or
         None for a task qjax cannot draw.
       description: one line for listings.
+      model: ``adapter -> qjax.MDP``: the task's exact finite model, built
+        from the environment's definition (see :func:`qjax.mdp`), or None
+        where none is known.
     """
 
     env_id: str
@@ -131,6 +134,7 @@ class EnvAdapter(NamedTuple):
     defaults: Mapping[str, Any]
     drawing: Any
     description: str
+    model: Callable[[Any], Any] | None = None
 
     @property
     def obs_dim(self) -> int:
@@ -186,6 +190,7 @@ def from_gymnax(
     drawing: Any = None,
     description: str = "",
     action_shape: tuple[int, ...] = (),
+    model: Callable[[EnvAdapter], Any] | None = None,
 ) -> EnvAdapter:
     """Builds the :class:`EnvAdapter` of a gymnax ``Environment``.
 
@@ -220,6 +225,9 @@ def from_gymnax(
       description: one line for listings.
       action_shape: the shape the environment wants each action in (``(1,)``
         for Gymnasium's functional CliffWalking).
+      model: ``adapter -> qjax.MDP``, the exact finite model (for
+        :func:`qjax.mdp`, :func:`qjax.optimum` and exact scores), e.g. built
+        with :func:`qjax.exact.tabulate`; called when first asked for.
 
     Returns:
       An :class:`EnvAdapter`.
@@ -298,6 +306,14 @@ def from_gymnax(
         time_limit = None if limit is None else int(limit)
     if time_limit is not None and (not isinstance(time_limit, int) or time_limit < 1):
         raise AdapterError(f"{env_id}: time_limit={time_limit!r} must be an int >= 1")
+    if model is not None and not callable(model):
+        raise AdapterError(
+            f"{env_id}: model={model!r} must be a function adapter -> qjax.MDP"
+        )
+    if model is not None and not isinstance(features, Discrete):
+        raise AdapterError(
+            f"{env_id}: a model needs Discrete features (one MDP state per table row)"
+        )
     if score not in SCORES:
         raise AdapterError(f"{env_id}: score={score!r}; allowed: {', '.join(SCORES)}")
 
@@ -371,6 +387,7 @@ def from_gymnax(
         defaults=dict(defaults or {}),
         drawing=drawing,
         description=description,
+        model=model,
     )
 
 

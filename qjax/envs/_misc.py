@@ -71,6 +71,58 @@ def _four_rooms_row(obs, env_state) -> jax.Array:
     return pos[0] * _ROOMS + pos[1]
 
 
+def four_rooms_model(adapter: EnvAdapter):
+    """FourRooms' exact MDP, from gymnax's step with the random action off.
+
+    gymnax replaces the chosen action, with probability ``fail_prob * 4/3``,
+    by one drawn uniformly from all four (the chosen one included); the moves
+    are gymnax's, stepped from every open cell with ``fail_prob=0``. Walls
+    cannot be stood in (marked terminal); the goal ends the episode. Needs
+    gymnax's fixed start and goal (``resample_init_pos`` and
+    ``resample_goal_pos`` off).
+    """
+    import numpy as np
+    from gymnax.environments.misc.rooms import EnvState
+
+    from qjax.exact import tabulate
+
+    env, params = adapter.env, adapter.params
+    if params.resample_init_pos or params.resample_goal_pos:
+        raise ValueError(
+            f"{adapter.env_id}: no finite model with a start or goal drawn at each"
+            " reset (resample_init_pos/resample_goal_pos)"
+        )
+    cells = np.argwhere(np.asarray(env.env_map))
+    count = len(cells)
+    states = EnvState(
+        pos=jnp.asarray(cells, jnp.int32),
+        goal=jnp.broadcast_to(jnp.asarray(env.goal_fixed, jnp.int32), (count, 2)),
+        time=jnp.zeros(count, jnp.int32),
+    )
+    exact = params.replace(fail_prob=0.0)
+
+    def step(key, state, action):
+        _, state, reward, done, _ = env.step_env(key, state, action, exact)
+        return _four_rooms_row(None, state), reward, done
+
+    actions = adapter.num_actions
+    slip = min(1.0, float(params.fail_prob) * 4 / 3)
+    mix = (1.0 - slip) * np.eye(actions) + slip / actions
+    initial = np.zeros(_ROOMS * _ROOMS)
+    start = np.asarray(env.pos_fixed)
+    initial[start[0] * _ROOMS + start[1]] = 1.0
+    return tabulate(
+        step,
+        states,
+        cells[:, 0] * _ROOMS + cells[:, 1],
+        num_states=_ROOMS * _ROOMS,
+        num_actions=actions,
+        initial=initial,
+        action_mix=mix,
+        where=adapter.env_id,
+    )
+
+
 def four_rooms() -> EnvAdapter:
     import gymnax
     import numpy as np
@@ -86,7 +138,11 @@ def four_rooms() -> EnvAdapter:
         score="success",
         terminated="the agent reached the goal",
         defaults=FOUR_ROOMS_DEFAULTS,
-        drawing=_drawing("four_rooms", np.asarray(env.env_map), goal),
+        model=four_rooms_model,
+        # env.directions: the (drow, dcol) of each action (up, right, down, left).
+        drawing=_drawing(
+            "four_rooms", np.asarray(env.env_map), goal, np.asarray(env.directions)
+        ),
         description="find the goal in four rooms (13x13, slippery, 500 steps)",
     )
 
@@ -118,6 +174,52 @@ def _deep_sea_row(size: int):
     return row
 
 
+def deep_sea_model(adapter: EnvAdapter):
+    """DeepSea's exact MDP: gymnax's deterministic step from every cell.
+
+    The states are gymnax's reset state moved to each (row, column) above
+    the bottom, so the per-cell action mapping is the environment's own; the
+    row below the grid (reached after ``size`` steps) ends the episode. Needs
+    gymnax's default ``deterministic=True`` (tabulate checks it).
+    """
+    import numpy as np
+
+    from qjax.exact import tabulate
+
+    size = adapter.env.size
+    _, start = adapter.env.reset_env(jax.random.key(0), adapter.params)
+    cells = np.arange(size * size)
+    states = jax.tree.map(
+        lambda leaf: jnp.broadcast_to(
+            jnp.asarray(leaf), (cells.size, *jnp.shape(leaf))
+        ),
+        start,
+    )
+    states = states.replace(
+        row=jnp.asarray(cells // size, jnp.int32),
+        column=jnp.asarray(cells % size, jnp.int32),
+    )
+    row_of = _deep_sea_row(size)
+
+    def step(key, state, action):
+        _, state, reward, done, _ = adapter.env.step_env(
+            key, state, action, adapter.params
+        )
+        return row_of(None, state), reward, done
+
+    initial = np.zeros((size + 1) * size)
+    initial[0] = 1.0
+    return tabulate(
+        step,
+        states,
+        cells,
+        num_states=(size + 1) * size,
+        num_actions=adapter.num_actions,
+        initial=initial,
+        where=adapter.env_id,
+    )
+
+
 def deep_sea() -> EnvAdapter:
     import gymnax
 
@@ -132,6 +234,7 @@ def deep_sea() -> EnvAdapter:
         score="return",
         terminated="the agent reached the bottom row",
         defaults=DEEP_SEA_DEFAULTS,
+        model=deep_sea_model,
         description=f"dive to the bottom-right of a {size}x{size} deep sea (bsuite)",
     )
 

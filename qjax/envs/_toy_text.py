@@ -41,6 +41,7 @@ from typing import Any
 
 import jax
 import jax.numpy as jnp
+import numpy as np
 from flax import struct
 from gymnax.environments import environment, spaces
 
@@ -189,18 +190,22 @@ def _drawing(name: str, *args):
 
 # --- FrozenLake --------------------------------------------------------------
 
-# FrozenLake-v1: 3,000 episodes, discount 0.99, exploration 1 -> 0.01 and
-# learning 0.5 -> 0.05 (decay constant 300), textbook bootstrap, no early
+# FrozenLake-v1: 1,000 episodes, discount 0.99, exploration 1 -> 0.01 and
+# learning 0.5 -> 0.05 (decay constant 100), textbook bootstrap, no early
 # stop; tie_break="random" so that an all-zero row does not always walk left.
+# The 8x8 lake: 4,000 episodes and discount 0.995 (the stationary policy that
+# is optimal for 0.99 succeeds less often within the 200 steps). These are the
+# "frozenlake-4x4"/"frozenlake-8x8" presets; benchmarks/presets.py measures
+# them against the exact optimum.
 FROZEN_LAKE_DEFAULTS = dict(
-    max_episodes=3000,
+    max_episodes=1000,
     max_time_steps=100,
     streak_to_end=None,
     bootstrap="textbook",
     discount=0.99,
     min_learning_rate=0.05,
     max_learning_rate=0.5,
-    decay_constant=300.0,
+    decay_constant=100.0,
     tie_break="random",
 )
 FROZEN_LAKE_8X8_DEFAULTS = dict(
@@ -208,12 +213,70 @@ FROZEN_LAKE_8X8_DEFAULTS = dict(
     max_time_steps=200,
     streak_to_end=None,
     bootstrap="textbook",
-    discount=0.99,
+    discount=0.995,
     min_learning_rate=0.05,
     max_learning_rate=0.5,
     decay_constant=400.0,
     tie_break="random",
 )
+
+
+def _frozen_lake_moves():
+    # The (drow, dcol) of each action, from gymnax's FrozenLake itself (0 left,
+    # 1 down, 2 right, 3 up); the slip turns the intended move by 90 degrees.
+    from gymnax.environments.misc import frozen_lake as gymnax_frozen_lake
+
+    return np.asarray(gymnax_frozen_lake._DIRECTIONS)
+
+
+def frozen_lake_model(adapter: EnvAdapter):
+    """FrozenLake's exact MDP, from gymnax's own step with the slip turned off.
+
+    A slippery step executes the chosen action with probability
+    ``success_rate`` and each perpendicular one with half the rest (gymnax's
+    ``_transition_action``); the moves and rewards are gymnax's, stepped from
+    every cell. The goal and the holes are terminal.
+    """
+    from gymnax.environments.misc.frozen_lake import EnvState, FrozenLake
+
+    from qjax.exact import tabulate
+
+    env = adapter.env
+    tiles = np.asarray(env.desc)
+    desc = ["".join("SFHG"[int(t)] for t in row) for row in tiles]
+    twin = FrozenLake(
+        desc=desc,
+        is_slippery=False,
+        reward_schedule=tuple(float(r) for r in np.asarray(env.reward_schedule)),
+    )
+    n = env.n_states
+    states = EnvState(
+        position=jnp.arange(n, dtype=jnp.int32), time=jnp.zeros(n, jnp.int32)
+    )
+
+    def step(key, state, action):
+        obs, _, reward, done, _ = twin.step_env(key, state, action, adapter.params)
+        return obs, reward, done
+
+    actions = env.num_actions
+    if env.is_slippery:
+        intended = env.success_rate
+        mix = intended * np.eye(actions)
+        for offset in (-1, 1):
+            mix += (1.0 - intended) / 2 * np.roll(np.eye(actions), offset, axis=1)
+    else:
+        mix = None
+    initial = (tiles.reshape(-1) == 0).astype(np.float64)  # the start tile
+    return tabulate(
+        step,
+        states,
+        np.arange(n),
+        num_states=n,
+        num_actions=actions,
+        initial=initial,
+        action_mix=mix,
+        where=adapter.env_id,
+    )
 
 
 def frozen_lake(
@@ -236,7 +299,8 @@ def frozen_lake(
         score="success",
         terminated="the agent fell into a hole or reached the goal",
         defaults=defaults,
-        drawing=_drawing("frozen_lake", desc),
+        model=frozen_lake_model,
+        drawing=_drawing("frozen_lake", desc, _frozen_lake_moves()),
         description=f"cross a slippery {size}x{size} frozen lake to the goal"
         f" ({limit} steps, solved at {threshold:g})",
     )
@@ -255,7 +319,8 @@ def frozen_lake_misc() -> EnvAdapter:
         score="success",
         terminated="the agent fell into a hole or reached the goal",
         defaults=FROZEN_LAKE_DEFAULTS,
-        drawing=_drawing("frozen_lake", desc),
+        model=frozen_lake_model,
+        drawing=_drawing("frozen_lake", desc, _frozen_lake_moves()),
         description="gymnax's FrozenLake (slippery 4x4, 100 steps)",
     )
 
@@ -273,9 +338,53 @@ def _cliff_canonical(state):
     )
 
 
+# The (drow, dcol) of each action, as CliffWalkingFunctional.transition moves
+# the player: 0 up, 1 right, 2 down, 3 left (Gymnasium writes the moves inline,
+# with no table to read; tests/rendering/test_policy_map.py checks this one
+# against its transition).
+CLIFF_WALKING_MOVES = ((-1, 0), (0, 1), (1, 0), (0, -1))
+
+
 def _cell(obs, env_state) -> jax.Array:
     del env_state
     return jnp.asarray(obs, jnp.int32).reshape(())
+
+
+def cliff_walking_model(adapter: EnvAdapter):
+    """CliffWalking's exact MDP, from Gymnasium's functional step.
+
+    Deterministic: every standable cell (the top three rows and the start) is
+    stepped with every action through the adapter; the cliff's cells can
+    never be stood in (a step into the cliff returns to the start with -100)
+    and, like the goal, are marked terminal.
+    """
+    from gymnasium.envs.tabular.cliffwalking import EnvState as CliffState
+
+    from qjax.exact import tabulate
+
+    rows = np.arange(3 * 12 + 1)  # the top three rows, then the start (3, 0)
+    inner = CliffState(
+        player_position=jnp.asarray(np.stack(np.divmod(rows, 12), 1), jnp.int32),
+        last_action=jnp.zeros(rows.size, jnp.int32),
+        fallen=jnp.zeros((rows.size, 1), jnp.bool_),
+    )
+    states = FunctionalState(time=jnp.zeros(rows.size, jnp.int32), inner=inner)
+
+    def step(key, state, action):
+        row, _, reward, done, _ = adapter.step(key, state, action, adapter.num_actions)
+        return row, reward, done
+
+    initial = np.zeros(48)
+    initial[36] = 1.0
+    return tabulate(
+        step,
+        states,
+        rows,
+        num_states=48,
+        num_actions=adapter.num_actions,
+        initial=initial,
+        where=adapter.env_id,
+    )
 
 
 def cliff_walking() -> EnvAdapter:
@@ -315,7 +424,8 @@ def cliff_walking() -> EnvAdapter:
             max_learning_rate=0.5,
             decay_constant=20.0,
         ),
-        drawing=_drawing("cliff_walking"),
+        model=cliff_walking_model,
+        drawing=_drawing("cliff_walking", CLIFF_WALKING_MOVES),
         description="walk along a cliff to the goal (4x12, -1 a step, -100 a fall;"
         " no time limit)",
     )

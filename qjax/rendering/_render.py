@@ -29,7 +29,7 @@ import math
 import os
 import pathlib
 from collections.abc import Callable, Iterator
-from typing import TYPE_CHECKING, NamedTuple
+from typing import TYPE_CHECKING, Any, NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -147,6 +147,9 @@ class Drawing(NamedTuple):
     draw: Callable[..., NamedTuple]  # (ax, aspect, animated) -> scene
     move: Callable[[NamedTuple, np.ndarray], None]  # moves a scene to obs
     limits: Callable[[float], tuple]  # height/width -> (xlim, ylim) in world units
+    # A grid task's tiles and moves (qjax.rendering._grids.Grid), for
+    # qjax.plot_policy_map; None for a task that is not a grid.
+    grid: Any = None
 
 
 def _task(env_id: str) -> Drawing:

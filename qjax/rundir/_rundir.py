@@ -10,9 +10,12 @@ A run directory holds:
 * ``results.npz``: the :class:`~qjax.TrainResult` of every seed (leading axis:
   seeds), the PRNG seed and each seed's key; ``q_tables`` only for an
   algorithm with several tables (Double Q-learning).
-* ``summary.json``, ``learning_curve.png``, ``policy.gif``: derived from the
-  results; ``policy.gif`` only for a task qjax can draw
-  (``EnvAdapter.drawing`` is not None).
+* ``summary.json``, ``learning_curve.png``, ``policy.gif``, ``policy.png``:
+  derived from the results; ``policy.gif`` only for a task qjax can draw
+  (``EnvAdapter.drawing`` is not None); ``policy.png`` only for a grid task
+  (seed 0's greedy policy over the map, :func:`~qjax.plot_policy_map`) or a
+  Box task whose buckets vary in two dimensions (seed 0's Q-table as heat
+  maps, :func:`~qjax.plot_q_table`).
 
 Every file is written under a temporary name in the same directory and moved
 into place with ``os.replace``, so a crash leaves either the old file or the
@@ -45,6 +48,7 @@ RESULTS_FILE = "results.npz"
 SUMMARY_FILE = "summary.json"
 CURVE_FILE = "learning_curve.png"
 POLICY_FILE = "policy.gif"
+POLICY_MAP_FILE = "policy.png"  # optional: grid tasks and two-feature Box tasks
 RUN_FILES = (
     CONFIG_FILE,
     RUN_FILE,
@@ -53,6 +57,7 @@ RUN_FILES = (
     SUMMARY_FILE,
     CURVE_FILE,
     POLICY_FILE,
+    POLICY_MAP_FILE,
 )
 
 FORMAT = "qjax-run"

@@ -49,7 +49,36 @@ _PRESETS: dict[str, Callable[[], Config]] = {
     "mountaincar-v0": lambda: Config(env_id="MountainCar-v0"),
     "acrobot-v1": lambda: Config(env_id="Acrobot-v1"),
     "pendulum-v1": lambda: Config(env_id="Pendulum-v1"),
+    # FrozenLake: the tasks' defaults, tuned against the exact optimum
+    # (benchmarks/presets.py measures each seed's greedy policy exactly).
+    "frozenlake-4x4": lambda: Config(env_id="FrozenLake-v1"),
+    "frozenlake-8x8": lambda: Config(env_id="FrozenLake8x8-v1"),
+    # Sutton & Barto's Example 6.6 (cliff walking): epsilon 0.1, step size
+    # 0.5, undiscounted, 500 episodes; each is one learner of the figure.
+    "cliffwalking-sarsa": lambda: _cliff_walking("sarsa"),
+    "cliffwalking-q-learning": lambda: _cliff_walking("q_learning"),
+    "cliffwalking-expected-sarsa": lambda: _cliff_walking("expected_sarsa"),
 }
+
+
+def _cliff_walking(algorithm: str) -> Config:
+    return Config(
+        env_id="CliffWalking-v1",
+        algorithm=algorithm,
+        max_episodes=500,
+        # The book sets no limit; this one is never reached after the first
+        # few episodes and keeps one wandering episode from running forever.
+        max_time_steps=CLIFF_WALKING_MAX_STEPS,
+        discount=1.0,
+        min_explore_rate=0.1,
+        max_explore_rate=0.1,
+        min_learning_rate=0.5,
+        max_learning_rate=0.5,
+        tie_break="random",
+    )
+
+
+CLIFF_WALKING_MAX_STEPS = 5000
 
 
 def preset_names() -> tuple[str, ...]:

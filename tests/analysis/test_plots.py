@@ -15,6 +15,7 @@ import qjax
 from qjax.analysis._plots import (
     BAND_GID,
     MEDIAN_GID,
+    OPTIMUM_GID,
     SEED_GID,
     THRESHOLD_GID,
     UNSOLVED_GID,
@@ -167,6 +168,65 @@ def test_two_studies_on_one_axes():
     assert [line.get_label() for line in medians] == ["a", "b"]
     assert medians[0].get_color() != medians[1].get_color()
     assert len(lines_with_gid(ax, THRESHOLD_GID)) == 1
+
+
+def test_optimum_line_beside_the_threshold_line():
+    ax = plot_learning_curve(np.array([[10, 20], [30, 40]]), optimum=200)
+    optimum = the_line(ax, OPTIMUM_GID)
+    np.testing.assert_array_equal(optimum.get_ydata(), [200.0, 200.0])
+    assert optimum.get_linestyle() == ":"
+    assert "exact optimum" in optimum.get_label()
+    assert "200" in optimum.get_label()
+    the_line(ax, THRESHOLD_GID)  # still drawn, dashed
+    legend = [t.get_text() for t in ax.get_legend().get_texts()]
+    assert any("exact optimum" in text for text in legend)
+    # Drawn once per Axes, however many studies share it.
+    plot_learning_curve(np.array([[50, 60]]), ax=ax, optimum=200)
+    assert len(lines_with_gid(ax, OPTIMUM_GID)) == 1
+    assert lines_with_gid(plot_learning_curve(np.array([[1, 2]])), OPTIMUM_GID) == []
+
+
+@pytest.mark.parametrize(
+    ("values", "kwargs", "lines"),
+    [
+        # Lengths far below both lines (CartPole: threshold 195).
+        ([[10, 20], [30, 40]], {"optimum": 200.0}, (195.0, 200.0)),
+        # Returns above an optimum far below them, and a threshold above.
+        (
+            [[-12.0, -11.0], [-10.0, -9.0]],
+            {
+                "score": "return",
+                "num_episodes": np.array([2, 2]),
+                "threshold": 5.0,
+                "optimum": -50.0,
+            },
+            (5.0, -50.0),
+        ),
+        # Success rates with FrozenLake's threshold and an exact optimum.
+        (
+            [[0.0, 1.0, 0.0], [0.0, 0.0, 1.0]],
+            {
+                "env_id": "FrozenLake-v1",
+                "num_episodes": np.array([3, 3]),
+                "optimum": 0.74,
+            },
+            (0.70, 0.74),
+        ),
+    ],
+)
+def test_y_limits_include_the_threshold_and_the_optimum(values, kwargs, lines):
+    ax = plot_learning_curve(np.array(values), **kwargs)
+    low, high = ax.get_ylim()
+    for level in lines:
+        assert low < level < high
+    data = the_line(ax, MEDIAN_GID).get_ydata()
+    assert low <= data.min() and data.max() <= high
+
+
+@pytest.mark.parametrize("optimum", [float("nan"), float("inf"), "200", True])
+def test_a_bad_optimum_is_refused(optimum):
+    with pytest.raises(ValueError, match=r"optimum=.* must be a finite number"):
+        plot_learning_curve(np.array([[10, 20]]), optimum=optimum)
 
 
 @pytest.mark.parametrize(

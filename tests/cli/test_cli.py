@@ -30,6 +30,7 @@ import qjax
 from qjax.analysis._stats import summarize
 from qjax.cli import _flags, _train
 from qjax.cli._main import main, parse
+from qjax.rundir import _rundir
 
 QJAX = [sys.executable, "-m", "qjax"]
 TIMEOUT = 300
@@ -48,6 +49,7 @@ RUN_FILES = {
     "summary.json",
     "learning_curve.png",
     "policy.gif",
+    "policy.png",
 }
 HAS_FFMPEG = (
     importlib.util.find_spec("imageio") is not None
@@ -238,6 +240,39 @@ def test_images_decode(trained):
         assert gif.format == "GIF"
         # One frame per observation row: the episode's length + 1.
         assert gif.n_frames == int(trajectory.length) + 1
+
+
+def test_cartpole_policy_png_is_the_q_table_heat_map(trained):
+    run_dir, _ = trained
+    result, _ = load_result(run_dir)
+    # The picture of seed 0's table, as qjax.plot_q_table draws it.
+    figure = qjax.plot_q_table(result.q_table[0], SMALL_CONFIG)
+    width, height = (figure.get_size_inches() * figure.dpi).round().astype(int)
+    with Image.open(run_dir / "policy.png") as png:
+        assert png.format == "PNG"
+        assert png.size == (width, height)
+        png.load()
+
+
+def test_frozen_lake_run_writes_the_policy_map(in_process, tmp_path):
+    args = ["train", "--env-id", "FrozenLake-v1", "--max-episodes", "30"]
+    completed = in_process([*args, "--seeds", "2", "--out", "lake", "--no-progress"])
+    assert completed.returncode == 0, completed.stderr
+    run_dir = tmp_path / "lake"
+    assert {p.name for p in run_dir.iterdir()} == RUN_FILES
+    result, _ = load_result(run_dir)
+    assert result.q_table.shape == (2, 16, 4)
+    ax = qjax.plot_policy_map("FrozenLake-v1", q_table=result.q_table[0])
+    width, height = (ax.figure.get_size_inches() * ax.figure.dpi).round().astype(int)
+    with Image.open(run_dir / "policy.png") as png:
+        assert png.format == "PNG"
+        assert png.size == (width, height)
+        png.load()
+    # --force clears the run files, policy.png included, and missing ones are fine.
+    (run_dir / "notes.txt").write_text("mine")
+    _rundir.remove_run_files(run_dir)
+    assert [p.name for p in run_dir.iterdir()] == ["notes.txt"]
+    _rundir.remove_run_files(run_dir)
 
 
 # --- qjax evaluate -------------------------------------------------------------------
@@ -624,6 +659,7 @@ def test_a_task_without_drawing_skips_policy_gif(in_process, tmp_path):
         assert completed.returncode == 0, completed.stderr
         assert "policy.gif skipped" in completed.stdout
         assert not (tmp_path / "lake" / "policy.gif").exists()
+        assert not (tmp_path / "lake" / "policy.png").exists()  # not a grid task
         evaluated = in_process(["evaluate", "lake", "--episodes", "10"])
         assert evaluated.returncode == 0, evaluated.stderr
         assert "success" in evaluated.stdout

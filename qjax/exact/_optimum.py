@@ -1,0 +1,204 @@
+"""A task's exact optimum, and how close a learned greedy policy comes to it.
+
+A task is scored as its adapter says (``score``): the success rate or the
+return of an episode, both undiscounted and within the task's time limit.
+:func:`optimum` is the best expected score any policy can reach from the
+task's start, by value iteration on :func:`qjax.mdp`; :func:`greedy_value`
+is the exact expected score of a learned Q-table's greedy policy, by policy
+evaluation, with no sampling noise; :func:`fraction_of_optimum` puts the two
+together.
+
+The learner's policy is stationary while the finite-horizon optimum may
+depend on the time left, so a fraction of 1 is an upper bound that a table
+of cells can approach but not always reach.
+
+Reference: Sutton & Barto (2018), sections 4.1 and 4.4.
+"""
+
+from __future__ import annotations
+
+from typing import Any, NamedTuple
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+from jax.typing import ArrayLike
+
+from qjax.exact._mdp import MDP, mdp
+from qjax.exact._value_iteration import Solution, policy_value, value_iteration
+
+# The task's own measure: its time limit as the horizon.
+TASK = "task"
+
+
+class Optimum(NamedTuple):
+    """What :func:`optimum` returns.
+
+    Attributes:
+      env_id: the task.
+      value: the optimal expected score from the start distribution.
+      discount: the discount it was computed with (1: the score itself).
+      horizon: the steps an episode may last (the time limit), or None.
+      solution: the full :class:`~qjax.exact.Solution` (values, policy).
+      mdp: the task's :class:`~qjax.MDP`.
+      score: what the value is: ``"success"`` (a probability) or ``"return"``.
+    """
+
+    env_id: str
+    value: float
+    discount: float
+    horizon: int | None
+    solution: Solution
+    mdp: MDP
+    score: str
+
+
+def _measure(env_id: str, discount: Any, horizon: Any) -> tuple[float, int | None]:
+    from qjax.envs import env_adapter
+
+    adapter = env_adapter(env_id)
+    discount = 1.0 if discount is None else float(discount)
+    horizon = adapter.time_limit if horizon == TASK else horizon
+    return discount, horizon
+
+
+def optimum(
+    env_id: str, *, discount: float | None = None, horizon: int | None | str = TASK
+) -> Optimum:
+    """The best expected score of a task with a known finite model.
+
+    Args:
+      env_id: a registered id with a model (see :func:`qjax.mdp`).
+      discount: None (the default) for the undiscounted score; a value in
+        [0, 1] for the discounted return a learner with that discount
+        maximizes.
+      horizon: the steps an episode may last; default: the task's time limit
+        (None where it has none: CliffWalking).
+
+    Returns:
+      An :class:`Optimum`; ``.value`` is the number (FrozenLake-v1: the
+      probability of reaching the goal within 100 steps).
+
+    Raises:
+      ValueError: for an id with no model, a discount outside [0, 1] or a bad
+        horizon.
+
+    Example:
+      >>> import qjax
+      >>> round(qjax.optimum("FrozenLake-v1").value, 3)
+      0.744
+      >>> qjax.optimum("CliffWalking-v1").value
+      -13.0
+    """
+    model = mdp(env_id)
+    from qjax.envs import env_adapter
+
+    discount, horizon = _measure(env_id, discount, horizon)
+    solution = value_iteration(model, discount, horizon)
+    value = float(model.start_value(solution.v))
+    return Optimum(
+        env_id, value, discount, horizon, solution, model, env_adapter(env_id).score
+    )
+
+
+def greedy_policy(q_table: ArrayLike, config: Any) -> jax.Array:
+    """The greedy policy of a learned Q-table, as action probabilities.
+
+    Ties are split as the config's ``tie_break`` breaks them when the policy
+    acts: all on the first maximizer (``"first"``) or evenly among the
+    maximizers (``"random"``); only legal actions are chosen where the task
+    has a legal-action mask in its states (not part of an MDP).
+
+    Args:
+      q_table: float ``config.buckets + (num_actions,)`` (one seed's
+        ``TrainResult.q_table``).
+      config: the :class:`~qjax.Config` it was trained with.
+
+    Returns:
+      float32 ``(num_states, num_actions)`` probabilities.
+    """
+    from qjax.algorithms._policy import epsilon_greedy_probs
+    from qjax.training._rollout import _flat_q_table
+
+    table = _flat_q_table(q_table, config)
+    probs = jax.vmap(lambda q: epsilon_greedy_probs(q, 0.0, tie_break=config.tie_break))
+    return probs(table)
+
+
+def greedy_value(
+    q_table: ArrayLike,
+    config: Any,
+    *,
+    discount: float | None = None,
+    horizon: int | None | str = TASK,
+) -> jax.Array:
+    """The exact expected score of a Q-table's greedy policy, from the start.
+
+    No episodes are sampled: the greedy policy (:func:`greedy_policy`) is
+    evaluated on the task's :func:`qjax.mdp`, so the number is the one a
+    million evaluation episodes would estimate.
+
+    Args:
+      q_table: one seed's table (``config.buckets + (num_actions,)``) or a
+        batch of them (a leading seed axis, as a study returns).
+      config: the :class:`~qjax.Config` it was trained with.
+      discount: None for the task's undiscounted score, else a discount.
+      horizon: the steps an episode may last; default: the task's time limit.
+
+    Returns:
+      float32: a scalar, or one value per seed.
+
+    Raises:
+      ValueError: for a task with no model or a table of the wrong shape.
+
+    Example:
+      >>> import jax, qjax
+      >>> config = qjax.Config(env_id="FrozenLake-v1", max_episodes=2000)
+      >>> result = qjax.study(jax.random.key(0), config, 4)
+      >>> qjax.greedy_value(result.q_table, config).shape
+      (4,)
+    """
+    model = mdp(config.env_id)
+    discount, horizon = _measure(config.env_id, discount, horizon)
+    table = jnp.asarray(q_table, jnp.float32)
+    one_shape = config.buckets + (config.num_actions,)
+
+    def value(q):
+        return model.start_value(
+            policy_value(model, greedy_policy(q, config), discount, horizon)
+        )
+
+    if table.shape == one_shape:
+        return jax.jit(value)(table)
+    if table.ndim == len(one_shape) + 1 and table.shape[1:] == one_shape:
+        return jax.jit(jax.vmap(value))(table)
+    raise ValueError(
+        f"greedy_value: q_table has shape {table.shape}; expected {one_shape} or"
+        f" (num_seeds, *{one_shape})"
+    )
+
+
+def fraction_of_optimum(value: ArrayLike, optimum_value: float) -> np.ndarray:
+    """How much of the optimum a value reaches, in [0, 1] for a sub-optimal one.
+
+    For a positive optimum (a success probability, a positive return), the
+    ratio ``value / optimum``. For a negative one (a cost, such as
+    CliffWalking's -13), ``optimum / value``: a policy paying twice the
+    optimal cost reaches 0.5, one that never ends (``-inf``) reaches 0. For an
+    optimum of 0, 1 where the value reaches it and 0 where it does not.
+
+    Args:
+      value: the values (e.g. :func:`greedy_value`).
+      optimum_value: :func:`optimum`'s ``.value``.
+
+    Returns:
+      float64 array of the value's shape.
+    """
+    value = np.asarray(value, np.float64)
+    best = float(optimum_value)
+    if best > 0:
+        return value / best
+    if best < 0:
+        costly = value < 0
+        return np.where(costly, best / np.where(costly, value, -1.0), 1.0) + 0.0
+    return np.where(value >= 0, 1.0, 0.0)

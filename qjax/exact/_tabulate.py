@@ -1,0 +1,135 @@
+"""Tabulating an environment's own step function into an :class:`~qjax.MDP`.
+
+A task's model is built by stepping its environment from every state with
+every action, not by rewriting its rules: the step function is the
+definition. :func:`tabulate` takes a *deterministic* step (for a slippery
+task, the same environment with the slip turned off), checks that it is
+deterministic by stepping twice with different keys, and mixes the moves by
+``action_mix``, the probability that choosing action ``a`` executes action
+``b`` (FrozenLake's slip, FourRooms' random action). That covers every
+built-in model; a task whose randomness is not a mix of its actions needs a
+model written for it.
+
+Reference: Sutton & Barto (2018), section 3.1.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+from jax.typing import ArrayLike
+
+from qjax.exact._mdp import MDP, make_mdp
+
+
+def tabulate(
+    step: Callable[[jax.Array, Any, jax.Array], tuple[Any, Any, Any]],
+    states: Any,
+    rows: ArrayLike,
+    *,
+    num_states: int,
+    num_actions: int,
+    initial: ArrayLike,
+    action_mix: ArrayLike | None = None,
+    where: str = "tabulate",
+) -> MDP:
+    """The MDP of a deterministic step function, its actions mixed by ``action_mix``.
+
+    Args:
+      step: ``(key, state, action) -> (next_row, reward, terminated)`` for one
+        environment state and an int32 action; deterministic (the key must
+        not matter).
+      states: a pytree of environment states with a leading axis of ``n``:
+        one state for each row in ``rows``.
+      rows: int ``(n,)``: the table row of each of ``states``; rows not listed
+        cannot be stood in (walls, end states) and are marked terminal. A row
+        that is reached but not listed must end the episode.
+      num_states: the number of table rows ``S``.
+      num_actions: ``A``.
+      initial: ``(S,)`` start distribution.
+      action_mix: ``(A, A)``: ``action_mix[a, b]`` is the probability that
+        choosing ``a`` executes ``b`` (rows sum to 1); None for the identity.
+      where: the caller's name, for error messages.
+
+    Returns:
+      The :class:`~qjax.MDP`.
+
+    Raises:
+      ValueError: if the step depends on its key, reaches a row out of range,
+        ends the episode in a row on some transitions only, or reaches an
+        unlisted row without ending the episode.
+    """
+    rows = np.asarray(rows, np.int64)
+    actions = jnp.arange(num_actions, dtype=jnp.int32)
+
+    def outcomes(seed: int):
+        key = jax.random.key(seed)
+
+        def one(state, action):
+            next_row, reward, done = step(key, state, action)
+            return (
+                jnp.asarray(next_row, jnp.int32).reshape(()),
+                jnp.asarray(reward, jnp.float32).reshape(()),
+                jnp.asarray(done, jnp.bool_).reshape(()),
+            )
+
+        by_action = jax.vmap(one, in_axes=(None, 0))
+        return jax.jit(jax.vmap(by_action, in_axes=(0, None)))(states, actions)
+
+    first = [np.asarray(x) for x in outcomes(0)]
+    second = [np.asarray(x) for x in outcomes(1)]
+    if not all(np.array_equal(a, b) for a, b in zip(first, second, strict=True)):
+        raise ValueError(
+            f"{where}: the step function depends on its key; tabulate needs a"
+            " deterministic step (pass the randomness as action_mix)"
+        )
+    next_rows, rewards, done = first
+    if next_rows.shape != (rows.size, num_actions):
+        raise ValueError(
+            f"{where}: {next_rows.shape[0]} outcomes for {rows.size} rows; give one"
+            " state per row"
+        )
+    if np.any((next_rows < 0) | (next_rows >= num_states)):
+        raise ValueError(f"{where}: a step reached a row outside [0, {num_states})")
+
+    ends = np.zeros(num_states, bool)
+    goes_on = np.zeros(num_states, bool)
+    np.logical_or.at(ends, next_rows[done], True)
+    np.logical_or.at(goes_on, next_rows[~done], True)
+    both = np.flatnonzero(ends & goes_on)
+    if both.size:
+        raise ValueError(
+            f"{where}: reaching row {int(both[0])} ends the episode on some steps"
+            " only; the end of an episode must be a function of the row"
+        )
+    listed = np.zeros(num_states, bool)
+    listed[rows] = True
+    lost = np.flatnonzero(goes_on & ~listed)
+    if lost.size:
+        raise ValueError(
+            f"{where}: row {int(lost[0])} is reached without ending the episode"
+            " but has no state to step from; list it in rows"
+        )
+    terminal = ends | ~listed
+
+    # The deterministic moves, then the chosen action's mix of them.
+    moved = np.zeros((num_states, num_actions, num_states))
+    moved[rows[:, None], np.arange(num_actions)[None, :], next_rows] = 1.0
+    paid = np.zeros((num_states, num_actions))
+    paid[rows] = rewards
+    mix = np.eye(num_actions) if action_mix is None else np.asarray(action_mix)
+    if mix.shape != (num_actions, num_actions):
+        raise ValueError(
+            f"{where}: action_mix has shape {mix.shape}; expected"
+            f" {(num_actions, num_actions)}"
+        )
+    transitions = np.einsum("ab,sbt->sat", mix, moved)
+    earned = np.einsum("ab,sbt,sb->sat", mix, moved, paid)
+    expected = np.divide(
+        earned, transitions, out=np.zeros_like(earned), where=transitions > 0
+    )
+    return make_mdp(transitions, expected, terminal, initial, where=where)

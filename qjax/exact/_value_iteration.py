@@ -1,0 +1,250 @@
+"""Exact values of a finite MDP: value iteration and policy evaluation, in JAX.
+
+Both functions cover the two settings a tabular learner meets:
+
+* **infinite horizon** (``horizon=None``): the fixed point of the Bellman
+  (optimality) operator, iterated until the largest change is below
+  ``tol`` (relative to the values' size). With ``discount < 1`` it always
+  converges; with ``discount = 1`` it converges when every policy ends its
+  episodes (or, for value iteration, when the optimal ones do and the others
+  pay for not ending, as in CliffWalking). A state whose value still moves
+  after ``max_iterations`` sweeps is reported as ``-inf`` or ``+inf`` (an
+  undiscounted policy that never ends an episode of negative rewards is worth
+  ``-inf``).
+* **finite horizon** (``horizon=H``): the values of ``H`` steps, after which
+  the episode is cut, as a time limit does; the optimal policy then depends
+  on the time left, so :func:`value_iteration` returns one policy per step.
+
+A terminal state is worth 0. Everything is jittable and vmappable (over
+MDPs, policies and discounts); shapes and ``horizon`` are static.
+
+Reference: Sutton & Barto (2018), sections 4.1 (policy evaluation) and 4.4
+(value iteration); Puterman (1994), *Markov Decision Processes*, chapter 4
+(finite-horizon backward induction).
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+from jax.typing import ArrayLike
+
+from qjax._checks import is_int
+from qjax.exact._mdp import MDP
+
+# A change below this (times max(1, |v|)) counts as converged: float32 sweeps
+# stall a few ulps from the fixed point.
+DEFAULT_TOL = 1e-6
+DEFAULT_MAX_ITERATIONS = 100_000
+
+
+class Solution(NamedTuple):
+    """What :func:`value_iteration` returns.
+
+    Attributes:
+      v: float32 ``(S,)``: the optimal value of each state at the start of an
+        episode (with ``H`` steps to go in the finite-horizon case).
+      q: float32 ``(S, A)``: the optimal action values at the start.
+      policy: int32 ``(S,)`` (infinite horizon) or ``(H, S)``: an optimal
+        action, ``policy[t, s]`` at step ``t`` of an episode (the lowest
+        maximizer where several tie).
+      converged: bool scalar: the iteration met ``tol`` (always True for a
+        finite horizon).
+    """
+
+    v: jax.Array
+    q: jax.Array
+    policy: jax.Array
+    converged: jax.Array
+
+
+def _check_args(where: str, mdp: MDP, discount, horizon, tol, max_iterations):
+    if not isinstance(mdp, MDP):
+        raise ValueError(
+            f"{where}: mdp is a {type(mdp).__name__}; expected a qjax.MDP (from"
+            " qjax.mdp(env_id) or qjax.make_mdp)"
+        )
+    if not isinstance(discount, jax.core.Tracer):
+        values = np.asarray(discount, np.float64)
+        if not np.all((values >= 0.0) & (values <= 1.0)):
+            shown = values.item() if values.size == 1 else values.tolist()
+            raise ValueError(f"{where}: discount={shown!r} must be in [0, 1]")
+    if horizon is not None and (not is_int(horizon) or horizon < 1):
+        raise ValueError(f"{where}: horizon={horizon!r} must be None or an int >= 1")
+    if not tol > 0:
+        raise ValueError(f"{where}: tol={tol!r} must be > 0")
+    if not is_int(max_iterations) or max_iterations < 1:
+        raise ValueError(f"{where}: max_iterations={max_iterations!r} must be >= 1")
+
+
+def _backup(mdp: MDP, v: jax.Array, discount: jax.Array) -> jax.Array:
+    """``q(s, a) = sum_s' P(s'|s,a) (R(s,a,s') + discount v(s'))``, 0 at the end."""
+    target = mdp.rewards + discount * v[None, None, :]
+    q = jnp.sum(mdp.transitions * target, axis=-1)
+    return jnp.where(mdp.terminal[:, None], 0.0, q)
+
+
+def _fixed_point(sweep, v0: jax.Array, tol: float, max_iterations: int):
+    """Iterates ``v <- sweep(v)``; a value still moving at the end becomes +-inf."""
+
+    def moving(v, new):
+        return jnp.abs(new - v) > tol * jnp.maximum(1.0, jnp.max(jnp.abs(new)))
+
+    def cond(carry):
+        _, k, still = carry
+        return still & (k < max_iterations)
+
+    def body(carry):
+        v, k, _ = carry
+        new = sweep(v)
+        return new, k + 1, jnp.any(moving(v, new))
+
+    v, _, still = jax.lax.while_loop(cond, body, (v0, jnp.int32(0), jnp.bool_(True)))
+    new = sweep(v)
+    runaway = moving(v, new)
+    v = jnp.where(runaway, jnp.sign(new - v) * jnp.inf, new)
+    return v, ~still
+
+
+def value_iteration(
+    mdp: MDP,
+    discount: ArrayLike,
+    horizon: int | None = None,
+    *,
+    tol: float = DEFAULT_TOL,
+    max_iterations: int = DEFAULT_MAX_ITERATIONS,
+) -> Solution:
+    """The optimal values and an optimal policy of a finite MDP.
+
+    Args:
+      mdp: the :class:`~qjax.MDP` (e.g. ``qjax.mdp("FrozenLake-v1")``).
+      discount: in ``[0, 1]``; 1 needs episodes that end (see the module
+        docstring).
+      horizon: None for the infinite horizon, or the number of steps ``H`` an
+        episode may last (its time limit).
+      tol: infinite horizon: stop when no value moves by more than ``tol``
+        times ``max(1, max |v|)``.
+      max_iterations: infinite horizon: the most sweeps.
+
+    Returns:
+      A :class:`Solution`: ``v``, ``q``, ``policy`` (``(S,)``, or ``(H, S)``
+      for a finite horizon) and ``converged``.
+
+    Raises:
+      ValueError: naming the argument, for a discount outside [0, 1], a bad
+        horizon, tol or max_iterations.
+
+    Example:
+      >>> import qjax
+      >>> lake = qjax.mdp("FrozenLake-v1")
+      >>> solution = qjax.value_iteration(lake, 1.0, horizon=100)
+      >>> round(float(lake.initial @ solution.v), 3)  # success within 100 steps
+      0.744
+    """
+    _check_args("value_iteration", mdp, discount, horizon, tol, max_iterations)
+    discount = jnp.asarray(discount, jnp.float32)
+    v0 = jnp.zeros((mdp.num_states,), jnp.float32)
+    if horizon is None:
+        v, converged = _fixed_point(
+            lambda v: jnp.max(_backup(mdp, v, discount), axis=1),
+            v0,
+            tol,
+            max_iterations,
+        )
+        q = _backup(mdp, v, discount)
+        return Solution(v, q, jnp.argmax(q, axis=1).astype(jnp.int32), converged)
+
+    def to_go(v, _):
+        q = _backup(mdp, v, discount)
+        return jnp.max(q, axis=1), (q, jnp.argmax(q, axis=1).astype(jnp.int32))
+
+    v, (qs, policies) = jax.lax.scan(to_go, v0, None, length=horizon)
+    # The scan ran from 1 step to go up to H; step t of an episode has H - t.
+    return Solution(v, qs[-1], policies[::-1], jnp.bool_(True))
+
+
+def _policy_probs(where: str, policy: jax.Array, mdp: MDP, horizon) -> jax.Array:
+    """``policy`` as probabilities ``(S, A)`` or ``(H, S, A)``."""
+    s, a = mdp.num_states, mdp.num_actions
+    shape = tuple(policy.shape)
+    integer = jnp.issubdtype(policy.dtype, jnp.integer)
+    if integer and shape == (s,):
+        return jax.nn.one_hot(policy, a)
+    if not integer and shape == (s, a):
+        return policy.astype(jnp.float32)
+    if horizon is not None and integer and shape == (horizon, s):
+        return jax.nn.one_hot(policy, a)
+    if horizon is not None and not integer and shape == (horizon, s, a):
+        return policy.astype(jnp.float32)
+    allowed = f"int ({s},) actions or float ({s}, {a}) probabilities"
+    if horizon is not None:
+        allowed += (
+            f", or one per step: int ({horizon}, {s}) or float ({horizon}, {s}, {a})"
+        )
+    raise ValueError(
+        f"{where}: policy has shape {shape} and dtype {policy.dtype};"
+        f" expected {allowed}"
+    )
+
+
+def policy_value(
+    mdp: MDP,
+    policy: ArrayLike,
+    discount: ArrayLike,
+    horizon: int | None = None,
+    *,
+    tol: float = DEFAULT_TOL,
+    max_iterations: int = DEFAULT_MAX_ITERATIONS,
+) -> jax.Array:
+    """The exact value of each state under a given policy.
+
+    Args:
+      mdp: the :class:`~qjax.MDP`.
+      policy: int ``(S,)`` (an action per state, e.g. a learned greedy
+        policy), float ``(S, A)`` (action probabilities, e.g.
+        :func:`qjax.greedy_policy` with random tie-breaks); for a finite
+        horizon also one per step, ``(H, S)`` or ``(H, S, A)``.
+      discount: in ``[0, 1]``.
+      horizon: None for the infinite horizon, or the steps ``H`` an episode may
+        last.
+      tol, max_iterations: as in :func:`value_iteration`.
+
+    Returns:
+      float32 ``(S,)``: the value of each state at the start of an episode
+      (``-inf``/``+inf`` where an undiscounted infinite-horizon value
+      diverges). ``mdp.initial @ v`` is the expected return of an episode.
+
+    Raises:
+      ValueError: naming the argument, for a policy of the wrong shape or
+        dtype, and the checks of :func:`value_iteration`.
+
+    Example:
+      >>> import jax.numpy as jnp, qjax
+      >>> lake = qjax.mdp("FrozenLake-v1")
+      >>> always_left = jnp.zeros(16, jnp.int32)
+      >>> float(lake.initial @ qjax.policy_value(lake, always_left, 1.0, 100))
+      0.0
+    """
+    _check_args("policy_value", mdp, discount, horizon, tol, max_iterations)
+    probs = _policy_probs("policy_value", jnp.asarray(policy), mdp, horizon)
+    discount = jnp.asarray(discount, jnp.float32)
+
+    def sweep(v, pi):
+        q = _backup(mdp, v, discount)
+        return jnp.sum(pi * q, axis=1)
+
+    v0 = jnp.zeros((mdp.num_states,), jnp.float32)
+    if horizon is None:
+        return _fixed_point(lambda v: sweep(v, probs), v0, tol, max_iterations)[0]
+    if probs.ndim == 2:
+        probs = jnp.broadcast_to(probs, (horizon, *probs.shape))
+
+    def to_go(v, pi):
+        return sweep(v, pi), None
+
+    # From the last step back to the first.
+    v, _ = jax.lax.scan(to_go, v0, probs[::-1])
+    return v

@@ -1,0 +1,314 @@
+"""A Box task's Q-table as heat maps over its two bucketized features.
+
+The article's CartPole table (buckets ``(1, 1, 6, 3)``) varies only along the
+pole angle (6 buckets) and the pole's angular velocity (3 buckets): it is a
+6 x 3 picture per action. Any Box task whose buckets have exactly two
+dimensions with more than one bucket (MountainCar's 80 x 80, Pendulum's
+21 x 21) is drawn the same way: one panel per action on a shared colour
+scale, and one panel of the greedy action per cell. The table's rows are laid
+out as :func:`~qjax.state_index` lays them out (row-major over the buckets),
+so cell ``(i, j)`` of a panel is the row of the bucket tuple with ``i`` and
+``j`` in those two dimensions and 0 in the others. Only the Agg canvas is used
+(no pyplot, no display), and matplotlib is imported when first needed.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from qjax._config import Config
+from qjax.rendering._policy_map import _ink
+
+if TYPE_CHECKING:
+    from collections.abc import Sequence
+
+    from matplotlib.axes import Axes
+    from matplotlib.figure import Figure
+
+# gids of the artists, so that callers and tests can find them.
+Q_VALUES_GID = "q_values"  # one image per action panel
+Q_TEXT_GID = "q_value"  # the number written in a cell
+GREEDY_GID = "greedy"  # the greedy-action image
+
+_WHERE = "plot_q_table"
+_DPI = 100
+_CMAP = "viridis"
+_ACTION_COLORS = ("#4c72b0", "#dd8452", "#55a868", "#c44e52", "#8172b3", "#937860")
+_TIED_COLOR = "#d5d8dc"
+# Write the numbers in the cells, and a range under each tick, up to this size.
+_MAX_TEXT_CELLS = 64
+_MAX_RANGE_TICKS = 12
+
+
+def plot_q_table(
+    q_table: ArrayLike,
+    config: Config | None = None,
+    *,
+    ax: Sequence[Axes] | None = None,
+) -> Figure:
+    """Draws a Q-table over its two bucketized features, one panel per action.
+
+    For ``qjax.Config()`` (CartPole, buckets ``(1, 1, 6, 3)``): six rows of
+    pole-angle buckets by three columns of pole-velocity buckets, one panel
+    per action (push left, push right) on a shared colour scale, then a panel
+    of the greedy action of each cell (the lowest among tied maxima; "tie"
+    where all actions are equal, a state never learned). The axes name the
+    features and each bucket's range of values (:func:`~qjax.discretize`'s
+    bucket ``k`` holds the values from edge ``k - 1`` up to edge ``k``).
+
+    Args:
+      q_table: float ``(num_states, num_actions)`` (rows as
+        :func:`~qjax.state_index` numbers them) or ``buckets +
+        (num_actions,)``: a ``TrainResult.q_table`` of one seed.
+      config: the :class:`~qjax.Config` it was trained with; None:
+        ``qjax.Config()``. Its buckets must have exactly two dimensions with
+        more than one bucket.
+      ax: ``num_actions + 1`` Axes to draw on (the action panels, then the
+        greedy panel), all of one figure; None makes a new figure.
+
+    Returns:
+      The Figure. The action panels' images carry gid ``"q_values"`` (their
+      arrays are ``(n_first, n_second)``: row ``i``, column ``j``, drawn with
+      row 0 at the bottom), the numbers in the cells ``"q_value"`` and the
+      greedy panel's image ``"greedy"``.
+
+    Raises:
+      ValueError: for a config whose buckets are not two-dimensional in that
+        sense (a Discrete task, or more features), a ``q_table`` of the wrong
+        shape or with non-finite values, or the wrong number of Axes.
+
+    Example:
+      >>> import jax, qjax
+      >>> config = qjax.Config(max_episodes=200)
+      >>> result = jax.jit(qjax.train)(jax.random.key(0), config)
+      >>> figure = qjax.plot_q_table(result.q_table, config)
+      >>> qjax.save_figure(figure, "q_table.png")  # doctest: +SKIP
+    """
+    config = Config() if config is None else config
+    dims = _heat_dims(config)
+    if dims is None:
+        raise ValueError(_refusal(config))
+    first, second = dims
+    num_actions = int(config.num_actions)
+    q = _q_rows(q_table, config, num_actions)
+    # Row-major over the buckets (state_index): the other dimensions hold 1
+    # bucket each, so reshaping to the buckets and dropping them is exact.
+    cells = q.reshape(config.buckets[first], config.buckets[second], num_actions)
+    nrow, ncol = cells.shape[:2]
+    axes = _axes(ax, num_actions, nrow, ncol)
+    figure = axes[0].figure
+    names = config.env.features.names
+    extent = (-0.5, ncol - 0.5, -0.5, nrow - 0.5)
+
+    from matplotlib.colors import ListedColormap, Normalize
+
+    norm = Normalize(float(cells.min()), float(cells.max()))
+    images = []
+    write = nrow * ncol <= _MAX_TEXT_CELLS
+    for action in range(num_actions):
+        panel = axes[action]
+        image = panel.imshow(
+            cells[:, :, action],
+            cmap=_CMAP,
+            norm=norm,
+            origin="lower",
+            extent=extent,
+            interpolation="nearest",
+            aspect="auto",
+            gid=Q_VALUES_GID,
+        )
+        images.append(image)
+        if write:
+            for i in range(nrow):
+                for j in range(ncol):
+                    value = float(cells[i, j, action])
+                    panel.text(
+                        j,
+                        i,
+                        f"{value:.3g}",
+                        ha="center",
+                        va="center",
+                        size=8,
+                        color=_ink(image, value),
+                        gid=Q_TEXT_GID,
+                    )
+        panel.set_title(f"Q(s, action {action})")
+        _label_axes(panel, config, first, second, names, ylabel=action == 0)
+    figure.colorbar(images[0], ax=list(axes[:num_actions]), label="Q value")
+
+    greedy = cells.argmax(axis=2)
+    tied = np.all(cells == cells[:, :, :1], axis=2)
+    colors = [_ACTION_COLORS[a % len(_ACTION_COLORS)] for a in range(num_actions)]
+    panel = axes[num_actions]
+    panel.imshow(
+        np.where(tied, num_actions, greedy),
+        cmap=ListedColormap([*colors, _TIED_COLOR]),
+        vmin=-0.5,
+        vmax=num_actions + 0.5,
+        origin="lower",
+        extent=extent,
+        interpolation="nearest",
+        aspect="auto",
+        gid=GREEDY_GID,
+    )
+    if write:
+        for i in range(nrow):
+            for j in range(ncol):
+                text = "tie" if tied[i, j] else str(int(greedy[i, j]))
+                panel.text(j, i, text, ha="center", va="center", size=8)
+    from matplotlib import patches
+
+    handles = [
+        patches.Patch(color=color, label=f"action {a}")
+        for a, color in enumerate(colors)
+    ]
+    if tied.any():
+        handles.append(patches.Patch(color=_TIED_COLOR, label="all tied"))
+    panel.legend(
+        handles=handles,
+        loc="upper center",
+        bbox_to_anchor=(0.5, -0.18),
+        ncol=min(len(handles), 3),
+        frameon=False,
+        fontsize="small",
+    )
+    panel.set_title("greedy action")
+    _label_axes(panel, config, first, second, names, ylabel=False)
+    figure.suptitle(f"{config.env_id}: Q-table ({config.algorithm})")
+    return figure
+
+
+def has_q_table_map(config: Config) -> bool:
+    """Whether :func:`plot_q_table` can draw ``config``'s table."""
+    return _heat_dims(config) is not None
+
+
+# --- helpers -------------------------------------------------------------------------
+
+
+def _heat_dims(config: Config) -> tuple[int, int] | None:
+    """The two bucket dimensions with more than one bucket of a Box task, or None."""
+    if config.discrete:
+        return None
+    dims = [i for i, n in enumerate(config.buckets) if n > 1]
+    return (dims[0], dims[1]) if len(dims) == 2 else None
+
+
+def _refusal(config: Config) -> str:
+    what = (
+        f"{config.env_id} is a Discrete task (its rows are states, not buckets;"
+        " for a grid task see plot_policy_map)"
+        if config.discrete
+        else f"{config.env_id} has buckets {config.buckets}"
+    )
+    return (
+        f"{_WHERE}: {what}; a Q-table heat map needs a Box task whose buckets have"
+        " exactly two dimensions with more than one bucket, as qjax.Config()'s"
+        " (1, 1, 6, 3)"
+    )
+
+
+def _q_rows(q_table: ArrayLike, config: Config, num_actions: int) -> np.ndarray:
+    """``q_table`` as float ``(num_states, num_actions)``, checked."""
+    try:
+        q = np.asarray(q_table, np.float64)
+    except (TypeError, ValueError) as error:
+        raise ValueError(f"{_WHERE}: q_table must be a float array") from error
+    rows = (config.num_states, num_actions)
+    full = (*config.buckets, num_actions)
+    if q.shape not in (rows, full):
+        raise ValueError(
+            f"{_WHERE}: q_table has shape {q.shape}; expected {rows} (num_states,"
+            f" num_actions) or {full} (buckets + num_actions) for {config.env_id}"
+        )
+    if not np.all(np.isfinite(q)):
+        raise ValueError(f"{_WHERE}: q_table has non-finite values (nan or inf)")
+    return q.reshape(rows)
+
+
+def _axes(ax: Sequence[Axes] | None, num_actions: int, nrow: int, ncol: int) -> list:
+    if ax is not None:
+        try:
+            axes = list(ax)
+        except TypeError:
+            raise ValueError(
+                f"{_WHERE}: ax must be a sequence of {num_actions + 1} Axes (one per"
+                " action and one for the greedy action), not one Axes"
+            ) from None
+        if len(axes) != num_actions + 1:
+            raise ValueError(
+                f"{_WHERE}: ax has {len(axes)} Axes; expected {num_actions + 1}, one"
+                f" per action and one for the greedy action"
+            )
+        if any(a.figure is not axes[0].figure for a in axes):
+            raise ValueError(f"{_WHERE}: ax must be Axes of one figure")
+        return axes
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    # Cells of about 0.6 inches, each panel between 2.2 and 4 inches across.
+    width = float(np.clip(0.6 * ncol, 2.2, 4.0))
+    height = float(np.clip(0.6 * nrow, 2.2, 4.0))
+    figure = Figure(
+        figsize=(1.2 + (num_actions + 1) * (width + 0.9), height + 2.0),
+        dpi=_DPI,
+        layout="constrained",
+    )
+    FigureCanvasAgg(figure)
+    return list(figure.subplots(1, num_actions + 1, squeeze=False)[0])
+
+
+def _edges(config: Config, dim: int) -> np.ndarray:
+    """The values where dimension ``dim``'s bucket index steps up (``n - 1``)."""
+    n = config.buckets[dim]
+    lo, hi = float(config.obs_low[dim]), float(config.obs_high[dim])
+    edges = config.bucket_edges[dim] if config.bucket_edges is not None else None
+    if edges is None:  # traced bounds: the formula's half-way points
+        edges = lo + (np.arange(n - 1) + 0.5) * (hi - lo) / (n - 1)
+    edges = np.asarray(edges, np.float64)
+    # An edge a float32 rounding away from 0 (CartPole's middle one) reads as 0.
+    return np.where(np.abs(edges) < 1e-6 * (hi - lo), 0.0, edges)
+
+
+def _tick_labels(config: Config, dim: int) -> list[str]:
+    """Bucket ``k``'s values: below edge 0, from edge ``k - 1`` to edge ``k``, ..."""
+    edges = _edges(config, dim)
+    labels = [f"< {edges[0]:.3g}"]
+    labels += [
+        f"{a:.3g} to {b:.3g}" for a, b in zip(edges[:-1], edges[1:], strict=True)
+    ]
+    labels.append(f">= {edges[-1]:.3g}")
+    return labels
+
+
+def _label_axes(
+    panel: Axes,
+    config: Config,
+    first: int,
+    second: int,
+    names: tuple[str, ...],
+    *,
+    ylabel: bool,
+) -> None:
+    for dim, axis in ((second, panel.xaxis), (first, panel.yaxis)):
+        n = config.buckets[dim]
+        lo, hi = float(config.obs_low[dim]), float(config.obs_high[dim])
+        if n <= _MAX_RANGE_TICKS:
+            axis.set_ticks(range(n), _tick_labels(config, dim), fontsize=7)
+            text = f"{names[dim]} (bucket range)"
+        else:
+            from matplotlib.ticker import MaxNLocator
+
+            axis.set_major_locator(MaxNLocator(integer=True))
+            text = f"{names[dim]} bucket (of {n}, {lo:.3g} to {hi:.3g})"
+        if axis is panel.xaxis:
+            panel.set_xlabel(text)
+            if n <= _MAX_RANGE_TICKS:
+                for label in panel.get_xticklabels():
+                    label.set_rotation(20)
+                    label.set_ha("right")
+        elif ylabel:
+            panel.set_ylabel(text)

@@ -1,0 +1,208 @@
+"""The built-in tasks' exact models, against Gymnasium's own tables and sampling."""
+
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+import qjax
+from qjax.exact import make_mdp, tabulate
+
+MODELLED = (
+    "FrozenLake-v1",
+    "FrozenLake8x8-v1",
+    "FrozenLake-misc",
+    "CliffWalking-v1",
+    "FourRooms-misc",
+    "DeepSea-bsuite",
+)
+
+
+def _gymnasium_tables(env):
+    """Gymnasium's ``P[s][a]`` as dense (S, A, S) probabilities and rewards."""
+    n_s, n_a = env.observation_space.n, env.action_space.n
+    p = np.zeros((n_s, n_a, n_s))
+    r = np.zeros((n_s, n_a, n_s))
+    terminal = np.zeros(n_s, bool)
+    for s in range(n_s):
+        for a in range(n_a):
+            for prob, nxt, reward, done in env.unwrapped.P[s][a]:
+                p[s, a, nxt] += prob
+                r[s, a, nxt] += prob * reward
+                if done and nxt != s:
+                    terminal[nxt] = True
+    r = np.divide(r, p, out=np.zeros_like(r), where=p > 0)
+    return p, r, terminal
+
+
+@pytest.mark.parametrize(
+    "env_id, map_name",
+    [("FrozenLake-v1", "4x4"), ("FrozenLake8x8-v1", "8x8"), ("FrozenLake-misc", "4x4")],
+)
+def test_frozen_lake_equals_gymnasium_P(env_id, map_name):
+    import gymnasium
+
+    env = gymnasium.make("FrozenLake-v1", map_name=map_name, is_slippery=True)
+    p, r, terminal = _gymnasium_tables(env)
+    model = qjax.mdp(env_id)
+    assert model.transitions.shape == p.shape
+    live = ~terminal
+    np.testing.assert_allclose(model.transitions[live], p[live], atol=1e-6)
+    np.testing.assert_allclose(
+        np.asarray(model.rewards)[live] * (p[live] > 0), r[live], atol=1e-6
+    )
+    np.testing.assert_array_equal(model.terminal, terminal)
+    start = np.zeros(p.shape[0])
+    start[0] = 1.0
+    np.testing.assert_array_equal(model.initial, start)
+
+
+def test_cliff_walking_equals_gymnasium_P():
+    import gymnasium
+
+    env = gymnasium.make("CliffWalking-v1")
+    p, r, _ = _gymnasium_tables(env)
+    model = qjax.mdp("CliffWalking-v1")
+    # Gymnasium tabulates the cliff's cells too; they cannot be stood in.
+    standable = np.r_[np.arange(37)]
+    np.testing.assert_allclose(model.transitions[standable], p[standable], atol=0)
+    np.testing.assert_allclose(
+        np.asarray(model.rewards)[standable] * (p[standable] > 0), r[standable]
+    )
+    expected_terminal = np.zeros(48, bool)
+    expected_terminal[37:] = True  # the cliff (never stood in) and the goal
+    np.testing.assert_array_equal(model.terminal, expected_terminal)
+    assert float(model.initial[36]) == 1.0
+    # A step into the cliff: back to the start, -100.
+    assert float(model.transitions[36, 1, 36]) == 1.0
+    assert float(model.rewards[36, 1, 36]) == -100.0
+
+
+@pytest.mark.parametrize("env_id", ["FrozenLake-v1", "FourRooms-misc"])
+def test_slippery_models_match_sampled_steps(env_id):
+    """The mixed moves equal the environment's own sampled step frequencies."""
+    adapter = qjax.env_adapter(env_id)
+    model = qjax.mdp(env_id)
+    _, state = adapter.reset(jax.random.key(0))
+    start = int(np.argmax(model.initial))
+    n = 20_000
+
+    def sample(key, action):
+        row, _, _, _, _ = adapter.step(key, state, action, adapter.num_actions)
+        return row
+
+    keys = jax.random.split(jax.random.key(1), n)
+    for action in range(adapter.num_actions):
+        rows = np.asarray(jax.jit(jax.vmap(sample, (0, None)))(keys, action))
+        freq = np.bincount(rows, minlength=model.num_states) / n
+        expected = np.asarray(model.transitions[start, action])
+        # 5 standard errors of a frequency of n draws.
+        se = np.sqrt(expected * (1 - expected) / n)
+        assert np.all(np.abs(freq - expected) <= 5 * se + 1e-9), (action, freq)
+
+
+def test_four_rooms_and_deep_sea_structure():
+    rooms = qjax.mdp("FourRooms-misc")
+    open_cells = np.asarray(qjax.env_adapter("FourRooms-misc").env.env_map).reshape(-1)
+    goal = 8 * 13 + 9
+    assert bool(rooms.terminal[goal])
+    np.testing.assert_array_equal(
+        np.asarray(rooms.terminal), ~open_cells | (np.arange(169) == goal)
+    )
+    # From the start (4, 1), "up" succeeds with 1 - 4/9 + 1/9 = 2/3.
+    start = 4 * 13 + 1
+    assert float(rooms.initial[start]) == 1.0
+    np.testing.assert_allclose(float(rooms.transitions[start, 0, 3 * 13 + 1]), 2 / 3)
+
+    sea = qjax.mdp("DeepSea-bsuite")
+    assert sea.transitions.shape == (72, 2, 72)
+    assert set(np.unique(np.asarray(sea.transitions))) <= {0.0, 1.0}
+    np.testing.assert_array_equal(np.asarray(sea.terminal), np.arange(72) >= 64)
+    # Always taking the env's "right" action reaches the treasure: 1 - 0.01.
+    mapping = np.asarray(
+        qjax.env_adapter("DeepSea-bsuite").reset(jax.random.key(0))[1].action_mapping
+    )
+    right = np.zeros(72, np.int32)
+    right[:64] = mapping.reshape(-1)
+    value = qjax.policy_value(sea, jnp.asarray(right), 1.0, 8)
+    np.testing.assert_allclose(float(sea.initial @ value), 0.99, rtol=1e-6)
+
+
+def test_mdp_refuses_tasks_without_a_model():
+    with pytest.raises(
+        ValueError, match="CartPole-v0 has no known finite model.*FrozenLake-v1"
+    ):
+        qjax.mdp("CartPole-v0")
+    with pytest.raises(ValueError, match="Nope-v0"):
+        qjax.mdp("Nope-v0")
+
+
+def test_make_mdp_checks_its_arrays():
+    p = np.zeros((2, 1, 2))
+    p[0, 0, 1] = 1.0
+    good = make_mdp(p, np.zeros((2, 1)), np.array([False, True]), [1.0, 0.0])
+    # The terminal state loops on itself with no reward.
+    assert float(good.transitions[1, 0, 1]) == 1.0
+    with pytest.raises(ValueError, match=r"transitions has shape \(2, 2\)"):
+        make_mdp(np.zeros((2, 2)), 0, [False, False], [1, 0])
+    bad = p.copy()
+    bad[0, 0, 1] = 0.5
+    with pytest.raises(ValueError, match=r"transitions\[0, 0\] sums to 0.5"):
+        make_mdp(bad, np.zeros((2, 1)), np.array([False, True]), [1.0, 0.0])
+    with pytest.raises(ValueError, match="initial must be non-negative and sum to 1"):
+        make_mdp(p, np.zeros((2, 1)), np.array([False, True]), [0.5, 0.0])
+    with pytest.raises(ValueError, match="terminal has shape"):
+        make_mdp(p, np.zeros((2, 1)), np.array([0, 1]), [1.0, 0.0])
+    with pytest.raises(ValueError, match="rewards has shape"):
+        make_mdp(p, np.zeros((3,)), np.array([False, True]), [1.0, 0.0])
+
+
+def test_tabulate_refuses_a_random_step_and_unlisted_rows():
+    def noisy(key, state, action):
+        return state, jax.random.normal(key), False
+
+    with pytest.raises(ValueError, match="depends on its key"):
+        tabulate(
+            noisy, jnp.arange(2), [0, 1], num_states=2, num_actions=1, initial=[1, 0]
+        )
+
+    def walk(key, state, action):
+        return state + 1, 0.0, False
+
+    with pytest.raises(ValueError, match="row 2 is reached without ending"):
+        tabulate(
+            walk, jnp.arange(2), [0, 1], num_states=3, num_actions=1, initial=[1, 0, 0]
+        )
+
+
+def test_a_user_env_registers_its_model():
+    import gymnax
+
+    adapter = qjax.env_adapter("FrozenLake-misc")
+    try:
+        qjax.register_env(
+            "ModelledLake-v0",
+            lambda: gymnax.make("FrozenLake-misc"),
+            model=adapter.model,
+        )
+        np.testing.assert_array_equal(
+            qjax.mdp("ModelledLake-v0").transitions,
+            qjax.mdp("FrozenLake-misc").transitions,
+        )
+    finally:
+        qjax.unregister_env("ModelledLake-v0")
+    with pytest.raises(ValueError, match="model=3 must be a function"):
+        qjax.register_env(
+            "BadModel-v0", lambda: gymnax.make("FrozenLake-misc"), model=3
+        )
+
+
+@pytest.mark.parametrize("env_id", MODELLED)
+def test_every_model_has_one_state_per_table_row(env_id):
+    adapter = qjax.env_adapter(env_id)
+    model = qjax.mdp(env_id)
+    assert model.num_states == adapter.features.n
+    assert model.num_actions == adapter.num_actions
+    np.testing.assert_allclose(np.asarray(model.transitions).sum(-1), 1.0, atol=1e-6)
