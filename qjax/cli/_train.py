@@ -553,9 +553,13 @@ def _write_outputs(
         "transitions_per_s": total_steps / train_seconds if train_seconds else None,
         **timing,
     }
+    exact = _exact_summary(result, config)
+    if exact is not None:
+        summary = {**summary, "exact": exact}
     ax = plot_learning_curve(
         result,
         env_id=config.env_id,
+        optimum=None if exact is None else exact["optimum"],
         title=f"{config.env_id}, {summary['num_seeds']} seed"
         f"{'s' if summary['num_seeds'] != 1 else ''}",
     )
@@ -575,6 +579,29 @@ def _write_outputs(
     summary = {**summary, "timing": timing}
     _rundir.write_json(run_dir / _rundir.SUMMARY_FILE, summary)
     return summary
+
+
+def _exact_summary(result: Any, config: Config) -> dict[str, Any] | None:
+    """The exact score of each seed's greedy policy, where the task's MDP is known."""
+    if config.env.model is None:
+        return None
+    from qjax.exact import fraction_of_optimum, greedy_value, optimum
+
+    best = optimum(config.env_id)
+    values = np.asarray(greedy_value(result.q_table, config), np.float64)
+    fractions = fraction_of_optimum(values, best.value)
+    median = float(np.median(values))
+    # JSON has no infinity: null marks a greedy policy that never ends its
+    # episodes (worth -inf with no time limit).
+    return {
+        "score": best.score,
+        "horizon": best.horizon,
+        "optimum": best.value,
+        "greedy_values": [float(v) if np.isfinite(v) else None for v in values],
+        "median_greedy_value": median if np.isfinite(median) else None,
+        "fractions_of_optimum": [float(f) for f in fractions],
+        "median_fraction_of_optimum": float(np.median(fractions)),
+    }
 
 
 def _policy_picture(q_table: np.ndarray, config: Config) -> Any:
@@ -636,4 +663,15 @@ def _print_summary(run_dir: pathlib.Path, config: Config, summary: dict) -> None
         + (f", {rate:,.0f} transitions/s" if rate else "")
         + f" ({summary['total_steps']:,} transitions)"
     )
+    exact = summary.get("exact")
+    if exact is not None:
+        within = (
+            f"within {exact['horizon']} steps" if exact["horizon"] else "no time limit"
+        )
+        print(
+            f"greedy policies, exact expected {exact['score']} ({within}): median"
+            f" {exact['median_greedy_value'] or float('-inf'):.4f}, that is"
+            f" {exact['median_fraction_of_optimum']:.3f} of the optimum"
+            f" {exact['optimum']:.4f}"
+        )
     print(f"run directory: {run_dir}")

@@ -66,22 +66,21 @@ def tabulate(
     rows = np.asarray(rows, np.int64)
     actions = jnp.arange(num_actions, dtype=jnp.int32)
 
-    def outcomes(seed: int):
-        key = jax.random.key(seed)
+    def one(key, state, action):
+        next_row, reward, done = step(key, state, action)
+        return (
+            jnp.asarray(next_row, jnp.int32).reshape(()),
+            jnp.asarray(reward, jnp.float32).reshape(()),
+            jnp.asarray(done, jnp.bool_).reshape(()),
+        )
 
-        def one(state, action):
-            next_row, reward, done = step(key, state, action)
-            return (
-                jnp.asarray(next_row, jnp.int32).reshape(()),
-                jnp.asarray(reward, jnp.float32).reshape(()),
-                jnp.asarray(done, jnp.bool_).reshape(()),
-            )
-
-        by_action = jax.vmap(one, in_axes=(None, 0))
-        return jax.jit(jax.vmap(by_action, in_axes=(0, None)))(states, actions)
-
-    first = [np.asarray(x) for x in outcomes(0)]
-    second = [np.asarray(x) for x in outcomes(1)]
+    by_action = jax.vmap(one, in_axes=(None, None, 0))
+    # Two keys in one program: the same step, stepped twice.
+    outcomes = jax.jit(
+        jax.vmap(jax.vmap(by_action, in_axes=(None, 0, None)), in_axes=(0, None, None))
+    )(jax.random.split(jax.random.key(0)), states, actions)
+    first = [np.asarray(x[0]) for x in outcomes]
+    second = [np.asarray(x[1]) for x in outcomes]
     if not all(np.array_equal(a, b) for a, b in zip(first, second, strict=True)):
         raise ValueError(
             f"{where}: the step function depends on its key; tabulate needs a"
