@@ -89,14 +89,23 @@ def _scene_type(nrow: int, ncol: int) -> type:
     def move(scene_: NamedTuple, obs: np.ndarray) -> None:
         cell = int(np.clip(round(float(obs[0])), 0, nrow * ncol - 1))
         row, col = divmod(cell, ncol)
-        scene_.agent.set_center(_centre(row, col, nrow))
+        scene_.agent.set_center(cell_centre(row, col, nrow))
 
     _render._MOVES[scene] = move
     return scene
 
 
-def _centre(row: int, col: int, nrow: int) -> tuple[float, float]:
+def cell_centre(row: int, col: int, nrow: int) -> tuple[float, float]:
+    """The centre of cell ``(row, col)`` in the grid's axes (row 0 at the top)."""
     return float(col), float(nrow - 1 - row)
+
+
+def cell_tile(row: int, col: int, nrow: int, facecolor: str, **style):
+    """The unit square of cell ``(row, col)``, row 0 at the top (a matplotlib patch)."""
+    from matplotlib import patches
+
+    x, y = cell_centre(row, col, nrow)
+    return patches.Rectangle((x - 0.5, y - 0.5), 1.0, 1.0, facecolor=facecolor, **style)
 
 
 def _grid_drawing(
@@ -127,19 +136,13 @@ def _grid_drawing(
 
         for row in range(nrow):
             for col in range(ncol):
-                x, y = _centre(row, col, nrow)
                 ax.add_patch(
-                    patches.Rectangle(
-                        (x - 0.5, y - 0.5),
-                        1.0,
-                        1.0,
-                        facecolor=colors[row, col],
-                        edgecolor=_GRID_COLOR,
-                        lw=0.5,
+                    cell_tile(
+                        row, col, nrow, colors[row, col], edgecolor=_GRID_COLOR, lw=0.5
                     )
                 )
         for (row, col), text in labels.items():
-            x, y = _centre(row, col, nrow)
+            x, y = cell_centre(row, col, nrow)
             ax.text(x, y, text, ha="center", va="center", size=9, color="#333333")
         agent = patches.Circle(
             (0.0, 0.0), _AGENT_RADIUS, color=_AGENT_COLOR, lw=0, animated=animated

@@ -17,6 +17,9 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import ArrayLike
 
+from qjax.rendering._grids import cell_centre as _centre
+from qjax.rendering._grids import cell_tile
+
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
 
@@ -113,13 +116,12 @@ def plot_policy_map(
     )
     ax.figure.colorbar(image, ax=ax, label=label, shrink=0.85)
     for row, col in zip(*np.nonzero(grid.blocked), strict=True):
-        x, y = _centre(row, col, nrow)
         ax.add_patch(
-            patches.Rectangle(
-                (x - 0.5, y - 0.5),
-                1.0,
-                1.0,
-                facecolor=grid.colors[row, col],
+            cell_tile(
+                row,
+                col,
+                nrow,
+                grid.colors[row, col],
                 edgecolor="none",
                 gid=TILE_GID,
                 zorder=2,
@@ -309,11 +311,6 @@ def _float_array(
             f" of {env_id}"
         )
     return array
-
-
-def _centre(row: int, col: int, nrow: int) -> tuple[float, float]:
-    """Cell ``(row, col)``'s centre in data units: row 0 on top, as ``_grids``."""
-    return float(col), float(nrow - 1 - row)
 
 
 def _unit(dx: float, dy: float) -> tuple[float, float]:
