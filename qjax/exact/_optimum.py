@@ -17,6 +17,7 @@ Reference: Sutton & Barto (2018), sections 4.1 and 4.4.
 
 from __future__ import annotations
 
+import functools
 from typing import Any, NamedTuple
 
 import jax
@@ -162,20 +163,25 @@ def greedy_value(
     discount, horizon = _measure(config.env_id, discount, horizon)
     table = jnp.asarray(q_table, jnp.float32)
     one_shape = config.buckets + (config.num_actions,)
-
-    def value(q):
-        return model.start_value(
-            policy_value(model, greedy_policy(q, config), discount, horizon)
-        )
-
     if table.shape == one_shape:
-        return jax.jit(value)(table)
+        return _greedy_values(model, table[None], config, discount, horizon)[0]
     if table.ndim == len(one_shape) + 1 and table.shape[1:] == one_shape:
-        return jax.jit(jax.vmap(value))(table)
+        return _greedy_values(model, table, config, discount, horizon)
     raise ValueError(
         f"greedy_value: q_table has shape {table.shape}; expected {one_shape} or"
         f" (num_seeds, *{one_shape})"
     )
+
+
+@functools.partial(jax.jit, static_argnames="horizon")
+def _greedy_values(model, tables, config, discount, horizon):
+    # One compiled program per task, table shape and horizon: the MDP, the
+    # config's leaves and the discount are arguments, not constants.
+    def value(q):
+        probs = greedy_policy(q, config)
+        return model.start_value(policy_value(model, probs, discount, horizon))
+
+    return jax.vmap(value)(tables)
 
 
 def fraction_of_optimum(value: ArrayLike, optimum_value: float) -> np.ndarray:

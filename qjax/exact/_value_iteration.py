@@ -53,6 +53,12 @@ class Solution(NamedTuple):
         maximizer where several tie).
       converged: bool scalar: the iteration met ``tol`` (always True for a
         finite horizon).
+
+    With ``discount = 1`` and no horizon, ``policy`` takes the lowest of tied
+    actions, and where several actions keep a value that they never collect
+    (FrozenLake's "wait safely" moves, worth the same as moving on), the
+    policy may never end an episode: evaluate it within a horizon, or take
+    the policy of a discount below 1 or of a finite horizon.
     """
 
     v: jax.Array
@@ -81,10 +87,21 @@ def _check_args(where: str, mdp: MDP, discount, horizon, tol, max_iterations):
 
 
 def _backup(mdp: MDP, v: jax.Array, discount: jax.Array) -> jax.Array:
-    """``q(s, a) = sum_s' P(s'|s,a) (R(s,a,s') + discount v(s'))``, 0 at the end."""
-    target = mdp.rewards + discount * v[None, None, :]
-    q = jnp.sum(mdp.transitions * target, axis=-1)
+    """``q(s, a) = r(s, a) + discount sum_s' P(s'|s,a) v(s')``, 0 at the end."""
+    q = mdp.expected_rewards() + discount * jnp.einsum("sat,t->sa", mdp.transitions, v)
     return jnp.where(mdp.terminal[:, None], 0.0, q)
+
+
+def _chain(mdp: MDP, probs: jax.Array) -> tuple[jax.Array, jax.Array]:
+    """A policy's Markov chain: ``r_pi (S,)`` and ``P_pi (S, S)``, 0 at the end.
+
+    Evaluating a policy on its chain costs an ``S x S`` product per sweep
+    instead of the ``S x A x S`` of a Bellman backup.
+    """
+    live = ~mdp.terminal
+    r_pi = jnp.where(live, jnp.sum(probs * mdp.expected_rewards(), axis=1), 0.0)
+    p_pi = jnp.einsum("sa,sat->st", probs, mdp.transitions) * live[:, None]
+    return r_pi, p_pi
 
 
 def _fixed_point(sweep, v0: jax.Array, tol: float, max_iterations: int):
@@ -232,18 +249,20 @@ def policy_value(
     probs = _policy_probs("policy_value", jnp.asarray(policy), mdp, horizon)
     discount = jnp.asarray(discount, jnp.float32)
 
-    def sweep(v, pi):
-        q = _backup(mdp, v, discount)
-        return jnp.sum(pi * q, axis=1)
-
     v0 = jnp.zeros((mdp.num_states,), jnp.float32)
-    if horizon is None:
-        return _fixed_point(lambda v: sweep(v, probs), v0, tol, max_iterations)[0]
     if probs.ndim == 2:
-        probs = jnp.broadcast_to(probs, (horizon, *probs.shape))
+        r_pi, p_pi = _chain(mdp, probs)
+
+        def sweep(v):
+            return r_pi + discount * (p_pi @ v)
+
+        if horizon is None:
+            return _fixed_point(sweep, v0, tol, max_iterations)[0]
+        return jax.lax.fori_loop(0, horizon, lambda _, v: sweep(v), v0)
 
     def to_go(v, pi):
-        return sweep(v, pi), None
+        r_pi, p_pi = _chain(mdp, pi)
+        return r_pi + discount * (p_pi @ v), None
 
     # From the last step back to the first.
     v, _ = jax.lax.scan(to_go, v0, probs[::-1])
