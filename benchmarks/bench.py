@@ -15,11 +15,13 @@ more with loops compiled as single kernels, ``QJAX_FUSE_LOOPS=1``, see
 learned transitions per second (the sum of episode lengths over the run time),
 the share of work spent on stopped seeds, and peak resident memory; and, as
 baselines, the article's Python loop on Gymnasium (a few seeds), gymnax's
-CartPole stepped by a random policy vmapped over 1,024 seeds, and a plain
-``jax.vmap(qjax.train)`` over 1,024 seeds. Then 1,024-seed studies of Sarsa,
-Expected Sarsa and Double Q-learning on the article's task and of FrozenLake-v1
-and CliffWalking-v1 with their defaults, each next to its task stepped by
-random actions through the same adapter. Figures go to a JSON file too.
+CartPole stepped by a random policy vmapped over 1,024 seeds, a plain
+``jax.vmap(qjax.train)`` over 1,024 seeds, and the article's learner as a plain
+C loop (``benchmarks/c_loop.c``, ``cc -O2``) over 1,024 seeds on every core.
+Then 1,024-seed studies of Sarsa, Expected Sarsa and Double Q-learning on the
+article's task and of FrozenLake-v1 and CliffWalking-v1 with their defaults,
+each next to its task stepped by random actions through the same adapter.
+Figures go to a JSON file too.
 """
 
 from __future__ import annotations
@@ -29,9 +31,11 @@ import json
 import os
 import platform
 import resource
+import shutil
 import statistics
 import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -51,14 +55,16 @@ def worker_study(
     num_seeds: int,
     summary_only: bool,
     max_episodes: int | None,
-    fused: bool = False,
+    fused: bool = True,
     config: dict | None = None,
 ) -> dict:
-    if fused:  # before qjax and JAX start (see qjax/runners/_xla.py)
-        os.environ["QJAX_FUSE_LOOPS"] = "1"
+    # Before qjax and JAX start (see qjax/runners/_xla.py); the compile cache
+    # is off so that "compile" is a real compilation.
+    os.environ["QJAX_FUSE_LOOPS"] = "1" if fused else "0"
+    os.environ["QJAX_CACHE_DIR"] = "off"
     import qjax
 
-    devices = qjax.use_cpu_cores()
+    qjax.use_cpu_cores()
     import jax
 
     fields = dict(config or {})
@@ -86,7 +92,8 @@ def worker_study(
         "summary_only": summary_only,
         "fused": fused,
         "block_seeds": study.block,
-        "devices": devices,
+        "devices": len(jax.devices()),
+        "platform": jax.devices()[0].platform,
         "setup_s": setup,
         "compile_s": compile_seconds,
         "run_s": run,
@@ -97,6 +104,47 @@ def worker_study(
         "peak_rss_mib": _peak_rss_mib(),
         "rss_before_run_mib": rss_before_run,
         "solved": float((result.solved_episode >= 0).mean()),
+    }
+
+
+def worker_startup(num_seeds: int, cache_dir: str, started: float) -> dict:
+    """A user's process from its start: import, study setup, compile (or the
+    compile cache's load), run, result. ``started`` is the parent's
+    ``time.time()`` just before it started this process."""
+    launched = time.time() - started  # interpreter start and bench.py's imports
+    os.environ["QJAX_CACHE_DIR"] = cache_dir
+    phases = {}
+    mark = time.perf_counter()
+
+    def phase(name: str) -> None:
+        nonlocal mark
+        now = time.perf_counter()
+        phases[name] = now - mark
+        mark = now
+
+    import qjax
+
+    qjax.use_cpu_cores()
+    import jax
+
+    phase("import_s")
+    study = qjax.Study(jax.random.key(0), qjax.Config(), num_seeds)
+    jax.block_until_ready(study.states)
+    phase("setup_s")
+    study.compile()
+    phase("compile_s")
+    while not study.done:
+        study.advance()
+    phase("run_s")
+    result = jax.block_until_ready(study.result())
+    phase("result_s")
+    steps = int(np.asarray(result.num_steps, np.int64).sum())
+    return {
+        "num_seeds": num_seeds,
+        "launch_s": launched,
+        **phases,
+        "to_result_s": time.time() - started,
+        "transitions": steps,
     }
 
 
@@ -227,12 +275,53 @@ def worker_article(num_seeds: int, max_episodes: int | None) -> dict:
     }
 
 
+def worker_c_loop(num_seeds: int, threads: int) -> dict:
+    """The article's learner as a plain C loop (``benchmarks/c_loop.c``), compiled
+    here with ``cc -O2 -march=native`` and run over ``threads`` POSIX threads.
+
+    Returns ``{"skipped": reason}`` rather than raising when there is no C
+    compiler or the program does not build or run, so a machine without one
+    still gets the rest of the benchmark.
+    """
+    cc = shutil.which("cc")
+    if cc is None:
+        return {"skipped": "no C compiler (cc) on PATH"}
+    version = subprocess.run(
+        [cc, "--version"], capture_output=True, text=True, check=False
+    ).stdout
+    source = ROOT / "benchmarks" / "c_loop.c"
+    with tempfile.TemporaryDirectory() as tmp:
+        exe = Path(tmp) / "c_loop"
+        flags = ["-O2", "-march=native", "-pthread"]
+        build = subprocess.run(
+            [cc, *flags, str(source), "-lm", "-o", str(exe)],
+            capture_output=True,
+            text=True,
+            check=False,
+        )
+        if build.returncode != 0:
+            return {"skipped": f"cc failed: {build.stderr.strip()[-500:]}"}
+        out = subprocess.run(
+            [str(exe), str(num_seeds), str(threads)],
+            capture_output=True,
+            text=True,
+            check=False,
+        )
+    if out.returncode != 0:
+        return {"skipped": f"c_loop exited {out.returncode}: {out.stderr.strip()}"}
+    result = json.loads(out.stdout.strip().splitlines()[-1])
+    result["compiler"] = version.splitlines()[0] if version else cc
+    return result
+
+
 WORKERS = {
     "study": worker_study,
+    "startup": worker_startup,
     "vmap_train": worker_vmap_train,
     "gymnax_random": worker_gymnax_random,
     "env_random": worker_env_random,
     "article": worker_article,
+    "c_loop": worker_c_loop,
 }
 
 # The other algorithms on the article's task, and the textbook's tasks with
@@ -257,8 +346,11 @@ def _run_worker(name: str, **kwargs) -> dict:
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
-def _median_runs(name: str, repeats: int, **kwargs) -> dict:
-    runs = [_run_worker(name, **kwargs) for _ in range(repeats)]
+def _median_runs(name: str, repeats: int, first: dict | None = None, **kwargs) -> dict:
+    """Medians over ``repeats`` runs of a worker (plus ``first``, a run already
+    made, when given) of its numeric figures, with the runs themselves."""
+    runs = [] if first is None else [first]
+    runs += [_run_worker(name, **kwargs) for _ in range(repeats)]
     keys = [k for k, v in runs[0].items() if isinstance(v, int | float)]
     summary = {k: statistics.median(r[k] for r in runs) for k in keys}
     summary["runs"] = runs
@@ -282,10 +374,13 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--smoke", action="store_true", help="tiny sizes, for CI")
     parser.add_argument("--million", action="store_true", help="add 1,000,000 seeds")
-    parser.add_argument("--repeats", type=int, default=3, help="runs per figure")
     parser.add_argument(
-        "--json", type=Path, default=ROOT / "benchmarks" / "results.json"
+        "--device",
+        action="store_true",
+        help="only 1,024, 65,536 and 1,048,576 seeds on the default device (a GPU)",
     )
+    parser.add_argument("--repeats", type=int, default=3, help="runs per figure")
+    parser.add_argument("--json", type=Path, default=None, help="where the JSON goes")
     parser.add_argument("--worker", help=argparse.SUPPRESS)
     parser.add_argument("--kwargs", default="{}", help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
@@ -293,32 +388,39 @@ def main(argv: list[str] | None = None) -> int:
     if args.worker:
         print(json.dumps(WORKERS[args.worker](**json.loads(args.kwargs))))
         return 0
+    if args.json is None:
+        name = "results_device.json" if args.device else "results.json"
+        args.json = ROOT / "benchmarks" / name
+    if args.device:
+        return _device_main(args)
 
     if args.smoke:
-        sizes, fused_sizes, repeats, max_episodes = (1, 8), (8,), 1, 40
-        article_seeds, gymnax_steps = 1, 100
+        sizes, unfused_sizes, repeats, max_episodes = (1, 8), (8,), 1, 40
+        article_seeds, gymnax_steps, startup_seeds = 1, 100, 8
     else:
         sizes, repeats, max_episodes = (1, 64, 1000, 1024, 16384), args.repeats, None
-        fused_sizes = (1000, 1024, 16384)
-        article_seeds, gymnax_steps = 3, 1000
+        unfused_sizes = (1000, 1024, 16384)
+        article_seeds, gymnax_steps, startup_seeds = 3, 1000, 64
 
     report: dict = {"machine": _machine(), "config": "qjax.Config()", "study": []}
     if max_episodes is not None:
         report["config"] = f"qjax.Config(max_episodes={max_episodes})"
+    report["startup"] = _startup(startup_seeds, repeats)
+    print(_startup_lines(report["startup"]), flush=True)
     for n in sizes:
         row = _median_runs(
             "study", repeats, num_seeds=n, summary_only=False, max_episodes=max_episodes
         )
         report["study"].append(row)
         print(_study_line(row), flush=True)
-    # The same, with XLA compiling small loops as single kernels (opt-in).
-    report["study_fused"] = []
-    for n in fused_sizes:
+    # The same, with XLA running the loop kernel by kernel (QJAX_FUSE_LOOPS=0).
+    report["study_kernel_by_kernel"] = []
+    for n in unfused_sizes:
         row = _median_runs(
             "study", repeats, num_seeds=n, summary_only=False,
-            max_episodes=max_episodes, fused=True,
+            max_episodes=max_episodes, fused=False,
         )  # fmt: skip
-        report["study_fused"].append(row)
+        report["study_kernel_by_kernel"].append(row)
         print(_study_line(row), flush=True)
     if args.million:
         row = _median_runs(
@@ -356,11 +458,24 @@ def main(argv: list[str] | None = None) -> int:
         1 if args.smoke else repeats,
         num_seeds=1024 if not args.smoke else 8,
     )
+    # The C loop may be skipped (no compiler); a skip has no numbers to take
+    # medians of, so the first run decides and only a real one is repeated.
+    c_kwargs = {
+        "num_seeds": 1024 if not args.smoke else 8,
+        "threads": os.cpu_count() or 1,
+    }
+    first = _run_worker("c_loop", **c_kwargs)
+    if "skipped" in first:
+        report["c_loop"] = first
+        print(f"plain C loop skipped: {first['skipped']}", flush=True)
+    else:
+        report["c_loop"] = _median_runs("c_loop", repeats - 1, first=first, **c_kwargs)
+    c_rate = report["c_loop"].get("transitions_per_s")
     article_rate = report["article"]["transitions_per_s"]
     gymnax_rate = report["gymnax_random"]["env_steps_per_s"]
     vmap_rate = report["vmap_train"]["transitions_per_s"]
     report["ratios"] = {}
-    for mode in ("study", "study_fused"):
+    for mode in ("study", "study_kernel_by_kernel"):
         at = {row["num_seeds"]: row for row in report[mode]}
         rate = at.get(1024, report[mode][-1])["transitions_per_s"]
         report["ratios"][mode] = {
@@ -368,19 +483,81 @@ def main(argv: list[str] | None = None) -> int:
             "over_gymnax_random": rate / gymnax_rate,
             "over_vmap_train": rate / vmap_rate,
         }
+        if c_rate:
+            report["ratios"][mode]["over_c_loop"] = rate / c_rate
     print(_baseline_lines(report), flush=True)
-    args.json.parent.mkdir(parents=True, exist_ok=True)
-    tmp = args.json.with_suffix(".json.tmp")
-    tmp.write_text(json.dumps(report, indent=2) + "\n")
-    os.replace(tmp, args.json)
-    print(f"wrote {args.json}")
+    _write(args.json, report)
     return 0
+
+
+def _startup(num_seeds: int, repeats: int) -> dict:
+    """Cold and warm processes side by side: each pair shares a fresh cache."""
+    cold, warm = [], []
+    for _ in range(repeats):
+        with tempfile.TemporaryDirectory() as cache:
+            for runs in (cold, warm):
+                started = time.time()
+                row = _run_worker(
+                    "startup", num_seeds=num_seeds, cache_dir=cache, started=started
+                )
+                row["wall_s"] = time.time() - started  # to the process's exit
+                runs.append(row)
+    out = {}
+    for name, runs in (("cold", cold), ("warm", warm)):
+        keys = [k for k, v in runs[0].items() if isinstance(v, int | float)]
+        out[name] = {k: statistics.median(r[k] for r in runs) for k in keys}
+        out[name]["runs"] = runs
+    out["warm_over_cold"] = statistics.median(
+        w["wall_s"] / c["wall_s"] for c, w in zip(cold, warm, strict=True)
+    )
+    return out
+
+
+def _startup_lines(startup: dict) -> str:
+    lines = []
+    for name in ("cold", "warm"):
+        r = startup[name]
+        lines.append(
+            f"{name} process, {int(r['num_seeds'])}-seed study of Config():"
+            f" wall {r['wall_s']:.2f} s = launch {r['launch_s']:.2f}"
+            f" + import {r['import_s']:.2f} + setup {r['setup_s']:.2f}"
+            f" + compile {r['compile_s']:.2f} + run {r['run_s']:.2f}"
+            f" + result {r['result_s']:.2f} + exit"
+            f" {r['wall_s'] - r['to_result_s']:.2f}"
+        )
+    lines.append(f"warm / cold wall time: {startup['warm_over_cold']:.2f}")
+    return "\n".join(lines)
+
+
+DEVICE_SIZES = ((1024, False), (65536, True), (1_048_576, True))
+
+
+def _device_main(args) -> int:
+    """``--device``: the study of Config() at GPU sizes on the default device."""
+    report: dict = {"machine": _machine(), "config": "qjax.Config()", "study": []}
+    for n, summary_only in DEVICE_SIZES:
+        repeats = 1 if n > 100_000 else args.repeats
+        row = _median_runs(
+            "study", repeats, num_seeds=n, summary_only=summary_only, max_episodes=None
+        )
+        report["study"].append(row)
+        print(_study_line(row), flush=True)
+    _write(args.json, report)
+    return 0
+
+
+def _write(path: Path, report: dict) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_suffix(".json.tmp")
+    tmp.write_text(json.dumps(report, indent=2) + "\n")
+    os.replace(tmp, path)
+    print(f"wrote {path}")
 
 
 def _study_line(row: dict) -> str:
     mode = "summary" if row.get("summary_only") else "full"
-    if row.get("fused"):
-        mode += ", fused loops"
+    if not row.get("fused", True):
+        mode += ", kernel by kernel"
     fields = row.get("runs", [row])[0].get("config") or {}
     what = ", ".join(f"{k}={v}" for k, v in fields.items() if k != "max_episodes")
     extra = ""
@@ -391,7 +568,8 @@ def _study_line(row: dict) -> str:
         )
     return (
         f"study {what or 'Config()'}: "
-        f"{int(row['num_seeds']):>9,} seeds ({mode}, {int(row['devices'])} dev,"
+        f"{int(row['num_seeds']):>9,} seeds ({mode}, {int(row['devices'])}"
+        f" {row['runs'][0].get('platform', 'cpu')} dev,"
         f" blocks of {int(row['block_seeds'])}):"
         f" compile {row['compile_s']:.2f} s, setup {row['setup_s']:.2f} s,"
         f" run {row['run_s']:.2f} s, end-to-end {row['end_to_end_s']:.2f} s,"
@@ -401,6 +579,9 @@ def _study_line(row: dict) -> str:
     )
 
 
+_MODE_NAMES = {"study": "default", "study_kernel_by_kernel": "kernel by kernel"}
+
+
 def _baseline_lines(report: dict) -> str:
     a, g, v, r = (
         report["article"],
@@ -408,6 +589,15 @@ def _baseline_lines(report: dict) -> str:
         report["vmap_train"],
         report["ratios"],
     )
+    c = report.get("c_loop") or {"skipped": "not run"}
+    if "skipped" in c:
+        c_line = f"plain C loop: skipped ({c['skipped']})"
+    else:
+        c_line = (
+            f"plain C loop (cc -O2, {int(c['threads'])} threads,"
+            f" {int(c['num_seeds']):,} seeds):"
+            f" {c['transitions_per_s'] / 1e6:.1f} M transitions/s"
+        )
     return "\n".join(
         [
             f"article loop on Gymnasium ({int(a['num_seeds'])} seeds):"
@@ -417,11 +607,17 @@ def _baseline_lines(report: dict) -> str:
             f"jax.vmap(qjax.train) over {int(v['num_seeds'])}:"
             f" {v['transitions_per_s'] / 1e6:.1f} M transitions/s,"
             f" wasted {100 * v['wasted_fraction']:.0f}%",
+            c_line,
             *(
-                f"ratios at 1,024 seeds ({mode.replace('_', ', ')}):"
+                f"ratios at 1,024 seeds ({_MODE_NAMES[mode]}):"
                 f" over the article {ratio['over_article']:.0f}x,"
                 f" over gymnax random {ratio['over_gymnax_random']:.1f}x,"
                 f" over vmap(train) {ratio['over_vmap_train']:.1f}x"
+                + (
+                    f", over the C loop {ratio['over_c_loop']:.2f}x"
+                    if "over_c_loop" in ratio
+                    else ""
+                )
                 for mode, ratio in r.items()
             ),
         ]

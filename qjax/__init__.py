@@ -16,10 +16,21 @@ The packages: ``qjax.envs`` (adapters, registry, tasks), ``qjax.algorithms``
 ``qjax.internal`` documents the loop's semi-public pieces.
 """
 
-# Opt-in, before anything can start JAX's backend: see qjax/runners/_xla.py.
-from qjax.runners._xla import fuse_small_loops, fuse_small_loops_if_asked
+# Before anything can start JAX's backend (QJAX_FUSE_LOOPS=0 opts out): see
+# qjax/runners/_xla.py.
+from qjax.runners._xla import fuse_small_loops, fuse_small_loops_unless_asked_not
 
-fuse_small_loops_if_asked()
+fuse_small_loops_unless_asked_not()
+
+# On by default (QJAX_CACHE_DIR=off turns it off): see qjax/runners/_cache.py.
+from qjax.runners._cache import (
+    compile_cache_dir,
+    disable_compile_cache,
+    enable_compile_cache,
+    enable_compile_cache_by_default,
+)
+
+enable_compile_cache_by_default()
 
 from qjax._config import BOOTSTRAP_MODES, TASK_DEFAULT, Config, stack_configs
 from qjax.algorithms import (
@@ -103,8 +114,11 @@ __all__ = [
     "Trajectory",
     "algorithm",
     "bootstrap_ci",
+    "compile_cache_dir",
+    "disable_compile_cache",
     "discretize",
     "double_q_td_error",
+    "enable_compile_cache",
     "env_adapter",
     "episodes_before_solve",
     "epsilon_greedy",

@@ -4,5 +4,6 @@
   seeds, with progress and checkpoints;
 * ``_sweep``: grid sweeps over config fields;
 * ``_presets``: named configurations;
-* ``_xla``: the opt-in XLA:CPU option that compiles a loop chunk as one kernel.
+* ``_xla``: the XLA:CPU options that compile a loop chunk as one kernel;
+* ``_cache``: the persistent compilation cache.
 """

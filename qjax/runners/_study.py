@@ -29,7 +29,7 @@ import math
 import os
 import time
 from collections.abc import Callable
-from typing import Any
+from typing import Any, NamedTuple
 
 import jax
 import jax.numpy as jnp
@@ -52,20 +52,67 @@ from qjax.training._train import (
     run_chunk,
 )
 
-# Seeds advanced together on one device (one vmap batch). 128 keeps every
-# per-seed value of the transition loop within the 512 bytes under which XLA
-# runs the loop body's kernels back to back (see the note in qjax.training._train); with
-# loops compiled as single kernels (qjax.fuse_small_loops) 64 is faster. A
-# single block size means a single compiled program, and a block of
-# stragglers at the end of a study stays cheap to step.
-BLOCK_SEEDS = 128
-FUSED_BLOCK_SEEDS = 64
-# Chunks per block visit: at least 16 (1,024 transitions), so that moving a
-# block's state in and out stays small next to the work done on it.
-MIN_CHUNKS, MAX_CHUNKS = 16, 64
 COMPILER_OPTIONS = {"xla_backend_optimization_level": 1}
-# Wall time one device call aims at (so that progress and checkpoints flow).
-TARGET_CALL_SECONDS = 0.5
+
+
+class StudySchedule(NamedTuple):
+    """How a study lays its seeds out on one kind of device.
+
+    Attributes:
+      block_seeds: seeds advanced together on one device (one vmap batch); a
+        single block size means a single compiled program.
+      min_chunks: fewest chunks of ``CHUNK_STEPS`` transitions per block
+        visit, so that moving a block's state in and out stays small next to
+        the work done on it.
+      max_chunks: most chunks per device call (bounds the wait for progress,
+        checkpoints and compaction).
+      target_call_seconds: the wall time one device call aims at.
+    """
+
+    block_seeds: int
+    min_chunks: int
+    max_chunks: int
+    target_call_seconds: float
+
+
+# XLA:CPU runs the transition body's kernels back to back while every buffer
+# is at most 512 bytes (see the note in qjax.training._train): 128 seeds keep
+# each per-seed value within that, and a block of stragglers at the end of a
+# study stays cheap to step. With loops compiled as single kernels
+# (qjax.fuse_small_loops) 64 is faster.
+CPU = StudySchedule(
+    block_seeds=128, min_chunks=16, max_chunks=64, target_call_seconds=0.5
+)
+CPU_FUSED = CPU._replace(block_seeds=64)
+# A GPU runs each kernel of the body over all seeds of a block at once and pays
+# a launch per kernel, so it wants tens of thousands of seeds per batch; a call
+# of many chunks keeps the host's compaction rare next to the work.
+GPU = StudySchedule(
+    block_seeds=65536, min_chunks=16, max_chunks=256, target_call_seconds=1.0
+)
+
+
+def study_schedule(platform: str, *, fused: bool | None = None) -> StudySchedule:
+    """The :class:`StudySchedule` a study uses on devices of ``platform``.
+
+    Args:
+      platform: a JAX platform name (``jax.devices()[0].platform``): ``"cpu"``,
+        ``"gpu"``, ``"cuda"``, ``"rocm"`` or ``"tpu"`` (scheduled as a GPU).
+      fused: for the CPU, whether loops are compiled as single kernels; None
+        reads it from ``XLA_FLAGS`` (:func:`~qjax.fuse_small_loops`).
+
+    Raises:
+      ValueError: for another platform name.
+    """
+    if platform == "cpu":
+        if fused is None:
+            fused = _xla.loops_fused()
+        return CPU_FUSED if fused else CPU
+    if platform in ("gpu", "cuda", "rocm", "tpu"):
+        return GPU
+    raise ValueError(
+        f"platform={platform!r}; allowed: 'cpu', 'gpu', 'cuda', 'rocm' or 'tpu'"
+    )
 
 
 def use_cpu_cores(count: int | None = None) -> int:
@@ -122,9 +169,12 @@ class Study:
         ``solved_episode``, the Q-table), not per-episode arrays; for studies of
         millions of seeds.
       devices: devices to shard over (default: all of ``jax.devices()``).
-      block_seeds: seeds per vmap block on one device; None picks
-        ``BLOCK_SEEDS``, or ``FUSED_BLOCK_SEEDS`` when loops are compiled as
-        single kernels (:func:`~qjax.fuse_small_loops`).
+      block_seeds: seeds per vmap block on one device; None takes the
+        schedule's.
+      schedule: a :class:`StudySchedule`; None picks
+        :func:`study_schedule` for the devices' platform (passing another
+        platform's schedule runs that layout here: the tests run the GPU's
+        on the CPU).
     """
 
     def __init__(
@@ -136,19 +186,28 @@ class Study:
         summary_only: bool = False,
         devices: list[Any] | None = None,
         block_seeds: int | None = None,
+        schedule: StudySchedule | None = None,
     ) -> None:
         check_config(config, "Study")
         if not is_int(num_seeds) or num_seeds < 1:
             raise ValueError(f"num_seeds={num_seeds!r} must be an integer >= 1")
+        devices = list(devices) if devices is not None else jax.devices()
+        if not devices:
+            raise ValueError("devices=[] must name at least one device")
+        if schedule is None:
+            schedule = study_schedule(devices[0].platform)
+        elif not isinstance(schedule, StudySchedule):
+            raise ValueError(
+                f"schedule={schedule!r} must be a qjax.internal.StudySchedule"
+            )
         if block_seeds is None:
-            fused = _xla.OPTION in os.environ.get("XLA_FLAGS", "")
-            block_seeds = FUSED_BLOCK_SEEDS if fused else BLOCK_SEEDS
+            block_seeds = schedule.block_seeds
         if not is_int(block_seeds) or block_seeds < 1:
             raise ValueError(f"block_seeds={block_seeds!r} must be an integer >= 1")
         self.config = config
         self.num_seeds = int(num_seeds)
         self.summary_only = summary_only
-        devices = list(devices) if devices is not None else jax.devices()
+        self.schedule = schedule
         self.mesh = Mesh(np.array(devices), ("seeds",))
         self.num_devices = len(devices)
         per_device = math.ceil(self.num_seeds / self.num_devices)
@@ -162,7 +221,7 @@ class Study:
         self.states = self._init_states()
         self.elapsed = 0.0
         self.lane_steps = 0
-        self._chunks = MIN_CHUNKS
+        self._chunks = schedule.min_chunks
         self._refresh()
 
     # --- setup -----------------------------------------------------------------
@@ -174,13 +233,31 @@ class Study:
 
     def _refresh(self) -> None:
         """Reads the stop flags and puts each device's running seeds first."""
-        stopped = np.asarray(self.states.stopped).reshape(self.num_devices, -1)
+        stopped = self._fetch(self.states.stopped).reshape(self.num_devices, -1)
         running = ~stopped
         self._num_active = running.sum(axis=1).astype(np.int32)
         # Stable: running seeds first, in index order, then the stopped ones.
         order = np.argsort(stopped, axis=1, kind="stable").astype(np.int32)
-        self._order = jax.device_put(order.reshape(-1), self._sharding)
-        self._active = jax.device_put(self._num_active, self._sharding)
+        self._order = self._put(order.reshape(-1))
+        self._active = self._put(self._num_active)
+
+    # --- the host's view of arrays that may span several processes -------------
+    def _fetch(self, x: jax.Array) -> np.ndarray:
+        """The whole of a seed-sharded array on this host (from every process).
+
+        Under ``jax.distributed`` each process holds only its own devices'
+        shards; the array is then gathered (replicated to every device) first,
+        so every process reads the same values.
+        """
+        if not x.is_fully_addressable:
+            x = _replicate(self.mesh)(x)
+        return np.asarray(x)
+
+    def _put(self, value: np.ndarray) -> jax.Array:
+        """A host array, identical in every process, sharded along the seeds."""
+        return jax.make_array_from_callback(
+            value.shape, self._sharding, lambda index: value[index]
+        )
 
     # --- running ----------------------------------------------------------------
     def compile(self) -> float:
@@ -205,7 +282,8 @@ class Study:
 
         Args:
           num_chunks: chunks of ``CHUNK_STEPS`` transitions per running seed;
-            None picks a count that keeps the call near TARGET_CALL_SECONDS.
+            None picks a count that keeps the call near the schedule's
+            ``target_call_seconds``.
         """
         if num_chunks is not None and (not is_int(num_chunks) or num_chunks < 1):
             raise ValueError(f"num_chunks={num_chunks!r} must be an integer >= 1")
@@ -223,10 +301,15 @@ class Study:
         seconds = time.perf_counter() - start
         self.elapsed += seconds
         if num_chunks is None and seconds > 0:
-            # Aim the next call at TARGET_CALL_SECONDS of work.
+            # Aim the next call at the schedule's target of work.
             per_chunk = seconds / chunks
+            plan = self.schedule
             self._chunks = int(
-                np.clip(TARGET_CALL_SECONDS / per_chunk, MIN_CHUNKS, MAX_CHUNKS)
+                np.clip(
+                    plan.target_call_seconds / per_chunk,
+                    plan.min_chunks,
+                    plan.max_chunks,
+                )
             )
 
     def run(
@@ -256,7 +339,7 @@ class Study:
         return self.result()
 
     def _steps_done(self) -> int:
-        return int(np.asarray(self.states.num_steps, np.int64).sum())
+        return int(self._fetch(self.states.num_steps).astype(np.int64).sum())
 
     def episodes_done(self) -> np.ndarray:
         """int64 ``(num_seeds,)``: episodes each seed has completed so far.
@@ -264,7 +347,7 @@ class Study:
         As ``qjax.training.num_episodes_done`` of each seed's loop state: every
         episode run, once a seed has stopped.
         """
-        done = np.asarray(_episodes_done(self.states), np.int64)
+        done = self._fetch(_episodes_done(self.states)).astype(np.int64)
         return done[: self.num_seeds]
 
     def progress(self) -> StudyProgress:
@@ -289,13 +372,16 @@ class Study:
         Seeds still running are reported as they stand.
         """
         out = _finalize(self.states, self.config)
+        if self.mesh.is_multi_process:
+            # Every process gets the whole result (np.asarray works on it).
+            out = _replicate(self.mesh)(out)
         return jax.tree.map(lambda x: x[: self.num_seeds], out)
 
     # --- checkpoints -------------------------------------------------------------
     def state_arrays(self) -> dict[str, np.ndarray]:
         """The loop states as named NumPy arrays (see :meth:`load_state_arrays`)."""
         leaves = jax.tree_util.tree_leaves_with_path(_raw_keys(self.states))
-        arrays = {jax.tree_util.keystr(path): np.asarray(x) for path, x in leaves}
+        arrays = {jax.tree_util.keystr(path): self._fetch(x) for path, x in leaves}
         arrays["__lane_steps__"] = np.asarray(self.lane_steps, np.int64)
         arrays["__elapsed__"] = np.asarray(self.elapsed, np.float64)
         return arrays
@@ -319,7 +405,7 @@ class Study:
                     f"checkpoint array {name!r} has shape {value.shape} and dtype"
                     f" {value.dtype}; this study needs {like.shape} {like.dtype}"
                 )
-            leaves.append(jax.device_put(value, self._sharding))
+            leaves.append(self._put(value))
         states = jax.tree_util.tree_unflatten(treedef, leaves)
         self.states = states._replace(
             act_key=jax.random.wrap_key_data(states.act_key),
@@ -356,6 +442,12 @@ def _init_fn(
         return states._replace(stopped=jnp.arange(padded) >= num_seeds)
 
     return jax.jit(init, out_shardings=sharding, compiler_options=COMPILER_OPTIONS)
+
+
+@functools.cache
+def _replicate(mesh: Mesh):
+    """Copies a pytree of seed-sharded arrays whole onto every device of ``mesh``."""
+    return jax.jit(lambda tree: tree, out_shardings=NamedSharding(mesh, P()))
 
 
 _episodes_done = jax.jit(jax.vmap(num_episodes_done))

@@ -1,29 +1,36 @@
-"""An opt-in XLA:CPU setting: compile small loops as single kernels.
+"""How XLA:CPU compiles qjax's loops: each small loop as a single kernel.
 
 XLA's CPU runtime runs a loop body as a sequence of small kernels ("thunks"),
 each dispatched on its own: tens of nanoseconds per kernel while every buffer
 in the body is at most 512 bytes, far more once one is larger (the runtime then
 hands the kernels to a thread pool). qjax's per-transition body is about
-eighty kernels of a few nanoseconds of arithmetic each, so by default dispatch,
-not arithmetic, sets its speed (``qjax.training._train`` keeps every buffer small).
+eighty kernels of a few nanoseconds of arithmetic each, so kernel by kernel,
+dispatch rather than arithmetic sets its speed.
 
 XLA also has a pass that compiles a whole small while loop (no scatter, sort
 or custom call inside) into one kernel. Its size limit is the backend option
 ``xla_cpu_small_while_loop_byte_threshold`` (1 kB by default);
 :func:`fuse_small_loops` raises it to 1 MiB, which covers a chunk of the
-training loop for a block of seeds. That runs a study about twice as fast
-(``benchmarks/bench.py`` measures both). The price: inside one kernel LLVM may
-fuse a multiply into the following add (one rounding instead of two) and does
-so differently for different batch shapes. Runs of the same program stay
-deterministic, and in the tests a study's seeds still equal ``train`` seed by
-seed for ``Config()``, but a batch of *configs* (``stack_configs``,
-``qjax.sweep``) or of Acrobot seeds may then differ from single runs in the last
-bits, and so, after enough episodes, in their trajectories. qjax therefore
-leaves the option off unless asked.
+training loop for a block of seeds, and about doubles a study's speed
+(``benchmarks/bench.py`` measures both ways side by side).
 
-XLA reads the option from ``XLA_FLAGS`` when JAX's backend starts: call
-:func:`fuse_small_loops` before the first JAX computation, or set
-``QJAX_FUSE_LOOPS=1`` in the environment (``import qjax`` then calls it).
+Inside one kernel LLVM may contract a multiply into the add that uses it (one
+rounding instead of two) wherever both sit in one basic block. Over a batch,
+each of the body's fusions is a loop over the seeds, and values pass between
+fusions through memory, so only a multiply-add inside one fusion can be
+contracted, as kernel by kernel. Two things break that, and qjax removes both:
+XLA unrolling a short lane loop into straight-line code (so
+:func:`fuse_small_loops` also sets ``xla_cpu_disable_loop_unrolling``), and a
+single seed, which has no lane loop at all (so the loop runs one seed as two
+identical lanes, see ``qjax.training._train``). The same key then gives the
+same bits through ``train``, ``vmap(train)``, stacked configs and studies, on
+one device or several, with loops fused or not (``tests/training/test_golden.py``
+pins them, and runs both ways).
+
+``import qjax`` calls :func:`fuse_small_loops` unless ``QJAX_FUSE_LOOPS=0``.
+XLA reads the options from ``XLA_FLAGS`` when JAX's backend starts: if JAX ran
+a computation before ``import qjax``, the options cannot take effect and the
+loops run kernel by kernel, slower but with the same results.
 """
 
 from __future__ import annotations
@@ -33,6 +40,8 @@ import re
 
 OPTION = "xla_cpu_small_while_loop_byte_threshold"
 LOOP_BYTES = 1 << 20
+# Keeps the loops over a batch's lanes as loops (see the module docstring).
+NO_UNROLL = "xla_cpu_disable_loop_unrolling"
 ENV_VAR = "QJAX_FUSE_LOOPS"
 _EXTRA = re.compile(r"--xla_backend_extra_options=(\S*)")
 
@@ -57,17 +66,19 @@ def _backend_started() -> bool:
 def fuse_small_loops(threshold: int = LOOP_BYTES) -> bool:
     """Asks XLA:CPU to compile while loops up to ``threshold`` bytes as one kernel.
 
-    Adds ``xla_cpu_small_while_loop_byte_threshold`` to the backend options in
-    ``XLA_FLAGS`` (keeping any other options there). See the module
-    documentation for what it gains and what it gives up.
+    Adds ``xla_cpu_small_while_loop_byte_threshold`` and
+    ``xla_cpu_disable_loop_unrolling`` to the backend options in ``XLA_FLAGS``
+    (keeping any other options there, and a value the user set for either).
+    ``import qjax`` does this already unless ``QJAX_FUSE_LOOPS=0``; see the
+    module documentation for why results stay the same.
 
     Args:
       threshold: the size limit in bytes (XLA's default is 1024).
 
     Returns:
-      True if the option is set and the backend had not started yet (so XLA
-      uses it), or it was in ``XLA_FLAGS`` already; False if JAX's backend had
-      already started, in which case nothing is changed.
+      True if the options are set and the backend had not started yet (so XLA
+      uses them), or the threshold was in ``XLA_FLAGS`` already; False if
+      JAX's backend had already started, in which case nothing is changed.
 
     Raises:
       ValueError: for a negative or non-integer ``threshold``.
@@ -79,7 +90,10 @@ def fuse_small_loops(threshold: int = LOOP_BYTES) -> bool:
         return True
     if _backend_started():
         return False
-    setting = f"{OPTION}={threshold}"
+    settings = [f"{OPTION}={threshold}"]
+    if NO_UNROLL not in flags:
+        settings.append(f"{NO_UNROLL}=true")
+    setting = ",".join(settings)
     match = _EXTRA.search(flags)
     if match:  # join the backend options already there
         joined = f"{match.group(1)},{setting}" if match.group(1) else setting
@@ -90,11 +104,20 @@ def fuse_small_loops(threshold: int = LOOP_BYTES) -> bool:
     return True
 
 
-def fuse_small_loops_if_asked() -> bool:
-    """Calls :func:`fuse_small_loops` when ``QJAX_FUSE_LOOPS=1`` (at import)."""
+def loops_fused() -> bool:
+    """Whether this process's XLA compiles small loops as single kernels."""
+    return OPTION in os.environ.get("XLA_FLAGS", "")
+
+
+def fuse_small_loops_unless_asked_not() -> bool:
+    """:func:`fuse_small_loops`, unless ``QJAX_FUSE_LOOPS=0`` (``import qjax``).
+
+    Raises:
+      ValueError: for a value of ``QJAX_FUSE_LOOPS`` other than 0 or 1.
+    """
     value = os.environ.get(ENV_VAR, "")
-    if value in ("", "0"):
+    if value == "0":
         return False
-    if value != "1":
+    if value not in ("", "1"):
         raise ValueError(f"{ENV_VAR}={value!r}; allowed: 1 (fuse loops) or 0 (do not)")
     return fuse_small_loops()

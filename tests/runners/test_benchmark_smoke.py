@@ -26,8 +26,9 @@ def test_benchmark_smoke_writes_every_figure(tmp_path):
     assert proc.returncode == 0, proc.stderr
     report = json.loads(out.read_text())
     assert [row["num_seeds"] for row in report["study"]] == [1, 8]
-    assert [row["num_seeds"] for row in report["study_fused"]] == [8]
-    for row in report["study"] + report["study_fused"]:
+    unfused = report["study_kernel_by_kernel"]
+    assert [row["num_seeds"] for row in unfused] == [8]
+    for row in report["study"] + unfused:
         for key in ("compile_s", "run_s", "transitions_per_s", "peak_rss_mib"):
             assert row[key] > 0, key
         assert 0 <= row["wasted_fraction"] < 1
@@ -35,13 +36,25 @@ def test_benchmark_smoke_writes_every_figure(tmp_path):
         assert row["transitions"] == sum(r["transitions"] for r in row["runs"]) / len(
             row["runs"]
         )
-    assert not report["study"][0]["fused"] and report["study_fused"][0]["fused"]
+    assert report["study"][0]["fused"] and not unfused[0]["fused"]
     # Both modes run the same seeds to the same results.
-    assert report["study_fused"][0]["transitions"] == report["study"][1]["transitions"]
+    assert unfused[0]["transitions"] == report["study"][1]["transitions"]
+    # Startup: a cold and a warm process, phase by phase.
+    startup = report["startup"]
+    for name in ("cold", "warm"):
+        for key in ("launch_s", "import_s", "setup_s", "compile_s", "run_s"):
+            assert startup[name][key] >= 0, (name, key)
+        assert startup[name]["wall_s"] >= startup[name]["to_result_s"] > 0
+        assert startup[name]["transitions"] == startup["cold"]["transitions"]
+    assert startup["warm_over_cold"] > 0
+    assert "warm / cold wall time" in proc.stdout
+    # The plain C loop ran, or says why not.
+    c_loop = report["c_loop"]
+    assert "skipped" in c_loop or c_loop["transitions_per_s"] > 0
     assert report["article"]["transitions_per_s"] > 0
     assert report["gymnax_random"]["env_steps_per_s"] > 0
-    for mode in ("study", "study_fused"):
-        assert set(report["ratios"][mode]) == {
+    for mode in ("study", "study_kernel_by_kernel"):
+        assert set(report["ratios"][mode]) - {"over_c_loop"} == {
             "over_article",
             "over_gymnax_random",
             "over_vmap_train",

@@ -1,4 +1,4 @@
-"""qjax.fuse_small_loops: the opt-in XLA:CPU option, and what it keeps."""
+"""qjax.fuse_small_loops: the XLA:CPU options import qjax sets, and what they keep."""
 
 from __future__ import annotations
 
@@ -15,6 +15,7 @@ import qjax
 from qjax.runners import _xla
 
 OPTION = "xla_cpu_small_while_loop_byte_threshold"
+NO_UNROLL = "xla_cpu_disable_loop_unrolling=true"
 
 
 def _python(code: str, **env_vars: str) -> subprocess.CompletedProcess:
@@ -40,25 +41,35 @@ def _flags_after(code: str, **env_vars: str) -> tuple[str, str]:
     return returned, ast.literal_eval(flags)
 
 
-def test_import_leaves_xla_flags_alone_unless_asked():
+def test_import_fuses_loops_unless_asked_not():
+    both = f"--xla_backend_extra_options={OPTION}={_xla.LOOP_BYTES},{NO_UNROLL}"
     returned, flags = _flags_after("import qjax; print('-')")
-    assert flags == ""
+    assert flags == both
     returned, flags = _flags_after("import qjax; print('-')", QJAX_FUSE_LOOPS="1")
-    assert flags == f"--xla_backend_extra_options={OPTION}={_xla.LOOP_BYTES}"
+    assert flags == both
+    returned, flags = _flags_after("import qjax; print('-')", QJAX_FUSE_LOOPS="0")
+    assert flags == ""
+
+
+def test_import_after_jax_started_leaves_flags_alone():
+    returned, flags = _flags_after(
+        "import jax; jax.numpy.zeros(1).block_until_ready(); import qjax; print('-')"
+    )
+    assert flags == ""
 
 
 @pytest.mark.parametrize(
     ("before", "after"),
     [
-        ("", f"--xla_backend_extra_options={OPTION}=4096"),
+        ("", f"--xla_backend_extra_options={OPTION}=4096,{NO_UNROLL}"),
         (
             "--xla_force_host_platform_device_count=2",
             "--xla_force_host_platform_device_count=2"
-            f" --xla_backend_extra_options={OPTION}=4096",
+            f" --xla_backend_extra_options={OPTION}=4096,{NO_UNROLL}",
         ),
-        (  # joins the user's own backend options
-            "--xla_backend_extra_options=xla_cpu_disable_loop_unrolling=true",
-            "--xla_backend_extra_options=xla_cpu_disable_loop_unrolling=true,"
+        (  # joins the user's own backend options, keeping their unrolling
+            "--xla_backend_extra_options=xla_cpu_disable_loop_unrolling=false",
+            "--xla_backend_extra_options=xla_cpu_disable_loop_unrolling=false,"
             f"{OPTION}=4096",
         ),
         (  # keeps the user's own value
@@ -69,7 +80,9 @@ def test_import_leaves_xla_flags_alone_unless_asked():
 )
 def test_fuse_small_loops_edits_xla_flags(before, after):
     returned, flags = _flags_after(
-        "import qjax; print(qjax.fuse_small_loops(4096))", XLA_FLAGS=before
+        "import qjax; print(qjax.fuse_small_loops(4096))",
+        XLA_FLAGS=before,
+        QJAX_FUSE_LOOPS="0",
     )
     assert returned == "True"
     assert flags == after
@@ -78,7 +91,8 @@ def test_fuse_small_loops_edits_xla_flags(before, after):
 def test_fuse_small_loops_does_nothing_once_jax_has_started():
     returned, flags = _flags_after(
         "import jax, qjax; jax.numpy.zeros(1).block_until_ready();"
-        " print(qjax.fuse_small_loops())"
+        " print(qjax.fuse_small_loops())",
+        QJAX_FUSE_LOOPS="0",
     )
     assert returned == "False"
     assert flags == ""
@@ -96,26 +110,56 @@ def test_bad_environment_value_is_a_clear_error():
     assert "QJAX_FUSE_LOOPS='yes'; allowed: 1 (fuse loops) or 0" in done.stderr
 
 
-_FUSED_STUDY = """
-import json, jax, numpy as np, qjax
+# The same seeds through every way of calling the loop: one jitted seed, vmap
+# over 3 and over 1, stacked configs, and a study sharded over 2 devices. Each
+# seed's digest covers its Q-table's bits, episode lengths and returns.
+_WAYS = """
+import hashlib, json, jax, numpy as np, qjax, qjax.internal
 assert qjax.use_cpu_cores(2) == 2
-config = qjax.Config()
-key = jax.random.key(11)
-study = qjax.Study(key, config, 128)
-lengths = np.asarray(study.run().episode_length)
-keys = jax.random.split(key, 128)
-train = jax.jit(qjax.train)
-same = [
-    bool(np.array_equal(lengths[i], train(keys[i], config).episode_length))
-    for i in range(128)
-]
-print(json.dumps({"block": study.block, "same": same}))
+def digest(result, i):
+    parts = [np.asarray(x)[i] for x in
+             (result.q_table, result.episode_length, result.episode_return)]
+    return hashlib.sha256(b"".join(p.tobytes() for p in parts)).hexdigest()
+cases = {
+    "acrobot": qjax.preset("acrobot-v1").replace(max_episodes=25),
+    "cartpole-v1": qjax.preset("cartpole-v1-tuned").replace(max_episodes=60),
+}
+key = jax.random.key(5)
+keys = jax.random.split(key, 3)
+batch = jax.jit(jax.vmap(qjax.train, in_axes=(0, None)))
+over_configs = jax.jit(jax.vmap(qjax.train, in_axes=(None, 0)))
+out = {}
+for name, config in cases.items():
+    single = jax.jit(qjax.train)
+    other = config.replace(discount=0.98)
+    stacked = over_configs(keys[0], qjax.stack_configs([config, other]))
+    out[name] = {
+        "single": [digest(jax.tree.map(lambda x: x[None], single(k, config)), 0)
+                   for k in keys],
+        "vmap": [digest(batch(keys, config), i) for i in range(3)],
+        "vmap1": [digest(batch(keys[:1], config), 0)],
+        "stacked": [digest(stacked, 0)],
+        "study": [digest(qjax.study(key, config, 3), i) for i in range(3)],
+    }
+print(json.dumps({"fused": qjax.internal.study_schedule("cpu").block_seeds == 64,
+                  "ways": out}))
 """
 
 
-def test_fused_study_still_reproduces_train_seed_by_seed():
-    done = _python(_FUSED_STUDY, QJAX_FUSE_LOOPS="1")
+def _ways(fuse: str) -> dict:
+    done = _python(_WAYS, QJAX_FUSE_LOOPS=fuse)
     assert done.returncode == 0, done.stderr[-3000:]
-    report = json.loads(done.stdout.strip().splitlines()[-1])
-    assert report["block"] == 64  # 128 seeds on 2 devices: one fused block each
-    assert all(report["same"])
+    return json.loads(done.stdout.strip().splitlines()[-1])
+
+
+def test_every_way_of_calling_the_loop_gives_the_same_bits_fused_or_not():
+    fused, kernel_by_kernel = _ways("1"), _ways("0")
+    assert fused["fused"] and not kernel_by_kernel["fused"]
+    assert fused["ways"] == kernel_by_kernel["ways"]
+    for name, ways in fused["ways"].items():
+        seeds = ways["single"]
+        assert len(set(seeds)) == 3, name  # the seeds differ from each other
+        assert ways["vmap"] == seeds, name
+        assert ways["study"] == seeds, name
+        assert ways["vmap1"] == seeds[:1], name
+        assert ways["stacked"] == seeds[:1], name

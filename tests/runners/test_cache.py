@@ -1,0 +1,142 @@
+"""The persistent compilation cache: where it lives, how to move it or turn it
+off, and that a second process loads the study's programs instead of compiling
+them, with the same result."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+
+import pytest
+
+import qjax
+from qjax.runners import _cache
+
+# Prints where the cache is, how many compilations it served, and a result.
+_PROBE = textwrap.dedent(
+    """
+    import json, jax, numpy as np
+    hits = []
+    jax.monitoring.register_event_listener(
+        lambda name, **kw: hits.append(name)
+        if name == "/jax/compilation_cache/cache_hits" else None
+    )
+    import qjax
+    result = qjax.study(jax.random.key(3), qjax.Config(max_episodes=30), 4)
+    where = qjax.compile_cache_dir()
+    print(json.dumps({
+        "dir": None if where is None else str(where),
+        "hits": len(hits),
+        "steps": np.asarray(result.num_steps).tolist(),
+        "q": np.asarray(result.q_table).ravel().tolist(),
+    }))
+    """
+)
+
+
+def _probe(tmp_path: Path, **env_vars: str) -> dict:
+    env = dict(os.environ, JAX_PLATFORMS="cpu", XDG_CACHE_HOME=str(tmp_path / "xdg"))
+    for name in ("QJAX_CACHE_DIR", "JAX_COMPILATION_CACHE_DIR", "XLA_FLAGS"):
+        env.pop(name, None)
+    env.update(env_vars)
+    done = subprocess.run(
+        [sys.executable, "-c", _PROBE],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=300,
+        check=False,
+    )
+    assert done.returncode == 0, done.stderr[-3000:]
+    return json.loads(done.stdout.strip().splitlines()[-1])
+
+
+def _entries(directory: Path) -> list[str]:
+    return sorted(p.name for p in directory.iterdir()) if directory.exists() else []
+
+
+def test_default_cache_is_under_xdg_cache_home_and_a_second_process_hits_it(
+    tmp_path,
+):
+    cold = _probe(tmp_path)
+    where = tmp_path / "xdg" / "qjax"
+    assert cold["dir"] == str(where)
+    names = _entries(where)
+    # The study's setup, device call and result programs are all kept.
+    for program in ("jit_init", "jit_local", "jit_finalize"):
+        assert any(name.startswith(program) for name in names), names
+    warm = _probe(tmp_path)
+    assert warm["hits"] >= 3  # the three programs came from the cache
+    assert warm["steps"] == cold["steps"] and warm["q"] == cold["q"]
+    assert cold["hits"] == 0
+
+
+def test_qjax_cache_dir_moves_the_cache(tmp_path):
+    moved = tmp_path / "elsewhere"
+    report = _probe(tmp_path, QJAX_CACHE_DIR=str(moved))
+    assert report["dir"] == str(moved)
+    assert _entries(moved)
+    assert not (tmp_path / "xdg" / "qjax").exists()
+
+
+@pytest.mark.parametrize("off", ["off", "0", "none", "OFF"])
+def test_qjax_cache_dir_off_turns_the_cache_off(tmp_path, off):
+    report = _probe(tmp_path, QJAX_CACHE_DIR=off)
+    assert report["dir"] is None
+    assert report["hits"] == 0
+    assert not (tmp_path / "xdg" / "qjax").exists()
+
+
+def test_the_users_own_jax_cache_directory_is_kept(tmp_path):
+    theirs = tmp_path / "theirs"
+    report = _probe(tmp_path, JAX_COMPILATION_CACHE_DIR=str(theirs))
+    assert report["dir"] == str(theirs)
+    assert _entries(theirs)
+    assert not (tmp_path / "xdg" / "qjax").exists()
+
+
+def test_an_unusable_cache_directory_warns_and_qjax_still_trains(tmp_path):
+    blocker = tmp_path / "a-file"
+    blocker.write_text("not a directory")
+    env = dict(os.environ, JAX_PLATFORMS="cpu", QJAX_CACHE_DIR=str(blocker / "sub"))
+    done = subprocess.run(
+        [sys.executable, "-c", "import qjax; print(qjax.compile_cache_dir())"],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=120,
+        check=False,
+    )
+    assert done.returncode == 0, done.stderr[-3000:]
+    assert "qjax: compile cache off" in done.stderr
+    assert "cannot be created" in done.stderr
+
+
+def test_enable_compile_cache_rejects_a_path_that_is_a_file(tmp_path):
+    blocker = tmp_path / "a-file"
+    blocker.write_text("x")
+    with pytest.raises(ValueError, match="compile cache directory .*a-file"):
+        qjax.enable_compile_cache(blocker)
+
+
+def test_enable_and_disable_in_a_running_process(tmp_path, monkeypatch):
+    before = qjax.compile_cache_dir()
+    try:
+        assert qjax.enable_compile_cache(tmp_path / "c") == tmp_path / "c"
+        assert qjax.compile_cache_dir() == tmp_path / "c"
+        qjax.disable_compile_cache()
+        assert qjax.compile_cache_dir() is None
+    finally:
+        if before is not None:
+            qjax.enable_compile_cache(before)
+
+
+def test_default_cache_dir_follows_xdg(monkeypatch, tmp_path):
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
+    assert _cache.default_cache_dir() == tmp_path / "qjax"
+    monkeypatch.delenv("XDG_CACHE_HOME")
+    assert _cache.default_cache_dir() == Path.home() / ".cache" / "qjax"
