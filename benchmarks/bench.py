@@ -379,6 +379,11 @@ def main(argv: list[str] | None = None) -> int:
         action="store_true",
         help="only 1,024, 65,536 and 1,048,576 seeds on the default device (a GPU)",
     )
+    parser.add_argument(
+        "--skip-others",
+        action="store_true",
+        help="skip the other algorithms' and tasks' studies (the longest part)",
+    )
     parser.add_argument("--repeats", type=int, default=3, help="runs per figure")
     parser.add_argument("--json", type=Path, default=None, help="where the JSON goes")
     parser.add_argument("--worker", help=argparse.SUPPRESS)
@@ -431,7 +436,7 @@ def main(argv: list[str] | None = None) -> int:
     report["other_studies"] = []
     other_seeds = 8 if args.smoke else 1024
     random_rates: dict[str, float] = {}
-    for fields in OTHER_STUDIES:
+    for fields in () if args.skip_others else OTHER_STUDIES:
         row = _median_runs(
             "study", repeats, num_seeds=other_seeds, summary_only=False,
             max_episodes=max_episodes, config=fields,

@@ -43,13 +43,14 @@ from qjax._config import Config
 from qjax.runners import _xla
 from qjax.training._train import (
     CHUNK_STEPS,
+    MIN_LANES,
     TrainResult,
     TrainState,
     as_key,
     finalize,
     init_state,
     num_episodes_done,
-    run_chunk,
+    run_chunk_lanes,
 )
 
 COMPILER_OPTIONS = {"xla_backend_optimization_level": 1}
@@ -170,7 +171,8 @@ class Study:
         millions of seeds.
       devices: devices to shard over (default: all of ``jax.devices()``).
       block_seeds: seeds per vmap block on one device; None takes the
-        schedule's.
+        schedule's. A block has at least two lanes (padded with stopped
+        seeds), so that it rounds as every other batch does.
       schedule: a :class:`StudySchedule`; None picks
         :func:`study_schedule` for the devices' platform (passing another
         platform's schedule runs that layout here: the tests run the GPU's
@@ -211,7 +213,9 @@ class Study:
         self.mesh = Mesh(np.array(devices), ("seeds",))
         self.num_devices = len(devices)
         per_device = math.ceil(self.num_seeds / self.num_devices)
-        self.block = min(block_seeds, per_device)
+        # At least two lanes, so that a block rounds as every batch does (see
+        # qjax.training._train); a second lane of padding costs little.
+        self.block = max(MIN_LANES, min(block_seeds, per_device))
         self.per_device = math.ceil(per_device / self.block) * self.block
         self.padded = self.per_device * self.num_devices
         self._sharding = NamedSharding(self.mesh, P("seeds"))
@@ -465,7 +469,7 @@ def _compile_advance(mesh: Mesh, block: int):
     visited; seeds that stopped cost nothing but the unused lanes of the last
     of them.
     """
-    step = jax.vmap(run_chunk, in_axes=(0, None))
+    step = run_chunk_lanes
 
     def local(states, order, num_active, config, chunks):
         def visit(j, states):

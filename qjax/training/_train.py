@@ -474,7 +474,7 @@ def _lane_axes(batched) -> Any:
 
 @jax.custom_batching.custom_vmap
 def _chunk_lanes(ts: TrainState, config: Config) -> TrainState:
-    pair = jax.tree.map(lambda x: jnp.stack([x, x]), ts)
+    pair = jax.tree.map(lambda x: jnp.stack([x] * MIN_LANES), ts)
     out = jax.vmap(_run_chunk, in_axes=(0, None))(pair, config)
     return jax.tree.map(lambda x: x[0], out)
 
@@ -484,11 +484,11 @@ def _chunk_lanes_batched(axis_size: int, in_batched, ts: TrainState, config: Con
     ts_batched, config_batched = in_batched
     axes = (_lane_axes(ts_batched), _lane_axes(config_batched))
     lanes = axis_size
-    if axis_size == 1:  # a batch of one rounds as a single seed would: widen it
-        lanes = 2
+    if axis_size < MIN_LANES:  # a batch of one rounds as one seed would: widen it
+        lanes = MIN_LANES
 
         def widen(x, batched):
-            return jnp.concatenate([x, x]) if batched else x
+            return jnp.concatenate([x] * MIN_LANES) if batched else x
 
         ts = jax.tree.map(widen, ts, ts_batched)
         config = jax.tree.map(widen, config, config_batched)
@@ -513,6 +513,24 @@ def run_chunk(ts: TrainState, config: Config) -> TrainState:
       The advanced :class:`TrainState`.
     """
     return _chunk_lanes(ts, config)
+
+
+# Fewest lanes a batch may have (see the note above).
+MIN_LANES = 2
+
+
+def run_chunk_lanes(ts: TrainState, config: Config) -> TrainState:
+    """:func:`run_chunk` over a batch of at least ``MIN_LANES`` seeds.
+
+    ``ts`` has a leading seed axis; the config is shared. The same as
+    ``jax.vmap(run_chunk, in_axes=(0, None))``, but traced once rather than
+    twice (``custom_vmap`` traces its one-seed form as well): the seed-study
+    runner, whose blocks always have two or more lanes, calls this.
+    """
+    lanes = jax.tree.leaves(ts)[0].shape[0]
+    if lanes < MIN_LANES:
+        raise ValueError(f"a batch of {lanes} lanes; run_chunk_lanes needs >= 2")
+    return jax.vmap(_run_chunk, in_axes=(0, None))(ts, config)
 
 
 def _run_chunk(ts: TrainState, config: Config) -> TrainState:
