@@ -38,20 +38,21 @@ _PROBE = textwrap.dedent(
 )
 
 
-def _probe(tmp_path: Path, **env_vars: str) -> dict:
+def _python(code: str, tmp_path: Path, **env_vars: str) -> subprocess.CompletedProcess:
     env = dict(os.environ, JAX_PLATFORMS="cpu", XDG_CACHE_HOME=str(tmp_path / "xdg"))
     for name in ("QJAX_CACHE_DIR", "JAX_COMPILATION_CACHE_DIR", "XLA_FLAGS"):
         env.pop(name, None)
     env.update(env_vars)
     done = subprocess.run(
-        [sys.executable, "-c", _PROBE],
-        env=env,
-        capture_output=True,
-        text=True,
-        timeout=300,
-        check=False,
-    )
+        [sys.executable, "-c", code], env=env, capture_output=True, text=True,
+        timeout=300, check=False,
+    )  # fmt: skip
     assert done.returncode == 0, done.stderr[-3000:]
+    return done
+
+
+def _probe(tmp_path: Path, **env_vars: str) -> dict:
+    done = _python(_PROBE, tmp_path, **env_vars)
     return json.loads(done.stdout.strip().splitlines()[-1])
 
 
@@ -102,16 +103,11 @@ def test_the_users_own_jax_cache_directory_is_kept(tmp_path):
 def test_an_unusable_cache_directory_warns_and_qjax_still_trains(tmp_path):
     blocker = tmp_path / "a-file"
     blocker.write_text("not a directory")
-    env = dict(os.environ, JAX_PLATFORMS="cpu", QJAX_CACHE_DIR=str(blocker / "sub"))
-    done = subprocess.run(
-        [sys.executable, "-c", "import qjax; print(qjax.compile_cache_dir())"],
-        env=env,
-        capture_output=True,
-        text=True,
-        timeout=120,
-        check=False,
+    done = _python(
+        "import qjax; print(qjax.compile_cache_dir())",
+        tmp_path,
+        QJAX_CACHE_DIR=str(blocker / "sub"),
     )
-    assert done.returncode == 0, done.stderr[-3000:]
     assert "qjax: compile cache off" in done.stderr
     assert "cannot be created" in done.stderr
 
