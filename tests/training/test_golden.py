@@ -9,10 +9,10 @@ count, transitions, solve episode and the hashes of its Q-table, episode
 lengths and returns must be the pinned ones, bit for bit. (A single seed's
 compilation may round differently from a batch's, as Pendulum's sin and cos
 do, so each of the three ways has its own pinned values; for every other case
-they are equal.) With loops compiled as single kernels (the default, see
-``qjax/runners/_xla.py``) Pendulum's three ways agree, on the single seed's
-values; ``test_golden_kernel_by_kernel.py`` runs this file with
-``QJAX_FUSE_LOOPS=0``, where the 4-seed vmap keeps its own.
+they are equal.) Since a single seed runs as two lanes and a batch goes
+through the chunk's ``custom_vmap`` rule, Pendulum's three ways agree too, on
+the single seed's values. ``test_golden_kernel_by_kernel.py`` runs this file
+again with ``QJAX_FUSE_LOOPS=0`` (loops kernel by kernel, not single kernels).
 """
 
 from __future__ import annotations
@@ -30,7 +30,6 @@ from capture import fingerprint, train_batched, train_single  # noqa: E402
 from cases import CASES, KEY, NUM_SEEDS  # noqa: E402
 
 import qjax  # noqa: E402
-from qjax.runners._xla import loops_fused  # noqa: E402
 
 PINNED = json.loads((GOLDEN / "train_results.json").read_text())
 # preset:article is Config() itself (tested by "article").
@@ -54,11 +53,10 @@ def test_train_seed_by_seed(name):
 
 
 def _vmap_kind(name: str) -> str:
-    # Kernel by kernel, a vmap of 4 Pendulum seeds evaluates sin and cos in
-    # another vector form than one seed's two lanes or a study's block.
-    if name == "preset:pendulum-v1" and loops_fused():
-        return "single"
-    return "batched"
+    # Pendulum's old 4-seed vmap evaluated sin and cos in another vector form;
+    # since a batch is stepped through the chunk's custom_vmap rule, it
+    # compiles as one seed's two lanes and a study's block do, in both modes.
+    return "single" if name == "preset:pendulum-v1" else "batched"
 
 
 @pytest.mark.parametrize("name", NAMES)
