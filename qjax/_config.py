@@ -17,7 +17,8 @@ import jax
 import numpy as np
 
 from qjax._checks import is_int as _is_int
-from qjax.algorithms import ALGORITHMS, TIE_BREAKS
+from qjax.algorithms import TIE_BREAKS, Algorithm
+from qjax.algorithms import algorithm as _algorithm
 from qjax.envs import Discrete, EnvAdapter, env_adapter
 from qjax.envs._buckets import edges_for
 
@@ -102,7 +103,7 @@ class Config:
 
     # --- static: shapes, loop lengths and switches -------------------------------
     env_id: str = dataclasses.field(
-        default="CartPole-v0",
+        default=None,
         metadata={
             "static": True,
             "doc": "task: a registered id (qjax.registered_envs()); CartPole-v0 is"
@@ -110,9 +111,10 @@ class Config:
             "article": "CartPole-v0",
         },
     )
-    algorithm: str = _static(
+    algorithm: Algorithm = _static(
         "q_learning",
-        "the TD rule: q_learning (the article's), sarsa, expected_sarsa or"
+        "the algorithm: a qjax.algorithms.Algorithm, or the name of a built-in"
+        " one: q_learning (the article's), sarsa, expected_sarsa or"
         " double_q_learning",
     )
     tie_break: str = _static(
@@ -180,6 +182,19 @@ class Config:
         "upper discretization bound per observation dimension; None: the article's",
     )
 
+    env: EnvAdapter = dataclasses.field(
+        default=None,
+        compare=False,
+        repr=False,
+        metadata={
+            "static": True,
+            "doc": "the task itself, a qjax.envs.EnvAdapter (registered or not);"
+            " None: the registered task env_id names",
+            "article": None,
+            "value": True,
+        },
+    )
+
     # --- derived leaves: computed from the fields above, not arguments ------------
     bucket_edges: tuple | None = _derived(
         "per dimension, the float32 values where the article's bucket index"
@@ -227,11 +242,6 @@ class Config:
 
     # --- derived, static ---------------------------------------------------------
     @property
-    def env(self) -> EnvAdapter:
-        """The :class:`~qjax.envs.EnvAdapter` of ``env_id``."""
-        return env_adapter(self.env_id)
-
-    @property
     def discrete(self) -> bool:
         """Whether the task's features are the table rows (a Discrete task)."""
         return isinstance(self.env.features, Discrete)
@@ -253,10 +263,17 @@ class Config:
         A change of ``env_id`` also resets every field that held the old
         task's default to the new task's default, unless ``changes`` sets it.
         """
-        if "env_id" in changes and changes["env_id"] != self.env_id:
-            old = Config(env_id=self.env_id)
+        if "env" in changes and "env_id" not in changes:
+            changes["env_id"] = None
+        elif "env_id" in changes and "env" not in changes:
+            changes["env"] = None
+        new_task = changes.get("env", self.env) is not self.env or (
+            changes.get("env_id", self.env_id) not in (None, self.env_id)
+        )
+        if new_task:
+            old = Config(env=self.env)
             for name in INIT_FIELDS:
-                if name in changes or name == "env_id":
+                if name in changes or name in ("env_id", "env"):
                     continue
                 if _same(getattr(self, name), getattr(old, name)):
                     changes[name] = TASK_DEFAULT
@@ -264,6 +281,10 @@ class Config:
 
 
 def _same(a: Any, b: Any) -> bool:
+    if a is b:
+        return True
+    if isinstance(a, Algorithm) or isinstance(b, Algorithm):
+        return a == b
     try:
         return bool(np.all(np.asarray(a, dtype=object) == np.asarray(b, dtype=object)))
     except Exception:  # noqa: BLE001 - values that do not compare are different
@@ -282,15 +303,40 @@ ARTICLE.update(
 )
 
 
+def _resolve_task(config: Config) -> EnvAdapter:
+    """The task's adapter: ``env`` itself, or the registered ``env_id``'s."""
+    env_id, adapter = config.env_id, config.env
+    if adapter is not None:
+        if not isinstance(adapter, EnvAdapter):
+            raise ValueError(
+                f"Config.env={type(adapter).__name__} must be a qjax.envs.EnvAdapter"
+                " (qjax.envs.from_gymnax builds one) or None"
+            )
+        if env_id is not None and env_id != adapter.env_id:
+            raise ValueError(
+                f"Config.env_id={env_id!r} differs from Config.env's task"
+                f" {adapter.env_id!r}; give one of them"
+            )
+    else:
+        env_id = ARTICLE["env_id"] if env_id is None else env_id
+        if not isinstance(env_id, str):
+            raise ValueError(
+                f"Config.env_id={env_id!r} must be a registered id (a str)"
+            )
+        try:
+            adapter = env_adapter(env_id)
+        except ValueError as error:
+            raise ValueError(f"Config.{error}") from None
+    object.__setattr__(config, "env_id", adapter.env_id)
+    object.__setattr__(config, "env", adapter)
+    return adapter
+
+
 def _resolve_defaults(config: Config) -> EnvAdapter:
-    """Fills the fields left at TASK_DEFAULT; returns the task's adapter."""
-    env_id = config.env_id
-    if not isinstance(env_id, str):
-        raise ValueError(f"Config.env_id={env_id!r} must be a registered id (a str)")
-    try:
-        adapter = env_adapter(env_id)
-    except ValueError as error:
-        raise ValueError(f"Config.{error}") from None
+    """Resolves the task once and fills the fields left at TASK_DEFAULT;
+    returns the task's adapter."""
+    adapter = _resolve_task(config)
+    env_id = adapter.env_id
     unknown = set(adapter.defaults) - set(INIT_FIELDS)
     if unknown:
         raise ValueError(
@@ -303,12 +349,39 @@ def _resolve_defaults(config: Config) -> EnvAdapter:
             if name == "buckets" and isinstance(adapter.features, Discrete):
                 value = (adapter.features.n,)
             object.__setattr__(config, name, value)
+    try:
+        rule = _algorithm(config.algorithm, "Config.algorithm")
+    except ValueError as error:
+        raise ValueError(str(error)) from None
+    object.__setattr__(config, "algorithm", rule)
     return adapter
+
+
+class _Same:
+    """A static value compared by identity (an adapter holds arrays and dicts,
+    which neither hash nor compare as a tree definition needs)."""
+
+    __slots__ = ("value",)
+
+    def __init__(self, value: Any):
+        self.value = value
+
+    def __eq__(self, other: Any) -> bool:
+        return isinstance(other, _Same) and other.value is self.value
+
+    def __hash__(self) -> int:
+        return id(self.value)
+
+
+def _static_values(config: Config) -> tuple:
+    return tuple(
+        _Same(config.env) if n == "env" else getattr(config, n) for n in STATIC_FIELDS
+    )
 
 
 def _flatten_with_keys(config: Config):
     children = [(jax.tree_util.GetAttrKey(n), getattr(config, n)) for n in LEAF_FIELDS]
-    return children, tuple(getattr(config, n) for n in STATIC_FIELDS)
+    return children, _static_values(config)
 
 
 def _unflatten(static: tuple, leaves: Sequence[Any]) -> Config:
@@ -317,7 +390,7 @@ def _unflatten(static: tuple, leaves: Sequence[Any]) -> Config:
     # __init__ (and its checks) here.
     config = object.__new__(Config)
     for name, value in zip(STATIC_FIELDS, static, strict=True):
-        object.__setattr__(config, name, value)
+        object.__setattr__(config, name, value.value if name == "env" else value)
     for name, value in zip(LEAF_FIELDS, leaves, strict=True):
         object.__setattr__(config, name, value)
     return config
@@ -327,10 +400,7 @@ jax.tree_util.register_pytree_with_keys(
     Config,
     _flatten_with_keys,
     _unflatten,
-    flatten_func=lambda c: (
-        [getattr(c, n) for n in LEAF_FIELDS],
-        tuple(getattr(c, n) for n in STATIC_FIELDS),
-    ),
+    flatten_func=lambda c: ([getattr(c, n) for n in LEAF_FIELDS], _static_values(c)),
 )
 
 
@@ -338,11 +408,6 @@ jax.tree_util.register_pytree_with_keys(
 
 
 def _validate_static(config: Config, spec: EnvAdapter) -> None:
-    if config.algorithm not in ALGORITHMS:
-        raise ValueError(
-            f"Config.algorithm={config.algorithm!r} is not supported; allowed:"
-            f" {', '.join(ALGORITHMS)}"
-        )
     if config.tie_break not in TIE_BREAKS:
         raise ValueError(
             f"Config.tie_break={config.tie_break!r} is not supported; allowed:"
@@ -557,12 +622,21 @@ def stack_configs(configs: Sequence[Config]) -> Config:
             raise ValueError(f"stack_configs: configs[{i}] is not a qjax.Config")
     first = configs[0]
     for i, c in enumerate(configs[1:], start=1):
-        for name in STATIC_FIELDS:
-            if getattr(c, name) != getattr(first, name):
+        for name, a, b in zip(
+            STATIC_FIELDS, _static_values(c), _static_values(first), strict=True
+        ):
+            if a != b:
+                same_name = name in ("algorithm", "env") and str(a) == str(b)
                 raise ValueError(
                     f"stack_configs: configs[{i}].{name}={getattr(c, name)!r}"
                     f" differs from configs[0].{name}={getattr(first, name)!r};"
                     " static fields must agree (loop over them instead)"
+                    + (
+                        f"; these are two {name} values of one name: build the"
+                        " value once and pass the same one to every config"
+                        if same_name
+                        else ""
+                    )
                 )
     return jax.tree.map(
         lambda *xs: np.stack([np.asarray(x, np.float32) for x in xs]), *configs

@@ -12,13 +12,11 @@ user who wants to checkpoint or inspect it.
   config), config), config)``);
 * :data:`CHUNK_STEPS`: transitions per chunk;
 * :func:`epsilon_greedy_from_bits`: the policy, from given random words;
-* :class:`TDInputs`: what the loop hands an algorithm's ``td_error``;
 * :class:`QCells`: how the loop carries a small Q-table cell by cell;
 * :class:`StudySchedule`, :func:`study_schedule`: how a study lays seeds out
   on a CPU or a GPU (``qjax.Study(..., schedule=...)``).
 """
 
-from qjax.algorithms._algorithm import TDInputs
 from qjax.algorithms._policy import epsilon_greedy_from_bits
 from qjax.runners._study import StudySchedule, study_schedule
 from qjax.training._tables import QCells
@@ -38,7 +36,6 @@ __all__ = [
     "CHUNK_STEPS",
     "QCells",
     "StudySchedule",
-    "TDInputs",
     "TrainState",
     "as_key",
     "epsilon_greedy_from_bits",

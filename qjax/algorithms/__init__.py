@@ -1,27 +1,37 @@
-"""Algorithms: the TD rules and the policies they act with.
+"""Algorithms: values that act and learn, one seed and one transition at a time.
 
-* ``_algorithm``: the :class:`Algorithm` plug-in (a NamedTuple of pure
-  functions) and its four instances: :func:`q_learning` (the article's),
-  :func:`sarsa`, :func:`expected_sarsa`, :func:`double_q_learning`;
-* one file per TD error, for one transition in rlax's conventions:
-  ``_q_learning`` (with the article's table update), ``_sarsa``,
-  ``_expected_sarsa``, ``_double_q_learning``;
+* ``_algorithm``: the protocol. An :class:`Algorithm` is a NamedTuple of pure
+  functions (``init``, ``act``, ``update``, ``greedy_table``) over a per-seed
+  state of its own (one table, two, counts, traces, a model); what the loop
+  hands it (:class:`Decision`, :class:`Transition`) and how it reads its
+  tables (:class:`Tables`, :class:`ArrayTables`);
+* one file per algorithm, each with its TD error for one transition in rlax's
+  conventions: ``_q_learning`` (:func:`q_learning`, the article's, with its
+  table update :func:`q_update`), ``_sarsa``, ``_expected_sarsa``,
+  ``_double_q_learning``;
 * ``_policy``: greedy and epsilon-greedy selection, with legal-action masks
-  and random tie-breaks.
+  and random tie-breaks;
+* ``_names``: the built-in algorithms by name (``ALGORITHMS``,
+  :func:`algorithm`), resolved once at the edge.
+
+Writing one: see the README's *Writing an algorithm*.
 """
 
 from qjax.algorithms._algorithm import (
-    ALGORITHMS,
     Algorithm,
-    TDInputs,
-    algorithm,
-    double_q_learning,
-    expected_sarsa,
-    q_learning,
-    sarsa,
+    ArrayTables,
+    Decision,
+    Tables,
+    Transition,
+    bootstrapped_td,
+    epsilon_greedy_act,
+    table_row,
+    td_step,
+    zeros_table,
 )
-from qjax.algorithms._double_q_learning import double_q_td_error
-from qjax.algorithms._expected_sarsa import expected_sarsa_td_error
+from qjax.algorithms._double_q_learning import double_q_learning, double_q_td_error
+from qjax.algorithms._expected_sarsa import expected_sarsa, expected_sarsa_td_error
+from qjax.algorithms._names import ALGORITHMS, algorithm
 from qjax.algorithms._policy import (
     TIE_BREAKS,
     epsilon_greedy,
@@ -30,18 +40,23 @@ from qjax.algorithms._policy import (
     greedy,
     max_value,
 )
-from qjax.algorithms._q_learning import q_update, td_error
-from qjax.algorithms._sarsa import sarsa_td_error
+from qjax.algorithms._q_learning import q_learning, q_update, td_error
+from qjax.algorithms._sarsa import sarsa, sarsa_td_error
 
 __all__ = [
     "ALGORITHMS",
     "TIE_BREAKS",
     "Algorithm",
-    "TDInputs",
+    "ArrayTables",
+    "Decision",
+    "Tables",
+    "Transition",
     "algorithm",
+    "bootstrapped_td",
     "double_q_learning",
     "double_q_td_error",
     "epsilon_greedy",
+    "epsilon_greedy_act",
     "epsilon_greedy_from_bits",
     "epsilon_greedy_probs",
     "expected_sarsa",
@@ -52,5 +67,8 @@ __all__ = [
     "q_update",
     "sarsa",
     "sarsa_td_error",
+    "table_row",
     "td_error",
+    "td_step",
+    "zeros_table",
 ]

@@ -1,185 +1,274 @@
-"""The algorithm plug-in: a small NamedTuple of pure functions per TD rule.
+"""The algorithm protocol: a value that carries its own per-seed state.
 
-An :class:`Algorithm` says how many tables it learns, which values the
-epsilon-greedy policy acts on, whether it needs the next action before its
-update (Sarsa), and its TD error for one transition, in rlax's conventions
-(``q_tm1, a_tm1, r_t, discount_t, q_t``). The training loop composes it at
-trace time, so the choice costs nothing at run time; the loop applies
-``Q[s, a] += alpha * td`` to the table the algorithm names.
+An :class:`Algorithm` is a small NamedTuple of pure functions built by a
+factory, in the spirit of optax's ``GradientTransformation``: ``init`` makes
+one seed's state (a pytree: one Q-table, two for Double Q-learning, or tables
+with visit counts, traces or a model), ``act`` chooses an action in a state,
+``update`` learns from one transition and ``greedy_table`` gives the table a
+greedy policy acts on. Everything is written for ONE seed and ONE transition;
+the training loop ``vmap``-s it over seeds and composes it at trace time, so
+the choice costs nothing at run time. A user's algorithm is a value like the
+built-in ones: ``qjax.Config(algorithm=my_algorithm)``.
 
->>> import qjax
->>> qjax.algorithm("double_q_learning").num_tables
-2
+Tables go through a :class:`Tables` accessor that the loop hands in: every
+``(num_states, num_actions)`` leaf of the state is a table, read with
+``tables.row`` and written with ``tables.set`` (the loop may carry a small
+table cell by cell, see ``qjax.training._tables``). :class:`ArrayTables`
+is the same accessor over plain arrays, for calling an algorithm directly.
+
+>>> import jax, qjax
+>>> from qjax.algorithms import ArrayTables, Transition, q_learning
+>>> rule = q_learning()
+>>> q = rule.init(3, 2)
+>>> x = Transition.of(s_tm1=0, a_tm1=1, r_t=1.0, discount_t=0.9, s_t=2,
+...                   learning_rate=0.5)
+>>> float(rule.update(ArrayTables(), q, x)[0, 1])
+0.5
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
-from typing import NamedTuple
+from typing import Any, NamedTuple, Protocol
 
 import jax
 import jax.numpy as jnp
+from jax.typing import ArrayLike
 
-from qjax.algorithms._double_q_learning import double_q_td_error
-from qjax.algorithms._expected_sarsa import expected_sarsa_td_error
-from qjax.algorithms._policy import epsilon_greedy_probs, greedy, max_value
-from qjax.algorithms._q_learning import td_error
-from qjax.algorithms._sarsa import sarsa_td_error
+from qjax.algorithms._policy import epsilon_greedy_from_bits
 from qjax.training._tables import take
 
 
-class TDInputs(NamedTuple):
-    """What the loop hands an algorithm for one transition (one seed).
+class Tables(Protocol):
+    """How an algorithm reads and writes the ``(num_states, num_actions)``
+    tables of its state (the loop's accessor, or :class:`ArrayTables`)."""
+
+    def row(self, table: Any, state: jax.Array) -> jax.Array:
+        """``table[state]``, shape ``(num_actions,)``."""
+        ...
+
+    def set(self, table: Any, state: jax.Array, action: jax.Array, value) -> Any:
+        """``table.at[state, action].set(value)``."""
+        ...
+
+    def set_where(
+        self, table: Any, state: jax.Array, action: jax.Array, value, enabled
+    ) -> Any:
+        """:meth:`set` where ``enabled``, the table unchanged elsewhere."""
+        ...
+
+
+class ArrayTables:
+    """:class:`Tables` over plain ``(num_states, num_actions)`` arrays."""
+
+    def row(self, table: jax.Array, state: jax.Array) -> jax.Array:
+        return table[state]
+
+    def set(self, table: jax.Array, state, action, value) -> jax.Array:
+        return table.at[state, action].set(value)
+
+    def set_where(self, table: jax.Array, state, action, value, enabled):
+        return table.at[state, action].set(
+            jnp.where(enabled, value, table[state, action])
+        )
+
+
+class Decision(NamedTuple):
+    """What the loop hands ``act`` for one state of one seed.
 
     Attributes:
-      q_tm1: each table's row at the state the action was taken in, a tuple
-        of float ``(num_actions,)``.
+      s: int32, the table row of the state.
+      epsilon: float32, the episode's exploration rate.
+      legal: bool ``(num_actions,)`` of the legal actions, or None (all).
+      bits: uint32 ``(2,)``, random words for this choice (the first decides
+        exploration, the second draws the random action).
+      tie_bits: uint32, a random word for a random tie-break.
+      tie_break: ``"first"`` or ``"random"`` (static).
+      time_step: int32, steps taken so far in the episode.
+    """
+
+    s: jax.Array
+    epsilon: jax.Array
+    legal: jax.Array | None
+    bits: jax.Array
+    tie_bits: jax.Array
+    tie_break: str
+    time_step: jax.Array
+
+
+class Transition(NamedTuple):
+    """One transition of one seed, as the loop hands it to ``update``.
+
+    Names follow rlax (``_tm1``: the state the action was taken in, ``_t``:
+    the next one).
+
+    Attributes:
+      s_tm1: int32, table row of the state the action was taken in.
       a_tm1: int32, the action taken.
       r_t: float32, the reward.
       discount_t: float32, the discount on the next state's value (0 after a
         termination under the textbook rule).
-      q_t: each table's row at the next state.
-      a_t: int32, the next action, for algorithms with ``needs_next_action``;
-        None otherwise.
-      epsilon_t: float32, the exploration rate the policy uses at the next state.
-      legal_t: bool ``(num_actions,)`` of the next state's legal actions, or None.
+      s_t: int32, table row of the next state.
+      a_t: int32, the next action for algorithms with ``needs_next_action``
+        (Sarsa); None otherwise.
+      learning_rate: float32, the episode's step size; 0 where ``active`` is
+        False.
+      epsilon_t: float32, the exploration rate the policy uses at ``s_t``.
+      legal_t: bool ``(num_actions,)`` of the next state's legal actions, or
+        None.
+      active: bool: False for a seed that has stopped or waits for the next
+        chunk. The loop still calls ``update`` for it; an algorithm must then
+        return its state unchanged (a zero step does that for a TD update;
+        counts must be masked).
+      terminated: bool, the step ended the episode (not by the time limit).
+      done: bool, the episode ended (terminated or truncated).
       tie_break: ``"first"`` or ``"random"`` (static).
-      tie_bits: uint32, random bits for a random tie-break.
-      coin: uint32, random bits; its lowest bit picks Double Q's table.
+      tie_bits: uint32, a random word for a random tie-break.
+      coin: uint32, a random word of this transition (Double Q's table).
     """
 
-    q_tm1: tuple
+    s_tm1: jax.Array
     a_tm1: jax.Array
     r_t: jax.Array
     discount_t: jax.Array
-    q_t: tuple
+    s_t: jax.Array
     a_t: jax.Array | None
+    learning_rate: jax.Array
     epsilon_t: jax.Array
     legal_t: jax.Array | None
+    active: jax.Array
+    terminated: jax.Array
+    done: jax.Array
     tie_break: str
     tie_bits: jax.Array
     coin: jax.Array
 
+    @classmethod
+    def of(cls, **fields: Any) -> Transition:
+        """A transition from the given fields; the rest take neutral values
+        (active, no next action, no mask, exploration 0, ties to the first)."""
+        defaults = dict(
+            a_t=None,
+            learning_rate=1.0,
+            epsilon_t=0.0,
+            legal_t=None,
+            active=True,
+            terminated=False,
+            done=False,
+            tie_break="first",
+            tie_bits=0,
+            coin=0,
+        )
+        defaults.update(fields)
+        values = {}
+        for name, value in defaults.items():
+            if name == "tie_break" or value is None:
+                values[name] = value
+            elif name in ("s_tm1", "a_tm1", "s_t", "a_t"):
+                values[name] = jnp.asarray(value, jnp.int32)
+            elif name in ("active", "terminated", "done"):
+                values[name] = jnp.asarray(value, jnp.bool_)
+            elif name in ("tie_bits", "coin"):
+                values[name] = jnp.asarray(value, jnp.uint32)
+            elif name == "legal_t":
+                values[name] = jnp.asarray(value, jnp.bool_)
+            else:
+                values[name] = jnp.asarray(value, jnp.float32)
+        return cls(**values)
+
 
 class Algorithm(NamedTuple):
-    """A tabular TD algorithm, as the training loop composes it.
+    """A tabular control algorithm, as the training loop composes it.
 
     Attributes:
-      name: the ``Config.algorithm`` value.
-      num_tables: Q-tables learned (Double Q-learning: 2).
-      needs_next_action: the next action is chosen before the update and
-        then taken (Sarsa).
-      act_values: ``rows -> q`` of one state: the values the epsilon-greedy
-        policy acts on (``Q``; ``Q1 + Q2`` for Double Q).
-      greedy_table: ``tables -> table``, the table a greedy policy acts on
-        (``Q``; the mean of the two for Double Q).
-      td_error: ``TDInputs -> (table, td)``: which table to update (an int or
-        an int32 scalar) and the TD error of its entry ``(s_tm1, a_tm1)``.
+      name: a short name, for messages and run files.
+      init: ``(num_states, num_actions) -> state``: one seed's initial state,
+        a pytree of arrays; its ``(num_states, num_actions)`` leaves are
+        tables.
+      act: ``(tables, state, Decision) -> action``: int32 scalar.
+      update: ``(tables, state, Transition) -> state``.
+      greedy_table: ``state -> (num_states, num_actions)``: the values a
+        greedy policy acts on (``TrainResult.q_table``).
+      needs_next_action: the next action is chosen before the update and then
+        taken (Sarsa): the loop passes it as ``Transition.a_t``.
+      result_tables: ``state -> tuple of tables`` reported as
+        ``TrainResult.q_tables`` (Double Q-learning's two), or None.
     """
 
     name: str
-    num_tables: int
-    needs_next_action: bool
-    act_values: Callable[[tuple], jax.Array]
-    greedy_table: Callable[[tuple], jax.Array]
-    td_error: Callable[[TDInputs], tuple]
+    init: Callable[[int, int], Any]
+    act: Callable[[Any, Any, Decision], jax.Array]
+    update: Callable[[Any, Any, Transition], Any]
+    greedy_table: Callable[[Any], jax.Array]
+    needs_next_action: bool = False
+    result_tables: Callable[[Any], tuple] | None = None
+
+    def __repr__(self) -> str:
+        return f"Algorithm({self.name!r})"
+
+    def __str__(self) -> str:
+        return self.name
+
+    def __eq__(self, other: object) -> bool:
+        # A name compares equal to its algorithm, so that code written when
+        # Config.algorithm was a name (``config.algorithm == "sarsa"``) holds.
+        if isinstance(other, str):
+            return other == self.name
+        return tuple.__eq__(self, other)
+
+    def __ne__(self, other: object) -> bool:
+        return not self == other
+
+    __hash__ = tuple.__hash__
 
 
-def _first(rows: tuple) -> jax.Array:
-    return rows[0]
+def zeros_table(num_states: int, num_actions: int) -> jax.Array:
+    """A float32 ``(num_states, num_actions)`` table of zeros."""
+    return jnp.zeros((num_states, num_actions), jnp.float32)
 
 
-def _bootstrapped(x: TDInputs, value_t: jax.Array, table: int = 0) -> jax.Array:
-    # Rounded before the sum in every compilation (see td_error).
-    bootstrap = jax.lax.optimization_barrier(x.discount_t * value_t)
-    return (x.r_t + bootstrap) - take(x.q_tm1[table], x.a_tm1)
+def table_row(tables: Any, table: Any, s: jax.Array) -> jax.Array:
+    """``values(tables, state, s)`` of an algorithm whose state is one table."""
+    return tables.row(table, s)
 
 
-def q_learning() -> Algorithm:
-    """Q-learning (Watkins, 1989; Sutton & Barto, 2nd ed., section 6.5): the
-    article's rule, ``r + gamma max_a Q(s', a)``."""
+def epsilon_greedy_act(
+    values: Callable[[Any, Any, jax.Array], jax.Array],
+) -> Callable[[Any, Any, Decision], jax.Array]:
+    """An ``act`` that is epsilon-greedy over ``values(tables, state, s)``.
 
-    def td(x: TDInputs):
-        if x.legal_t is None:
-            return 0, td_error(x.q_tm1[0], x.a_tm1, x.r_t, x.discount_t, x.q_t[0])
-        return 0, _bootstrapped(x, max_value(x.q_t[0], x.legal_t))
-
-    return Algorithm("q_learning", 1, False, _first, _first, td)
-
-
-def sarsa() -> Algorithm:
-    """Sarsa (Rummery & Niranjan, 1994; Sutton & Barto, 2nd ed., section 6.4):
-    ``r + gamma Q(s', a')`` for the next action ``a'``, chosen before the
-    update and then taken."""
-
-    def td(x: TDInputs):
-        return 0, sarsa_td_error(
-            x.q_tm1[0], x.a_tm1, x.r_t, x.discount_t, x.q_t[0], x.a_t
-        )
-
-    return Algorithm("sarsa", 1, True, _first, _first, td)
-
-
-def expected_sarsa() -> Algorithm:
-    """Expected Sarsa (van Seijen et al., 2009; Sutton & Barto, 2nd ed.,
-    section 6.6): ``r + gamma sum_a pi(a | s') Q(s', a)`` under the
-    epsilon-greedy policy."""
-
-    def td(x: TDInputs):
-        probs = epsilon_greedy_probs(
-            x.q_t[0], x.epsilon_t, x.legal_t, tie_break=x.tie_break
-        )
-        return 0, expected_sarsa_td_error(
-            x.q_tm1[0], x.a_tm1, x.r_t, x.discount_t, x.q_t[0], probs
-        )
-
-    return Algorithm("expected_sarsa", 1, False, _first, _first, td)
-
-
-def double_q_learning() -> Algorithm:
-    """Double Q-learning (van Hasselt, 2010; Sutton & Barto, 2nd ed., section
-    6.7): epsilon-greedy on ``Q1 + Q2``; each step a fair coin picks the table
-    to update, which selects the next action while the other evaluates it."""
-
-    def act_values(rows: tuple) -> jax.Array:
-        return rows[0] + rows[1]
-
-    def greedy_table(tables: tuple) -> jax.Array:
-        return (tables[0] + tables[1]) / 2
-
-    def td(x: TDInputs):
-        which = (x.coin & jnp.uint32(1)).astype(jnp.int32)
-        pick_b = which == 1
-        selector = jnp.where(pick_b, x.q_t[1], x.q_t[0])
-        value = jnp.where(pick_b, x.q_t[0], x.q_t[1])
-        q_tm1 = jnp.where(pick_b, x.q_tm1[1], x.q_tm1[0])
-        a_star = greedy(selector, x.legal_t, tie_break=x.tie_break, tie_bits=x.tie_bits)
-        td = double_q_td_error(
-            q_tm1, x.a_tm1, x.r_t, x.discount_t, value, selector, a_star
-        )
-        if x.legal_t is not None:  # no legal action: nothing to bootstrap from
-            td = jnp.where(jnp.any(x.legal_t), td, _bootstrapped(x, 0.0 * x.r_t))
-        return which, td
-
-    return Algorithm("double_q_learning", 2, False, act_values, greedy_table, td)
-
-
-ALGORITHMS: dict[str, Callable[[], Algorithm]] = {
-    "q_learning": q_learning,
-    "sarsa": sarsa,
-    "expected_sarsa": expected_sarsa,
-    "double_q_learning": double_q_learning,
-}
-
-
-def algorithm(name: str) -> Algorithm:
-    """The :class:`Algorithm` called ``name`` (one of ``ALGORITHMS``).
-
-    Raises:
-      ValueError: for an unknown name.
+    Sutton & Barto, 2nd ed., section 2.2; greedy ties as ``Decision.tie_break``
+    says, exploration over the legal actions only.
     """
-    if name not in ALGORITHMS:
-        raise ValueError(
-            f"algorithm={name!r} is not supported; allowed: {', '.join(ALGORITHMS)}"
-        )
-    return ALGORITHMS[name]()
+
+    def act(tables: Any, state: Any, d: Decision) -> jax.Array:
+        return epsilon_greedy_from_bits(
+            d.bits, values(tables, state, d.s), d.epsilon, d.legal,
+            tie_break=d.tie_break, tie_bits=d.tie_bits,
+        )  # fmt: skip
+
+    return act
+
+
+def bootstrapped_td(
+    q_tm1: ArrayLike, a_tm1: ArrayLike, r_t: ArrayLike, discount_t, value_t
+) -> jax.Array:
+    """``(r_t + discount_t * value_t) - q_tm1[a_tm1]``, the common TD tail.
+
+    The product is rounded before the sum in every compilation: XLA may
+    otherwise fuse it into one multiply-add depending on batching, and a
+    batched run must give the same bits as a single seed.
+    """
+    bootstrap = jax.lax.optimization_barrier(discount_t * value_t)
+    return (r_t + bootstrap) - take(jnp.asarray(q_tm1), a_tm1)
+
+
+def td_step(
+    tables: Any, table: Any, x: Transition, q_tm1: jax.Array, td: jax.Array
+) -> Any:
+    """``table[s, a] += learning_rate * td`` for the transition ``x``.
+
+    The step is rounded as written (see :func:`bootstrapped_td`).
+    """
+    step = jax.lax.optimization_barrier(x.learning_rate * td)
+    return tables.set(table, x.s_tm1, x.a_tm1, take(q_tm1, x.a_tm1) + step)

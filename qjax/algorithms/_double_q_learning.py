@@ -1,13 +1,23 @@
-"""The Double Q-learning temporal-difference error, for one transition."""
+"""Double Q-learning: its TD error for one transition and the
+:func:`double_q_learning` algorithm."""
 
 from __future__ import annotations
+
+import functools
 
 import jax
 import jax.numpy as jnp
 from jax.typing import ArrayLike
 
 from qjax._checks import check_rank
-from qjax.training._tables import take
+from qjax.algorithms._algorithm import (
+    Algorithm,
+    bootstrapped_td,
+    epsilon_greedy_act,
+    zeros_table,
+)
+from qjax.algorithms._policy import greedy
+from qjax.training._tables import max_and_argmax, take
 
 
 def double_q_td_error(
@@ -51,8 +61,57 @@ def double_q_td_error(
         [1, 1, 1, 0, 0, 0],
     )
     if a_t_star is None:
-        from qjax.training._tables import max_and_argmax
-
         a_t_star = max_and_argmax(q_t_selector)[1]
-    bootstrap = jax.lax.optimization_barrier(discount_t * take(q_t_value, a_t_star))
-    return (r_t + bootstrap) - take(q_tm1, a_tm1)
+    value = take(q_t_value, a_t_star)
+    return bootstrapped_td(q_tm1, a_tm1, r_t, discount_t, value)
+
+
+def _sum_of_rows(tables, q, s):
+    return tables.row(q[0], s) + tables.row(q[1], s)
+
+
+@functools.cache
+def double_q_learning() -> Algorithm:
+    """Double Q-learning (van Hasselt, 2010; Sutton & Barto, 2nd ed., section
+    6.7).
+
+    Two tables ``(Q1, Q2)``, the state. It acts epsilon-greedy on
+    ``Q1 + Q2``; each step a fair coin (``Transition.coin``) picks the table
+    to update, which selects the next action while the other evaluates it.
+    A greedy policy acts on the mean of the two.
+    """
+
+    def update(tables, q, x):
+        rows_tm1 = tuple(tables.row(t, x.s_tm1) for t in q)
+        rows_t = tuple(tables.row(t, x.s_t) for t in q)
+        which = (x.coin & jnp.uint32(1)).astype(jnp.int32)
+        pick_b = which == 1
+        selector = jnp.where(pick_b, rows_t[1], rows_t[0])
+        value = jnp.where(pick_b, rows_t[0], rows_t[1])
+        q_tm1 = jnp.where(pick_b, rows_tm1[1], rows_tm1[0])
+        a_star = greedy(selector, x.legal_t, tie_break=x.tie_break, tie_bits=x.tie_bits)
+        td = double_q_td_error(
+            q_tm1, x.a_tm1, x.r_t, x.discount_t, value, selector, a_star
+        )
+        if x.legal_t is not None:  # no legal action: nothing to bootstrap from
+            nothing = bootstrapped_td(rows_tm1[0], x.a_tm1, x.r_t, x.discount_t, 0.0 * x.r_t)
+            td = jnp.where(jnp.any(x.legal_t), td, nothing)
+        step = jax.lax.optimization_barrier(x.learning_rate * td)
+        return tuple(
+            tables.set_where(
+                t, x.s_tm1, x.a_tm1, take(rows_tm1[k], x.a_tm1) + step, which == k
+            )
+            for k, t in enumerate(q)
+        )
+
+    def init(num_states: int, num_actions: int):
+        return (zeros_table(num_states, num_actions),) * 2
+
+    return Algorithm(
+        name="double_q_learning",
+        init=init,
+        act=epsilon_greedy_act(_sum_of_rows),
+        update=update,
+        greedy_table=lambda q: (q[0] + q[1]) / 2,
+        result_tables=lambda q: q,
+    )

@@ -1,13 +1,24 @@
-"""The Expected Sarsa temporal-difference error, for one transition."""
+"""Expected Sarsa: its TD error for one transition and the
+:func:`expected_sarsa` algorithm."""
 
 from __future__ import annotations
+
+import functools
 
 import jax
 import jax.numpy as jnp
 from jax.typing import ArrayLike
 
 from qjax._checks import check_rank
-from qjax.training._tables import take
+from qjax.algorithms._algorithm import (
+    Algorithm,
+    bootstrapped_td,
+    epsilon_greedy_act,
+    table_row,
+    td_step,
+    zeros_table,
+)
+from qjax.algorithms._policy import epsilon_greedy_probs
 
 
 def expected_sarsa_td_error(
@@ -48,5 +59,28 @@ def expected_sarsa_td_error(
     expected = probs_a_t[0] * q_t[0]
     for a in range(1, q_t.shape[0]):
         expected = expected + probs_a_t[a] * q_t[a]
-    bootstrap = jax.lax.optimization_barrier(discount_t * expected)
-    return (r_t + bootstrap) - take(q_tm1, a_tm1)
+    return bootstrapped_td(q_tm1, a_tm1, r_t, discount_t, expected)
+
+
+@functools.cache
+def expected_sarsa() -> Algorithm:
+    """Expected Sarsa (van Seijen et al., 2009; Sutton & Barto, 2nd ed.,
+    section 6.6).
+
+    ``r + gamma sum_a' pi(a' | s') Q(s', a')`` under the epsilon-greedy
+    policy at the next state. Its state is one table.
+    """
+
+    def update(tables, q, x):
+        q_tm1, q_t = tables.row(q, x.s_tm1), tables.row(q, x.s_t)
+        probs = epsilon_greedy_probs(q_t, x.epsilon_t, x.legal_t, tie_break=x.tie_break)
+        td = expected_sarsa_td_error(q_tm1, x.a_tm1, x.r_t, x.discount_t, q_t, probs)
+        return td_step(tables, q, x, q_tm1, td)
+
+    return Algorithm(
+        name="expected_sarsa",
+        init=zeros_table,
+        act=epsilon_greedy_act(table_row),
+        update=update,
+        greedy_table=lambda q: q,
+    )

@@ -1,13 +1,25 @@
-"""The tabular Q-learning update, for one transition."""
+"""Q-learning: its TD error for one transition, the article's table update,
+and the :func:`q_learning` algorithm."""
 
 from __future__ import annotations
+
+import functools
 
 import jax
 import jax.numpy as jnp
 from jax.typing import ArrayLike
 
 from qjax._checks import check_rank
-from qjax.training._tables import max_and_argmax, take
+from qjax.algorithms._algorithm import (
+    Algorithm,
+    bootstrapped_td,
+    epsilon_greedy_act,
+    table_row,
+    td_step,
+    zeros_table,
+)
+from qjax.algorithms._policy import max_value
+from qjax.training._tables import max_and_argmax
 
 
 def td_error(
@@ -40,10 +52,7 @@ def td_error(
         [q_tm1, q_t, a_tm1, r_t, discount_t],
         [1, 1, 0, 0, 0],
     )
-    # The barrier rounds the product before the sum in every compilation (XLA
-    # may otherwise fuse them into one multiply-add, depending on batching).
-    bootstrap = jax.lax.optimization_barrier(discount_t * max_and_argmax(q_t)[0])
-    return (r_t + bootstrap) - take(q_tm1, a_tm1)
+    return bootstrapped_td(q_tm1, a_tm1, r_t, discount_t, max_and_argmax(q_t)[0])
 
 
 def q_update(
@@ -77,3 +86,30 @@ def q_update(
     check_rank("q_update", ["q_table"], [q_table], [2])
     delta = td_error(q_table[s_tm1], a_tm1, r_t, discount_t, q_table[s_t])
     return q_table.at[s_tm1, a_tm1].add(learning_rate * delta)
+
+
+@functools.cache
+def q_learning() -> Algorithm:
+    """Q-learning (Watkins, 1989; Sutton & Barto, 2nd ed., section 6.5).
+
+    The article's rule: epsilon-greedy on one table ``Q`` and the update
+    ``Q[s, a] += alpha (r + gamma max_a' Q[s', a'] - Q[s, a])``, the max over
+    the legal actions where the task has a mask. Its state is the table.
+    """
+
+    def update(tables, q, x):
+        q_tm1, q_t = tables.row(q, x.s_tm1), tables.row(q, x.s_t)
+        if x.legal_t is None:
+            td = td_error(q_tm1, x.a_tm1, x.r_t, x.discount_t, q_t)
+        else:
+            value = max_value(q_t, x.legal_t)
+            td = bootstrapped_td(q_tm1, x.a_tm1, x.r_t, x.discount_t, value)
+        return td_step(tables, q, x, q_tm1, td)
+
+    return Algorithm(
+        name="q_learning",
+        init=zeros_table,
+        act=epsilon_greedy_act(table_row),
+        update=update,
+        greedy_table=lambda q: q,
+    )

@@ -1,12 +1,22 @@
-"""The Sarsa temporal-difference error, for one transition."""
+"""Sarsa: its TD error for one transition and the :func:`sarsa` algorithm."""
 
 from __future__ import annotations
+
+import functools
 
 import jax
 import jax.numpy as jnp
 from jax.typing import ArrayLike
 
 from qjax._checks import check_rank
+from qjax.algorithms._algorithm import (
+    Algorithm,
+    bootstrapped_td,
+    epsilon_greedy_act,
+    table_row,
+    td_step,
+    zeros_table,
+)
 from qjax.training._tables import take
 
 
@@ -48,6 +58,28 @@ def sarsa_td_error(
         [q_tm1, q_t, a_tm1, r_t, discount_t, a_t],
         [1, 1, 0, 0, 0, 0],
     )
-    # Rounded before the sum in every compilation (see td_error).
-    bootstrap = jax.lax.optimization_barrier(discount_t * take(q_t, a_t))
-    return (r_t + bootstrap) - take(q_tm1, a_tm1)
+    return bootstrapped_td(q_tm1, a_tm1, r_t, discount_t, take(q_t, a_t))
+
+
+@functools.cache
+def sarsa() -> Algorithm:
+    """Sarsa (Rummery & Niranjan, 1994; Sutton & Barto, 2nd ed., section 6.4).
+
+    On-policy: ``r + gamma Q(s', a')`` for the next action ``a'``, which is
+    chosen (epsilon-greedy) before the update and then taken. Its state is
+    one table.
+    """
+
+    def update(tables, q, x):
+        q_tm1, q_t = tables.row(q, x.s_tm1), tables.row(q, x.s_t)
+        td = sarsa_td_error(q_tm1, x.a_tm1, x.r_t, x.discount_t, q_t, x.a_t)
+        return td_step(tables, q, x, q_tm1, td)
+
+    return Algorithm(
+        name="sarsa",
+        init=zeros_table,
+        act=epsilon_greedy_act(table_row),
+        update=update,
+        greedy_table=lambda q: q,
+        needs_next_action=True,
+    )

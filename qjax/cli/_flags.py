@@ -102,7 +102,7 @@ def config_flags_class(defaults: Config) -> type:
             (
                 field.name,
                 Annotated[tp, tyro.conf.arg(help=help_text)],
-                dataclasses.field(default=getattr(defaults, field.name)),
+                dataclasses.field(default=_flag_default(defaults, field.name)),
             )
         )
     cls = dataclasses.make_dataclass("ConfigFlags", fields, frozen=True)
@@ -117,6 +117,11 @@ def config_flags_class(defaults: Config) -> type:
         )
     )
     return cls
+
+
+def _flag_default(config: Config, name: str) -> Any:
+    value = getattr(config, name)
+    return value.name if name == "algorithm" else value
 
 
 def flag_values(flags: Any) -> dict[str, Any]:

@@ -34,10 +34,12 @@ import pathlib
 import zipfile
 from typing import Any
 
+import jax
 import numpy as np
 
 from qjax._checks import is_int
 from qjax._config import Config
+from qjax.algorithms import ALGORITHMS, Algorithm
 from qjax.rundir._atomic import _fsync_dir, atomic_file
 from qjax.training._train import TrainResult
 
@@ -155,8 +157,12 @@ def _first_line(error: BaseException) -> str:
 
 
 def config_fields() -> tuple[dataclasses.Field, ...]:
-    """The :class:`~qjax.Config` fields a config is built from (``init=True``)."""
-    return tuple(f for f in dataclasses.fields(Config) if f.init)
+    """The :class:`~qjax.Config` fields a run file records: those a config is
+    built from (``init=True``) but for ``env``, the task's value, which
+    ``env_id`` names."""
+    return tuple(
+        f for f in dataclasses.fields(Config) if f.init and not f.metadata.get("value")
+    )
 
 
 def config_to_json(config: Config) -> dict[str, Any]:
@@ -168,6 +174,8 @@ def config_to_json(config: Config) -> dict[str, Any]:
     data = {}
     for field in config_fields():
         value = getattr(config, field.name)
+        if field.name == "algorithm":
+            value = _algorithm_name(value)
         if callable(value):
             raise ValueError(
                 f"Config.{field.name} is a function; a run directory can only"
@@ -177,6 +185,15 @@ def config_to_json(config: Config) -> dict[str, Any]:
             value = [_scalar(v) for v in value]
         data[field.name] = _scalar(value)
     return data
+
+
+def _algorithm_name(rule: Algorithm) -> str:
+    if ALGORITHMS.get(rule.name, lambda: None)() is not rule:
+        raise ValueError(
+            f"Config.algorithm={rule!r} is not a built-in algorithm; a run"
+            f" directory records one by name ({', '.join(ALGORITHMS)})"
+        )
+    return rule.name
 
 
 def _scalar(value: Any) -> Any:
@@ -414,12 +431,12 @@ def read_results(
     expected.update({k: ((n,), t) for k, t in _PER_SEED.items()})
     expected["seed"] = ((), np.int64)
     num_tables = _num_tables(config)
-    if num_tables > 1:
+    if num_tables:
         shape = (n, num_tables, *config.buckets, config.num_actions)
         expected["q_tables"] = (shape, np.float32)
     elif "q_tables" in arrays:
         raise RunDirError(
-            f"{path} holds q_tables, but {config.algorithm} learns one table"
+            f"{path} holds q_tables, but {config.algorithm.name} learns one table"
             f" ({run_dir / CONFIG_FILE})"
         )
     for name, (shape, dtype) in expected.items():
@@ -454,9 +471,12 @@ def read_results(
 
 
 def _num_tables(config: Config) -> int:
-    from qjax.algorithms import algorithm
-
-    return algorithm(config.algorithm).num_tables
+    """Tables in ``TrainResult.q_tables`` (0: the field is None)."""
+    rule = config.algorithm
+    if rule.result_tables is None:
+        return 0
+    state = jax.eval_shape(lambda: rule.init(config.num_states, config.num_actions))
+    return len(rule.result_tables(state))
 
 
 # --- the state of a directory ---------------------------------------------------------

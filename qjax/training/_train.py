@@ -40,11 +40,11 @@ from jax.typing import ArrayLike
 
 from qjax._checks import check_config
 from qjax._config import Config
-from qjax.algorithms import TDInputs, algorithm, epsilon_greedy_from_bits
+from qjax.algorithms import Decision, Transition
 from qjax.envs._discretize import table_row
 from qjax.training import _random
 from qjax.training._schedules import log_decay_schedule
-from qjax.training._tables import QCells, take
+from qjax.training._tables import QCells
 
 # Transitions per lax.scan chunk: a seed wastes at most this many after it stops.
 CHUNK_STEPS = 64
@@ -58,8 +58,10 @@ class TrainState(NamedTuple):
     """Everything the loop carries for one seed (shapes for one seed).
 
     Attributes:
-      q_tables: the algorithm's tables (one; two for Double Q-learning), each
-        float32 ``(num_states, num_actions)``, flat over buckets.
+      algorithm_state: the algorithm's own state (``config.algorithm.init``):
+        one float32 ``(num_states, num_actions)`` table, flat over buckets,
+        for Q-learning; two for Double Q-learning; whatever a user's
+        algorithm keeps (counts, traces, a model).
       env_state: the gymnax environment state of the running episode.
       state: int32, Q-table row of the current observation.
       explore_rate: float32, epsilon of the running episode.
@@ -83,7 +85,7 @@ class TrainState(NamedTuple):
         last update (Sarsa); None for other algorithms.
     """
 
-    q_tables: tuple
+    algorithm_state: Any
     env_state: Any
     state: jax.Array
     explore_rate: jax.Array
@@ -121,9 +123,9 @@ class TrainResult(NamedTuple):
       solved_episode: int32 scalar, Gym's "episodes before solve": the first
         episode ``e`` such that episodes ``e .. e + 99`` average at least the
         task's threshold (195 for CartPole-v0); -1 if never.
-      q_tables: float32 ``(num_tables,) + buckets + (num_actions,)``, every
-        table the algorithm learned, for algorithms with more than one
-        (Double Q-learning); None otherwise.
+      q_tables: float32 ``(num_tables,) + buckets + (num_actions,)``, the
+        tables the algorithm reports (``Algorithm.result_tables``: Double
+        Q-learning's two); None otherwise.
 
     In a summary-only study the five per-episode fields are None.
     """
@@ -209,10 +211,9 @@ def init_state(
     def per_episode(dtype):
         return jnp.zeros((config.max_episodes,), dtype) if record_episodes else None
 
-    rule = algorithm(config.algorithm)
-    table = jnp.zeros((config.num_states, config.num_actions), jnp.float32)
+    rule = config.algorithm
     return TrainState(
-        q_tables=(table,) * rule.num_tables,
+        algorithm_state=rule.init(config.num_states, config.num_actions),
         env_state=start.env_state,
         state=start.state,
         explore_rate=start.explore_rate,
@@ -254,7 +255,7 @@ def init_state(
 class _Running(NamedTuple):
     """The part of a :class:`TrainState` that a transition changes."""
 
-    q: tuple  # per table: per-cell scalars (row-major) or the flat Q-table array
+    algorithm_state: Any  # its tables in the body's form (QCells)
     env_state: Any
     state: jax.Array
     explore_rate: jax.Array
@@ -326,9 +327,7 @@ def _transition(config: Config, table: QCells, pool: tuple, carry, bits):
 
     # --- one transition
     active = jnp.logical_not(run.stopped | run.waiting)
-    rule = algorithm(config.algorithm)
-    rows = tuple(table.row(q, run.state) for q in run.q)
-    q_values = rule.act_values(rows)
+    rule = config.algorithm
     legal = None if spec.legal_actions is None else spec.legal_actions(run.env_state)
     # More random words of this transition, keyed by its bits: each use has
     # its own block, so that draws stay independent; XLA removes the blocks
@@ -336,13 +335,14 @@ def _transition(config: Config, table: QCells, pool: tuple, carry, bits):
     tie_bits, coin = _random.more_bits(bits, 1)
     env_key = jax.random.wrap_key_data(jnp.stack(_random.more_bits(bits, 2)))
 
-    def policy(policy_bits, values, legal_now, tie):
-        return epsilon_greedy_from_bits(
-            policy_bits, values, run.explore_rate, legal_now,
-            tie_break=config.tie_break, tie_bits=tie,
+    def act(s, legal_now, policy_bits, tie):
+        decision = Decision(
+            s=s, epsilon=run.explore_rate, legal=legal_now, bits=policy_bits,
+            tie_bits=tie, tie_break=config.tie_break, time_step=run.time_step,
         )  # fmt: skip
+        return rule.act(table, run.algorithm_state, decision)
 
-    action = policy(bits, q_values, legal, tie_bits)
+    action = act(run.state, legal, bits, tie_bits)
     if rule.needs_next_action:  # chosen before the last update (Sarsa)
         action = jnp.where(run.time_step == 0, action, run.next_action)
     features, env_state, reward, terminated, truncated = spec.step(
@@ -355,35 +355,24 @@ def _transition(config: Config, table: QCells, pool: tuple, carry, bits):
     if config.bootstrap == "textbook":  # no bootstrap from a terminal state
         discount = jnp.where(terminated, 0.0, discount)
     # The article's target: bootstrap from the next state, even a terminal one.
-    next_rows = tuple(table.row(q, next_state) for q in run.q)
     legal_t = None if spec.legal_actions is None else spec.legal_actions(env_state)
     next_action = None
     if rule.needs_next_action:
         next_bits = jnp.stack(_random.more_bits(bits, 3))
         next_tie = _random.more_bits(bits, 4)[0]
-        next_action = policy(next_bits, rule.act_values(next_rows), legal_t, next_tie)
-    which, td = rule.td_error(
-        TDInputs(
-            q_tm1=rows, a_tm1=action, r_t=reward, discount_t=discount,
-            q_t=next_rows, a_t=next_action, epsilon_t=run.explore_rate,
-            legal_t=legal_t, tie_break=config.tie_break, tie_bits=tie_bits,
-            coin=coin,
-        )
+        next_action = act(next_state, legal_t, next_bits, next_tie)
+    algorithm_state = rule.update(
+        table,
+        run.algorithm_state,
+        Transition(
+            s_tm1=run.state, a_tm1=action, r_t=reward, discount_t=discount,
+            s_t=next_state, a_t=next_action,
+            learning_rate=jnp.where(active, run.learning_rate, 0.0),
+            epsilon_t=run.explore_rate, legal_t=legal_t, active=active,
+            terminated=terminated, done=done, tie_break=config.tie_break,
+            tie_bits=tie_bits, coin=coin,
+        ),
     )  # fmt: skip
-    learning_rate = jnp.where(active, run.learning_rate, 0.0)
-    # Round the step as written: XLA may fuse a product into the following sum
-    # (one rounding instead of two) in some compilations and not in others,
-    # and a batched run must give the same bits as a single seed.
-    step = jax.lax.optimization_barrier(learning_rate * td)
-    if rule.num_tables == 1:
-        q = (table.set(run.q[0], run.state, action, take(rows[0], action) + step),)
-    else:
-        q = tuple(
-            table.set_where(
-                run.q[k], run.state, action, take(rows[k], action) + step, which == k
-            )
-            for k in range(rule.num_tables)
-        )
 
     length = run.time_step + 1
     episode_return = run.episode_return + reward
@@ -403,7 +392,7 @@ def _transition(config: Config, table: QCells, pool: tuple, carry, bits):
         return jnp.where(active, new, old)
 
     run = _Running(
-        q=q,
+        algorithm_state=algorithm_state,
         env_state=jax.tree.map(advance, env_state, run.env_state),
         state=advance(next_state, run.state),
         explore_rate=run.explore_rate,
@@ -533,6 +522,23 @@ def run_chunk_lanes(ts: TrainState, config: Config) -> TrainState:
     return jax.vmap(_run_chunk, in_axes=(0, None))(ts, config)
 
 
+def _is_table(leaf: Any, table: QCells) -> bool:
+    return tuple(jnp.shape(leaf)) == (table.num_states, table.num_actions)
+
+
+def _unpack(table: QCells, state: Any) -> Any:
+    """The algorithm's state with each ``(num_states, num_actions)`` leaf in
+    the body's form."""
+    return jax.tree.map(lambda x: table.unpack(x) if _is_table(x, table) else x, state)
+
+
+def _pack(table: QCells, like: Any, body: Any) -> Any:
+    """Back from :func:`_unpack`'s form, leaf by leaf of ``like``."""
+    return jax.tree.map(
+        lambda x, b: table.pack(b) if _is_table(x, table) else b, like, body
+    )
+
+
 def _run_chunk(ts: TrainState, config: Config) -> TrainState:
     """:func:`run_chunk` of one lane (vmapped by ``_chunk_lanes``)."""
     # Episode starts for the next RESET_POOL episodes; a waiting seed takes the
@@ -545,7 +551,7 @@ def _run_chunk(ts: TrainState, config: Config) -> TrainState:
     first = pool[0]
     table = QCells(config.num_states, config.num_actions)
     run = _Running(
-        q=tuple(table.unpack(q) for q in ts.q_tables),
+        algorithm_state=_unpack(table, ts.algorithm_state),
         env_state=jax.tree.map(
             lambda f, o: jnp.where(begin, f, o), first.env_state, ts.env_state
         ),
@@ -605,7 +611,7 @@ def _run_chunk(ts: TrainState, config: Config) -> TrainState:
     run, chunk = _end_chunk(run, chunk)
     was_stopped = ts.stopped
     ts = ts._replace(
-        q_tables=tuple(table.pack(q) for q in run.q),
+        algorithm_state=_pack(table, ts.algorithm_state, run.algorithm_state),
         env_state=run.env_state,
         state=run.state,
         explore_rate=run.explore_rate,
@@ -672,11 +678,12 @@ def finalize(ts: TrainState, config: Config) -> TrainResult:
     """Turns the loop state of one seed into its :class:`TrainResult`."""
     num_episodes = num_episodes_done(ts)
     shape = config.buckets + (config.num_actions,)
-    rule = algorithm(config.algorithm)
-    q_table = rule.greedy_table(ts.q_tables).reshape(shape)
+    rule = config.algorithm
+    q_table = rule.greedy_table(ts.algorithm_state).reshape(shape)
     q_tables = None
-    if rule.num_tables > 1:
-        q_tables = jnp.stack([q.reshape(shape) for q in ts.q_tables])
+    if rule.result_tables is not None:
+        tables = rule.result_tables(ts.algorithm_state)
+        q_tables = jnp.stack([q.reshape(shape) for q in tables])
     if ts.episode_length is None:
         return TrainResult(
             q_table, None, None, None, None, None,

@@ -10,7 +10,7 @@ import pytest
 import rlax
 
 import qjax
-from qjax.algorithms import TDInputs
+from qjax.algorithms import ArrayTables, Decision, Transition
 
 BATCH = 1000
 
@@ -130,51 +130,76 @@ def test_greedy_tie_breaks_and_masks():
         qjax.greedy(q, tie_break="last")
 
 
-def _inputs(q_tm1, q_t, **kw):
-    base = dict(
-        a_tm1=jnp.int32(1),
-        r_t=jnp.float32(1.0),
-        discount_t=jnp.float32(0.5),
-        a_t=None,
-        epsilon_t=jnp.float32(0.2),
-        legal_t=None,
-        tie_break="first",
-        tie_bits=jnp.uint32(0),
-        coin=jnp.uint32(0),
-    )
-    base.update(kw)
-    return TDInputs(q_tm1=q_tm1, q_t=q_t, **base)
+def _td(rule, state, **kw):
+    """The TD error an algorithm's update applies to Q[0, 1] (step size 1)
+    for the transition 0 --1--> 1 with reward 1 and discount 0.5."""
+    fields = dict(
+        s_tm1=0, a_tm1=1, r_t=1.0, discount_t=0.5, s_t=1, learning_rate=1.0,
+        epsilon_t=0.2,
+    )  # fmt: skip
+    fields.update(kw)
+    new = rule.update(ArrayTables(), state, Transition.of(**fields))
+    old, new = (np.asarray(x) for x in (state, new))
+    changed = np.argwhere(old != new)
+    return changed, float((new - old).sum())
 
 
-def test_plugins_hand_computed():
+def test_algorithms_hand_computed():
     q1_tm1, q2_tm1 = jnp.array([0.0, 2.0]), jnp.array([1.0, 4.0])
     q1_t, q2_t = jnp.array([6.0, 2.0]), jnp.array([3.0, 8.0])
-    ql = qjax.algorithm("q_learning")
-    assert ql.td_error(_inputs((q1_tm1,), (q1_t,))) == (0, pytest.approx(2.0))
-    sarsa = qjax.algorithm("sarsa")
+    q1, q2 = jnp.stack([q1_tm1, q1_t]), jnp.stack([q2_tm1, q2_t])
+    ql = qjax.algorithms.algorithm("q_learning")
+    assert _td(ql, q1)[1] == pytest.approx(2.0)
+    sarsa = qjax.algorithms.algorithm("sarsa")
     assert sarsa.needs_next_action
     # 1 + 0.5 * q_t[a_t=1] - 2 = 0
-    assert float(sarsa.td_error(_inputs((q1_tm1,), (q1_t,), a_t=1))[1]) == 0.0
-    es = qjax.algorithm("expected_sarsa")
+    assert _td(sarsa, q1, a_t=1)[1] == 0.0
+    es = qjax.algorithms.algorithm("expected_sarsa")
     # probs (0.9, 0.1): 1 + 0.5 * (5.4 + 0.2) - 2 = 1.8
-    assert float(es.td_error(_inputs((q1_tm1,), (q1_t,)))[1]) == pytest.approx(1.8)
-    dq = qjax.algorithm("double_q_learning")
-    assert dq.num_tables == 2
-    np.testing.assert_allclose(dq.act_values((q1_t, q2_t)), [9.0, 10.0])
+    assert _td(es, q1)[1] == pytest.approx(1.8)
+    dq = qjax.algorithms.algorithm("double_q_learning")
+    both = (q1, q2)
+    assert len(dq.result_tables(dq.init(2, 2))) == 2
+    # It acts on q1 + q2 = (9, 10): greedy action 1.
+    decision = Decision(
+        s=jnp.int32(1), epsilon=jnp.float32(0.0), legal=None,
+        bits=jnp.zeros(2, jnp.uint32), tie_bits=jnp.uint32(0), tie_break="first",
+        time_step=jnp.int32(0),
+    )  # fmt: skip
+    assert int(dq.act(ArrayTables(), both, decision)) == 1
     # coin 0: update table 0; it selects argmax q1_t = 0, table 1 evaluates: 3.
-    which, td = dq.td_error(_inputs((q1_tm1, q2_tm1), (q1_t, q2_t)))
-    assert int(which) == 0 and float(td) == pytest.approx(1 + 1.5 - 2.0)
+    new = dq.update(ArrayTables(), both, Transition.of(
+        s_tm1=0, a_tm1=1, r_t=1.0, discount_t=0.5, s_t=1, learning_rate=1.0))  # fmt: skip
+    assert float(new[0][0, 1] - q1[0, 1]) == pytest.approx(1 + 1.5 - 2.0)
+    np.testing.assert_array_equal(new[1], q2)
     # coin 1: update table 1; it selects argmax q2_t = 1, table 0 evaluates: 2.
-    which, td = dq.td_error(_inputs((q1_tm1, q2_tm1), (q1_t, q2_t), coin=1))
-    assert int(which) == 1 and float(td) == pytest.approx(1 + 1.0 - 4.0)
+    new = dq.update(ArrayTables(), both, Transition.of(
+        s_tm1=0, a_tm1=1, r_t=1.0, discount_t=0.5, s_t=1, learning_rate=1.0,
+        coin=1))  # fmt: skip
+    assert float(new[1][0, 1] - q2[0, 1]) == pytest.approx(1 + 1.0 - 4.0)
+    np.testing.assert_array_equal(new[0], q1)
     # Q-learning with a mask takes the max over legal actions only.
-    masked = _inputs((q1_tm1,), (q1_t,), legal_t=jnp.array([False, True]))
-    assert float(ql.td_error(masked)[1]) == pytest.approx(1 + 1.0 - 2.0)
+    assert _td(ql, q1, legal_t=[False, True])[1] == pytest.approx(1 + 1.0 - 2.0)
+    # Only the visited cell changes.
+    assert _td(ql, q1)[0].tolist() == [[0, 1]]
+    # An inactive transition (a stopped seed) changes nothing.
+    for rule in (ql, sarsa, es):
+        assert _td(rule, q1, a_t=1, active=False, learning_rate=0.0)[0].size == 0
+
+
+def test_config_takes_an_algorithm_value_or_a_name():
+    rule = qjax.algorithms.sarsa()
+    assert qjax.Config(algorithm=rule).algorithm is rule
+    assert qjax.Config(algorithm="sarsa").algorithm is rule
+    assert qjax.Config(algorithm="sarsa") == qjax.Config(algorithm=rule)
+    assert qjax.Config(algorithm="sarsa").algorithm == "sarsa"
+    with pytest.raises(ValueError, match="Config.algorithm=42 must be a"):
+        qjax.Config(algorithm=42)
 
 
 def test_unknown_algorithm_is_refused():
     with pytest.raises(ValueError, match="algorithm='dqn'.*allowed: q_learning"):
-        qjax.algorithm("dqn")
+        qjax.algorithms.algorithm("dqn")
     with pytest.raises(ValueError, match="Config.algorithm='dqn'"):
         qjax.Config(algorithm="dqn")
     with pytest.raises(ValueError, match="Config.tie_break='last'"):
