@@ -89,10 +89,10 @@ from qjax.rendering._render import frames, render_frame, save_animation
 from qjax.runners._presets import preset, preset_names
 from qjax.runners._study import Study, StudyProgress, study, use_cpu_cores
 from qjax.runners._sweep import SweepResult, grid_configs, sweep
+from qjax.training import TrainResult, train
 from qjax.training._metrics import solved_episode
 from qjax.training._rollout import Trajectory, evaluate, rollout
 from qjax.training._schedules import log_decay_schedule
-from qjax.training._train import TrainResult, train
 
 __version__ = "0.2.0"
 

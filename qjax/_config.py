@@ -82,9 +82,16 @@ class Config:
     and [0.1, 0.5] (learning), discount 0.99, at most 1,000 episodes of at most
     250 steps, stopping once more than 120 consecutive episodes last 200 steps.
 
-    Every field but ``env_id`` defaults to :data:`~qjax.TASK_DEFAULT`: the
-    task's own setting (its :class:`~qjax.envs.EnvAdapter`'s ``defaults``, the
-    values that learn it) where it has one, else the article's. So
+    The task and the algorithm are values the config holds: ``env`` is the
+    task's :class:`~qjax.envs.EnvAdapter`, looked up once from ``env_id`` at
+    construction or passed in directly (``Config(env=adapter)``, registered or
+    not); ``algorithm`` is a :class:`~qjax.algorithms.Algorithm`, given as a
+    value (``Config(algorithm=qjax.algorithms.sarsa())``, or one of your own)
+    or as a built-in name. Nothing past construction looks either up again.
+
+    Every other field defaults to :data:`~qjax.TASK_DEFAULT`: the task's own
+    setting (its adapter's ``defaults``, the values that learn it) where it
+    has one, else the article's, applied once, here. So
     ``Config(env_id="FrozenLake-v1")`` learns FrozenLake with no other field.
 
     Static fields (shapes, loop lengths, switches) are pytree metadata; float
@@ -103,7 +110,7 @@ class Config:
 
     # --- static: shapes, loop lengths and switches -------------------------------
     env_id: str = dataclasses.field(
-        default=None,
+        default=TASK_DEFAULT,
         metadata={
             "static": True,
             "doc": "task: a registered id (qjax.registered_envs()); CartPole-v0 is"
@@ -264,11 +271,11 @@ class Config:
         task's default to the new task's default, unless ``changes`` sets it.
         """
         if "env" in changes and "env_id" not in changes:
-            changes["env_id"] = None
+            changes["env_id"] = TASK_DEFAULT
         elif "env_id" in changes and "env" not in changes:
             changes["env"] = None
         new_task = changes.get("env", self.env) is not self.env or (
-            changes.get("env_id", self.env_id) not in (None, self.env_id)
+            changes.get("env_id", self.env_id) not in (TASK_DEFAULT, self.env_id)
         )
         if new_task:
             old = Config(env=self.env)
@@ -312,13 +319,13 @@ def _resolve_task(config: Config) -> EnvAdapter:
                 f"Config.env={type(adapter).__name__} must be a qjax.envs.EnvAdapter"
                 " (qjax.envs.from_gymnax builds one) or None"
             )
-        if env_id is not None and env_id != adapter.env_id:
+        if env_id is not TASK_DEFAULT and env_id != adapter.env_id:
             raise ValueError(
                 f"Config.env_id={env_id!r} differs from Config.env's task"
                 f" {adapter.env_id!r}; give one of them"
             )
     else:
-        env_id = ARTICLE["env_id"] if env_id is None else env_id
+        env_id = ARTICLE["env_id"] if env_id is TASK_DEFAULT else env_id
         if not isinstance(env_id, str):
             raise ValueError(
                 f"Config.env_id={env_id!r} must be a registered id (a str)"
@@ -373,7 +380,9 @@ class _Same:
         return id(self.value)
 
 
-def _static_values(config: Config) -> tuple:
+def static_values(config: Config) -> tuple:
+    """The static fields of ``config``, hashable and compared as a tree
+    definition compares them (the task by identity)."""
     return tuple(
         _Same(config.env) if n == "env" else getattr(config, n) for n in STATIC_FIELDS
     )
@@ -381,7 +390,7 @@ def _static_values(config: Config) -> tuple:
 
 def _flatten_with_keys(config: Config):
     children = [(jax.tree_util.GetAttrKey(n), getattr(config, n)) for n in LEAF_FIELDS]
-    return children, _static_values(config)
+    return children, static_values(config)
 
 
 def _unflatten(static: tuple, leaves: Sequence[Any]) -> Config:
@@ -400,7 +409,7 @@ jax.tree_util.register_pytree_with_keys(
     Config,
     _flatten_with_keys,
     _unflatten,
-    flatten_func=lambda c: ([getattr(c, n) for n in LEAF_FIELDS], _static_values(c)),
+    flatten_func=lambda c: ([getattr(c, n) for n in LEAF_FIELDS], static_values(c)),
 )
 
 
@@ -623,7 +632,7 @@ def stack_configs(configs: Sequence[Config]) -> Config:
     first = configs[0]
     for i, c in enumerate(configs[1:], start=1):
         for name, a, b in zip(
-            STATIC_FIELDS, _static_values(c), _static_values(first), strict=True
+            STATIC_FIELDS, static_values(c), static_values(first), strict=True
         ):
             if a != b:
                 same_name = name in ("algorithm", "env") and str(a) == str(b)

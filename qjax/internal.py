@@ -5,7 +5,9 @@ within a minor version (as equinox's ``internal``): the seed-study runner and
 the command line drive the loop chunk by chunk through these, and so can a
 user who wants to checkpoint or inspect it.
 
-* :class:`TrainState`: everything the loop carries for one seed;
+* :class:`TrainState`: everything the loop carries for one seed, and its
+  :class:`Running` part, which every transition changes (the algorithm's
+  state among it);
 * :func:`init_state`, :func:`run_chunk`, :func:`run_until_stopped`,
   :func:`finalize`, :func:`num_episodes_done`: the loop in pieces
   (``train(key, config) == finalize(run_until_stopped(init_state(key,
@@ -17,11 +19,12 @@ user who wants to checkpoint or inspect it.
   on a CPU or a GPU (``qjax.Study(..., schedule=...)``).
 """
 
-from qjax.algorithms._policy import epsilon_greedy_from_bits
+from qjax.algorithms import epsilon_greedy_from_bits
 from qjax.runners._study import StudySchedule, study_schedule
-from qjax.training._tables import QCells
-from qjax.training._train import (
+from qjax.training import (
     CHUNK_STEPS,
+    QCells,
+    Running,
     TrainState,
     as_key,
     finalize,
@@ -35,6 +38,7 @@ from qjax.training._train import (
 __all__ = [
     "CHUNK_STEPS",
     "QCells",
+    "Running",
     "StudySchedule",
     "TrainState",
     "as_key",

@@ -35,8 +35,8 @@ import jax
 import jax.numpy as jnp
 from jax.typing import ArrayLike
 
+from qjax._select import take
 from qjax.algorithms._policy import epsilon_greedy_from_bits
-from qjax.training._tables import take
 
 
 class Tables(Protocol):

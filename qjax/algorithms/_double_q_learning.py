@@ -10,6 +10,7 @@ import jax.numpy as jnp
 from jax.typing import ArrayLike
 
 from qjax._checks import check_rank
+from qjax._select import max_and_argmax, take
 from qjax.algorithms._algorithm import (
     Algorithm,
     bootstrapped_td,
@@ -17,7 +18,6 @@ from qjax.algorithms._algorithm import (
     zeros_table,
 )
 from qjax.algorithms._policy import greedy
-from qjax.training._tables import max_and_argmax, take
 
 
 def double_q_td_error(
@@ -94,7 +94,9 @@ def double_q_learning() -> Algorithm:
             q_tm1, x.a_tm1, x.r_t, x.discount_t, value, selector, a_star
         )
         if x.legal_t is not None:  # no legal action: nothing to bootstrap from
-            nothing = bootstrapped_td(rows_tm1[0], x.a_tm1, x.r_t, x.discount_t, 0.0 * x.r_t)
+            nothing = bootstrapped_td(
+                rows_tm1[0], x.a_tm1, x.r_t, x.discount_t, 0.0 * x.r_t
+            )
             td = jnp.where(jnp.any(x.legal_t), td, nothing)
         step = jax.lax.optimization_barrier(x.learning_rate * td)
         return tuple(

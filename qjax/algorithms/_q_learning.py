@@ -10,6 +10,7 @@ import jax.numpy as jnp
 from jax.typing import ArrayLike
 
 from qjax._checks import check_rank
+from qjax._select import max_and_argmax
 from qjax.algorithms._algorithm import (
     Algorithm,
     bootstrapped_td,
@@ -19,7 +20,6 @@ from qjax.algorithms._algorithm import (
     zeros_table,
 )
 from qjax.algorithms._policy import max_value
-from qjax.training._tables import max_and_argmax
 
 
 def td_error(

@@ -9,6 +9,7 @@ import jax.numpy as jnp
 from jax.typing import ArrayLike
 
 from qjax._checks import check_rank
+from qjax._select import take
 from qjax.algorithms._algorithm import (
     Algorithm,
     bootstrapped_td,
@@ -17,7 +18,6 @@ from qjax.algorithms._algorithm import (
     td_step,
     zeros_table,
 )
-from qjax.training._tables import take
 
 
 def sarsa_td_error(

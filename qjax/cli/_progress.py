@@ -40,7 +40,7 @@ class ProgressBar:
 
     def begin(self, study: Any) -> None:
         """Marks the end of compilation: rates count from here."""
-        steps = int(np.asarray(study.states.num_steps)[: self.num_seeds].sum())
+        steps = int(np.asarray(study.states.running.num_steps)[: self.num_seeds].sum())
         self._first = (time.perf_counter(), steps)
 
     def update(self, study: Any, *, final: bool = False) -> None:
@@ -55,8 +55,10 @@ class ProgressBar:
     def _line(self, study: Any, now: float) -> str:
         n = self.num_seeds
         episodes = study.episodes_done()
-        stopped = np.asarray(study.states.stopped)[:n]
-        steps = int(np.asarray(study.states.num_steps)[:n].astype(np.int64).sum())
+        stopped = np.asarray(study.states.running.stopped)[:n]
+        steps = int(
+            np.asarray(study.states.running.num_steps)[:n].astype(np.int64).sum()
+        )
         since, steps0 = self._first or (now, steps)
         rate = (steps - steps0) / (now - since) if now > since else None
         fraction = float(

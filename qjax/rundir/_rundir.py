@@ -41,7 +41,7 @@ from qjax._checks import is_int
 from qjax._config import Config
 from qjax.algorithms import ALGORITHMS, Algorithm
 from qjax.rundir._atomic import _fsync_dir, atomic_file
-from qjax.training._train import TrainResult
+from qjax.training import TrainResult
 
 CONFIG_FILE = "config.json"
 RUN_FILE = "run.json"

@@ -41,7 +41,7 @@ from jax.typing import ArrayLike
 from qjax._checks import check_config, is_int
 from qjax._config import Config
 from qjax.runners import _xla
-from qjax.training._train import (
+from qjax.training import (
     CHUNK_STEPS,
     MIN_LANES,
     TrainResult,
@@ -237,7 +237,7 @@ class Study:
 
     def _refresh(self) -> None:
         """Reads the stop flags and puts each device's running seeds first."""
-        stopped = self._fetch(self.states.stopped).reshape(self.num_devices, -1)
+        stopped = self._fetch(self.states.running.stopped).reshape(self.num_devices, -1)
         running = ~stopped
         self._num_active = running.sum(axis=1).astype(np.int32)
         # Stable: running seeds first, in index order, then the stopped ones.
@@ -343,7 +343,7 @@ class Study:
         return self.result()
 
     def _steps_done(self) -> int:
-        return int(self._fetch(self.states.num_steps).astype(np.int64).sum())
+        return int(self._fetch(self.states.running.num_steps).astype(np.int64).sum())
 
     def episodes_done(self) -> np.ndarray:
         """int64 ``(num_seeds,)``: episodes each seed has completed so far.
@@ -443,7 +443,8 @@ def _init_fn(
             lambda k: init_state(k, config, record_episodes=record_episodes)
         )(keys)
         # Padding slots start stopped, so they never run.
-        return states._replace(stopped=jnp.arange(padded) >= num_seeds)
+        stopped = jnp.arange(padded) >= num_seeds
+        return states._replace(running=states.running._replace(stopped=stopped))
 
     return jax.jit(init, out_shardings=sharding, compiler_options=COMPILER_OPTIONS)
 

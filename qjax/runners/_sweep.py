@@ -30,15 +30,16 @@ import jax
 import numpy as np
 from jax.typing import ArrayLike
 
-from qjax._config import LEAF_FIELDS, STATIC_FIELDS, Config, stack_configs
-from qjax.analysis._stats import episodes_before_solve, iqm, success_rate
-from qjax.training._train import (
-    as_key,
-    check_config,
-    finalize,
-    init_state,
-    run_until_stopped,
+from qjax._checks import check_config
+from qjax._config import (
+    LEAF_FIELDS,
+    STATIC_FIELDS,
+    Config,
+    stack_configs,
+    static_values,
 )
+from qjax.analysis._stats import episodes_before_solve, iqm, success_rate
+from qjax.training import as_key, finalize, init_state, run_until_stopped
 
 # Config-seed pairs trained in one call at most (the loop state of a pair is a
 # few KiB, so this bounds a call's memory to a few hundred MiB).
@@ -431,7 +432,7 @@ def sweep(
     # Rows that share every static field run together, in first-seen order.
     groups: dict[tuple, list[int]] = {}
     for j, config in enumerate(configs):
-        static = tuple(getattr(config, n) for n in STATIC_FIELDS)
+        static = static_values(config)
         groups.setdefault(static, []).append(j)
 
     shape = (len(configs), int(num_seeds))

@@ -12,6 +12,8 @@ import jax.numpy as jnp
 import optax
 from jax.typing import ArrayLike
 
+from qjax._config import Config
+
 
 def log_decay_schedule(
     min_value: ArrayLike, max_value: ArrayLike, decay_constant: ArrayLike = 25.0
@@ -45,3 +47,33 @@ def log_decay_schedule(
         return jnp.maximum(min_value, jnp.minimum(max_value, value))
 
     return schedule
+
+
+def schedules(config: Config):
+    """The (exploration, learning-rate) schedules ``episode -> rate`` of a config.
+
+    The article's schedules read the config's precomputed per-episode tables
+    (``Config.explore_rates``/``learning_rates``), custom ones are called.
+    """
+
+    def table_or(rates, schedule, low, high):
+        if schedule is not None:
+            return schedule
+        if rates is None:  # a config built from traced values
+            return log_decay_schedule(low, high, config.decay_constant)
+        table = jnp.asarray(rates, jnp.float32)
+        return lambda episode: jnp.take(table, episode, mode="clip")
+
+    explore = table_or(
+        config.explore_rates,
+        config.explore_schedule,
+        config.min_explore_rate,
+        config.max_explore_rate,
+    )
+    learn = table_or(
+        config.learning_rates,
+        config.learning_schedule,
+        config.min_learning_rate,
+        config.max_learning_rate,
+    )
+    return explore, learn

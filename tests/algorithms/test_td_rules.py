@@ -168,14 +168,12 @@ def test_algorithms_hand_computed():
     )  # fmt: skip
     assert int(dq.act(ArrayTables(), both, decision)) == 1
     # coin 0: update table 0; it selects argmax q1_t = 0, table 1 evaluates: 3.
-    new = dq.update(ArrayTables(), both, Transition.of(
-        s_tm1=0, a_tm1=1, r_t=1.0, discount_t=0.5, s_t=1, learning_rate=1.0))  # fmt: skip
+    step = dict(s_tm1=0, a_tm1=1, r_t=1.0, discount_t=0.5, s_t=1, learning_rate=1.0)
+    new = dq.update(ArrayTables(), both, Transition.of(**step))
     assert float(new[0][0, 1] - q1[0, 1]) == pytest.approx(1 + 1.5 - 2.0)
     np.testing.assert_array_equal(new[1], q2)
     # coin 1: update table 1; it selects argmax q2_t = 1, table 0 evaluates: 2.
-    new = dq.update(ArrayTables(), both, Transition.of(
-        s_tm1=0, a_tm1=1, r_t=1.0, discount_t=0.5, s_t=1, learning_rate=1.0,
-        coin=1))  # fmt: skip
+    new = dq.update(ArrayTables(), both, Transition.of(**step, coin=1))
     assert float(new[1][0, 1] - q2[0, 1]) == pytest.approx(1 + 1.0 - 4.0)
     np.testing.assert_array_equal(new[0], q1)
     # Q-learning with a mask takes the max over legal actions only.

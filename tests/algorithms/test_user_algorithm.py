@@ -50,9 +50,7 @@ def ucb_q_learning(c: float = 0.5) -> Algorithm:
     def update(tables, state, x):
         q_tm1, q_t = tables.row(state.q, x.s_tm1), tables.row(state.q, x.s_t)
         td = x.r_t + x.discount_t * jnp.max(q_t) - q_tm1[x.a_tm1]
-        q = tables.set(
-            state.q, x.s_tm1, x.a_tm1, q_tm1[x.a_tm1] + x.learning_rate * td
-        )
+        q = tables.set(state.q, x.s_tm1, x.a_tm1, q_tm1[x.a_tm1] + x.learning_rate * td)
         n_tm1 = tables.row(state.counts, x.s_tm1)[x.a_tm1]
         counts = tables.set(
             state.counts, x.s_tm1, x.a_tm1, n_tm1 + x.active.astype(jnp.int32)
@@ -127,7 +125,7 @@ def corridor_config(n: int, **fields) -> qjax.Config:
     return qjax.Config(env=TASKS[n], algorithm=UCB, **fields)
 
 
-# --- the NumPy transcription ------------------------------------------------------------
+# --- the NumPy transcription -------------------------------------------------------
 
 
 def numpy_ucb(n: int, config: qjax.Config, c: float = 0.5):
@@ -179,10 +177,10 @@ def test_user_algorithm_matches_its_numpy_transcription(n):
     ts, result = jax.jit(_final_state)(jax.random.key(0), config)
     q, counts, lengths = numpy_ucb(n, config)
     np.testing.assert_array_equal(result.episode_length, lengths)
-    np.testing.assert_array_equal(ts.algorithm_state.counts, counts)
+    np.testing.assert_array_equal(ts.running.algorithm_state.counts, counts)
     np.testing.assert_allclose(result.q_table, q, rtol=1e-6, atol=1e-7)
     # Counted only while the seed ran: the visits are the transitions.
-    assert int(ts.algorithm_state.counts.sum()) == int(result.num_steps)
+    assert int(ts.running.algorithm_state.counts.sum()) == int(result.num_steps)
     # jit and no jit agree.
     eager = qjax.train(jax.random.key(0), config)
     np.testing.assert_array_equal(eager.q_table, result.q_table)
@@ -192,9 +190,7 @@ def test_user_algorithm_through_vmap_stacked_configs_and_study():
     n = SIZES[0]
     configs = [corridor_config(n, discount=d) for d in (0.5, 0.9, 0.99)]
     stacked = qjax.stack_configs(configs)
-    swept = jax.jit(jax.vmap(qjax.train, in_axes=(None, 0)))(
-        jax.random.key(0), stacked
-    )
+    swept = jax.jit(jax.vmap(qjax.train, in_axes=(None, 0)))(jax.random.key(0), stacked)
     for i, config in enumerate(configs):
         q, _, lengths = numpy_ucb(n, config)
         np.testing.assert_array_equal(swept.episode_length[i], lengths)

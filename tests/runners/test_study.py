@@ -190,8 +190,8 @@ def test_mismatched_checkpoints_raise():
         qjax.Study(key, DEFAULT, 40).load_state_arrays(arrays)  # other max_episodes
     with pytest.raises(ValueError, match="shape"):
         qjax.Study(key, SMALL, 13, block_seeds=4).load_state_arrays(arrays)
-    missing = {k: v for k, v in arrays.items() if "q_table" not in k}
-    with pytest.raises(ValueError, match="q_table"):
+    missing = {k: v for k, v in arrays.items() if "algorithm_state" not in k}
+    with pytest.raises(ValueError, match="algorithm_state"):
         qjax.Study(key, SMALL, 40).load_state_arrays(missing)
     # A summary-only checkpoint lacks the per-episode arrays of a full study.
     summary = qjax.Study(key, SMALL, 40, summary_only=True).state_arrays()
@@ -226,7 +226,7 @@ _FOUR_DEVICES = textwrap.dedent(
     print(json.dumps({{
         "device_count": jax.device_count(),
         "study_devices": runner.num_devices,
-        "sharded_over": len(runner.states.num_steps.sharding.device_set),
+        "sharded_over": len(runner.states.running.num_steps.sharding.device_set),
         "result": result._asdict(),
     }}))
     """

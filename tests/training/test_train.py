@@ -269,7 +269,8 @@ init_jit = jax.jit(qjax.internal.init_state)
 @jax.jit
 def _train_from(key, q_table, config):
     """qjax.train, but starting from a given Q-table (flat rows)."""
-    ts = qjax.internal.init_state(key, config)._replace(q_tables=(q_table,))
+    ts = qjax.internal.init_state(key, config)
+    ts = ts._replace(running=ts.running._replace(algorithm_state=q_table))
     return qjax.internal.finalize(qjax.internal.run_until_stopped(ts, config), config)
 
 
@@ -284,7 +285,7 @@ def _drive(key, config):
     """init_state + run_chunk until stopped; returns (state, chunks run)."""
     ts = init_jit(key, config)
     chunks = 0
-    while not bool(ts.stopped):
+    while not bool(ts.running.stopped):
         ts = run_chunk_jit(ts, config)
         chunks += 1
         assert chunks < 10_000
@@ -309,7 +310,7 @@ def test_driving_chunks_equals_train_and_stopped_seeds_are_frozen():
     # starts and waited for the next chunk.
     num_steps = int(expected.num_steps)
     num_episodes = int(expected.num_episodes)
-    chunk, pool = qjax.training._train.CHUNK_STEPS, qjax.training._train.RESET_POOL
+    chunk, pool = qjax.training._chunk.CHUNK_STEPS, qjax.training._transition.RESET_POOL
     assert math.ceil(num_steps / chunk) <= chunks
     assert chunks <= math.ceil(num_steps / chunk) + num_episodes // pool + 2
     assert chunks <= math.ceil(num_steps / chunk) + DEFAULT.max_episodes // pool + 2
@@ -335,8 +336,8 @@ def test_result_does_not_depend_on_chunk_sizes(monkeypatch, chunk_steps, reset_p
     key = jax.random.key(11)
     config = DEFAULT
     expected = train_jit(key, config)
-    monkeypatch.setattr(qjax.training._train, "CHUNK_STEPS", chunk_steps)
-    monkeypatch.setattr(qjax.training._train, "RESET_POOL", reset_pool)
+    monkeypatch.setattr(qjax.training._chunk, "CHUNK_STEPS", chunk_steps)
+    monkeypatch.setattr(qjax.training._transition, "RESET_POOL", reset_pool)
     # A fresh function, so that jit traces it again under the patched sizes.
     actual = jax.jit(lambda k, c: qjax.train(k, c))(key, config)
     assert_trees_equal(actual, expected)

@@ -1,0 +1,162 @@
+"""One chunk of the loop for one seed: ``CHUNK_STEPS`` transitions in a
+``lax.scan``, then the episodes that ended written into the seed's records.
+
+The random bits of transition ``n`` are ``key_data(fold_in(act_key, n))``,
+keyed by the seed's own transition counter; with JAX's default threefry keys
+they are computed inside the loop body (``qjax.training._random``), otherwise
+in bulk per chunk. So the result depends only on the key and the config,
+never on chunking, batching or where a run was checkpointed.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import jax
+import jax.numpy as jnp
+
+from qjax._config import Config
+from qjax.training import _random, _transition
+from qjax.training._keys import key_bits
+from qjax.training._state import TrainState, episode_start
+from qjax.training._tables import QCells
+from qjax.training._transition import Chunk, begin_episode, end_chunk, transition
+
+# Transitions per lax.scan chunk: a seed wastes at most this many after it stops.
+CHUNK_STEPS = 64
+# Transitions per iteration of the compiled scan loop.
+SCAN_UNROLL = 1
+
+
+# --- one chunk -----------------------------------------------------------------------
+#
+# The per-transition body runs CHUNK_STEPS times per chunk, so its shape sets
+# the speed on the CPU. XLA's CPU runtime runs a loop body as a sequence of
+# small kernels, one after the other while every buffer they touch is at most
+# 512 bytes, through a thread pool otherwise; for kernels of a few nanoseconds
+# that hand-off costs more than the work (the README's performance section
+# has the figures). So the body carries only per-seed scalars (under vmap:
+# one array element per seed): the loop state's fields that change per
+# transition, the Q-table cell by cell (qjax.training._tables.QCells), and
+# the random bits, computed in the body from the seed's counter one
+# transition ahead (qjax.training._random) rather than sliced from a
+# per-chunk array. With blocks of up to 128 seeds (qjax.runners._study) no
+# buffer exceeds 512 bytes.
+
+
+def _is_table(leaf: Any, table: QCells) -> bool:
+    return tuple(jnp.shape(leaf)) == (table.num_states, table.num_actions)
+
+
+def _unpack(table: QCells, state: Any) -> Any:
+    """The algorithm's state with each ``(num_states, num_actions)`` leaf in
+    the body's form."""
+    return jax.tree.map(lambda x: table.unpack(x) if _is_table(x, table) else x, state)
+
+
+def _pack(table: QCells, like: Any, body: Any) -> Any:
+    """Back from :func:`_unpack`'s form, leaf by leaf of ``like``."""
+    return jax.tree.map(
+        lambda x, b: table.pack(b) if _is_table(x, table) else b, like, body
+    )
+
+
+def run_lane_chunk(ts: TrainState, config: Config) -> TrainState:
+    """Advances one seed by ``CHUNK_STEPS`` transitions (fewer if it stops).
+
+    The computation of one lane; :func:`qjax.internal.run_chunk` runs it as
+    the lanes of a batch (see ``qjax.training._lanes``).
+    """
+    # Episode starts for the next RESET_POOL episodes; a waiting seed takes the
+    # first one right away.
+    old = ts.running
+    pool = tuple(
+        episode_start(config, ts.reset_key, old.episode + 1 + i)
+        for i in range(_transition.RESET_POOL)
+    )
+    begin = old.waiting & ~old.stopped
+    table = QCells(config.num_states, config.num_actions)
+    run = begin_episode(old, pool[0], begin)._replace(
+        algorithm_state=_unpack(table, old.algorithm_state),
+        waiting=jnp.zeros_like(old.waiting),
+    )
+
+    def empty(like):  # zeros that vary with the seed (also under shard_map)
+        return (jnp.zeros_like(like),) * (_transition.RESET_POOL + 1)
+
+    chunk = Chunk(
+        first_episode=run.episode,
+        used=begin.astype(jnp.int32),
+        log_length=empty(old.time_step),
+        log_return=empty(old.episode_return),
+        log_streak=empty(old.streak),
+    )
+    # The random bits of transition n are key_data(fold_in(act_key, n)).
+    if _random.is_threefry(ts.act_key):
+        # Computed in the body, from the seed's transition counter, one
+        # transition ahead (so the bits are a carried buffer, not recomputed by
+        # every kernel that reads them).
+        k0, k1 = (jax.random.key_data(ts.act_key)[i] for i in range(2))
+
+        def bits_at(num_steps):
+            n = num_steps.astype(jnp.uint32)
+            return _random.threefry2x32(k0, k1, jnp.zeros_like(n), n)
+
+        def body(carry, _):
+            run, chunk, bits = carry
+            run, chunk = transition(config, table, pool, (run, chunk), bits)
+            return (run, chunk, bits_at(run.num_steps)), None
+
+        (run, chunk, _), _ = jax.lax.scan(
+            body, (run, chunk, bits_at(run.num_steps)), None,
+            length=CHUNK_STEPS, unroll=SCAN_UNROLL,
+        )  # fmt: skip
+    else:  # another PRNG implementation: the chunk's bits in bulk
+        steps = old.num_steps + jnp.arange(CHUNK_STEPS, dtype=jnp.int32)
+        xs = jax.vmap(lambda n: key_bits(jax.random.fold_in(ts.act_key, n)))(steps)
+
+        def body(carry, bits):
+            return transition(config, table, pool, carry, bits), None
+
+        (run, chunk), _ = jax.lax.scan(
+            body, (run, chunk), xs, length=CHUNK_STEPS, unroll=SCAN_UNROLL
+        )
+    run, chunk = end_chunk(run, chunk)
+    tables = _pack(table, old.algorithm_state, run.algorithm_state)
+    run = run._replace(algorithm_state=tables)
+    return _record(ts._replace(running=run), chunk, old.stopped, config)
+
+
+def _record(ts: TrainState, chunk: Chunk, was_stopped, config: Config) -> TrainState:
+    """Writes the episodes that ended during a chunk into the per-seed records."""
+    spec = config.env
+    window = spec.window
+    threshold = spec.threshold if spec.threshold is not None else jnp.inf
+    # Log slots 0 .. num_ended-1 hold episodes first_episode, first_episode+1, ...
+    first_episode = chunk.first_episode
+    run = ts.running
+    ended_last = (run.stopped & ~was_stopped) | run.waiting
+    num_ended = run.episode - first_episode + ended_last
+    recent, solved = ts.recent_returns, ts.solved_episode
+    for slot in range(_transition.RESET_POOL + 1):
+        episode = first_episode + slot
+        ended = slot < num_ended
+        recent = jnp.where(
+            ended, recent.at[episode % window].set(chunk.log_return[slot]), recent
+        )
+        reached = (episode + 1 >= window) & (jnp.sum(recent) / window >= threshold)
+        solved = jnp.where(ended & (solved < 0) & reached, episode + 1 - window, solved)
+    ts = ts._replace(recent_returns=recent, solved_episode=solved)
+    if ts.episode_length is None:
+        return ts
+    slots = jnp.arange(_transition.RESET_POOL + 1)
+    index = jnp.where(slots < num_ended, first_episode + slots, config.max_episodes)
+
+    def write(buffer, values):
+        return buffer.at[index].set(jnp.stack(values), mode="drop")
+
+    return ts._replace(
+        episode_length=write(ts.episode_length, chunk.log_length),
+        episode_returns=write(ts.episode_returns, chunk.log_return),
+        episode_streak=write(ts.episode_streak, chunk.log_streak),
+    )

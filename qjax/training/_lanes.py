@@ -1,0 +1,92 @@
+"""How the loop is called: a single seed as two identical lanes.
+
+With loops compiled as single kernels (qjax.runners._xla, the default on the
+CPU), the transition body becomes one LLVM function, and LLVM may contract a
+multiply into the add that consumes it (an FMA: one rounding instead of two)
+wherever it sees both in one basic block. Over a batch of seeds each of the
+body's fusions is a loop over the lanes and a value crosses from one fusion
+to the next through memory, so only multiply-adds inside one fusion can be
+contracted, exactly as in the kernel-by-kernel runtime, whatever the batch
+size, as long as XLA keeps those loops (qjax disables its loop unrolling).
+A single seed has no lane loop: its whole body is one straight-line block
+and LLVM contracts across fusions too, which changes the last bits of
+Acrobot's or CartPole-v1's dynamics. So a single seed runs as lane 0 of two
+identical lanes, and a batch of one as a batch of two: every way of calling
+the loop then rounds the same way. (A second lane costs little next to the
+loop's dispatch and control.)
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import jax
+import jax.numpy as jnp
+
+from qjax._config import Config
+from qjax.training._chunk import run_lane_chunk
+from qjax.training._state import TrainState
+
+# Fewest lanes a batch may have (see the module docstring).
+MIN_LANES = 2
+
+
+def _lane_axes(batched) -> Any:
+    return jax.tree.map(lambda b: 0 if b else None, batched)
+
+
+@jax.custom_batching.custom_vmap
+def _chunk_lanes(ts: TrainState, config: Config) -> TrainState:
+    pair = jax.tree.map(lambda x: jnp.stack([x] * MIN_LANES), ts)
+    out = jax.vmap(run_lane_chunk, in_axes=(0, None))(pair, config)
+    return jax.tree.map(lambda x: x[0], out)
+
+
+@_chunk_lanes.def_vmap
+def _chunk_lanes_batched(axis_size: int, in_batched, ts: TrainState, config: Config):
+    ts_batched, config_batched = in_batched
+    axes = (_lane_axes(ts_batched), _lane_axes(config_batched))
+    lanes = axis_size
+    if axis_size < MIN_LANES:  # a batch of one rounds as one seed would: widen it
+        lanes = MIN_LANES
+
+        def widen(x, batched):
+            return jnp.concatenate([x] * MIN_LANES) if batched else x
+
+        ts = jax.tree.map(widen, ts, ts_batched)
+        config = jax.tree.map(widen, config, config_batched)
+    out = jax.vmap(run_lane_chunk, in_axes=axes, axis_size=lanes)(ts, config)
+    if lanes != axis_size:
+        out = jax.tree.map(lambda x: x[:axis_size], out)
+    return out, jax.tree.map(lambda _: True, out)
+
+
+def run_chunk(ts: TrainState, config: Config) -> TrainState:
+    """Advances one seed by ``CHUNK_STEPS`` transitions (fewer if it stops).
+
+    ``vmap`` it for many seeds (and stacked configs); a single seed and a
+    batch of one are computed as two identical lanes, so that every batch
+    size rounds alike (see the module docstring).
+
+    Args:
+      ts: the :class:`TrainState` of one seed.
+      config: the :class:`~qjax.Config`.
+
+    Returns:
+      The advanced :class:`TrainState`.
+    """
+    return _chunk_lanes(ts, config)
+
+
+def run_chunk_lanes(ts: TrainState, config: Config) -> TrainState:
+    """:func:`run_chunk` over a batch of at least ``MIN_LANES`` seeds.
+
+    ``ts`` has a leading seed axis; the config is shared. The same as
+    ``jax.vmap(run_chunk, in_axes=(0, None))``, but traced once rather than
+    twice (``custom_vmap`` traces its one-seed form as well): the seed-study
+    runner, whose blocks always have two or more lanes, calls this.
+    """
+    lanes = jax.tree.leaves(ts)[0].shape[0]
+    if lanes < MIN_LANES:
+        raise ValueError(f"a batch of {lanes} lanes; run_chunk_lanes needs >= 2")
+    return jax.vmap(run_lane_chunk, in_axes=(0, None))(ts, config)

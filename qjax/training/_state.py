@@ -1,0 +1,187 @@
+"""The loop's state for one seed, its result, and where a seed begins.
+
+:class:`TrainState` is what the loop carries between chunks (and what a study
+checkpoints): :class:`Running`, the part a transition changes, plus the
+seed's keys, its solve-rule window and its per-episode records.
+:class:`TrainResult` is what :func:`~qjax.train` returns.
+"""
+
+from __future__ import annotations
+
+from typing import Any, NamedTuple
+
+import jax
+import jax.numpy as jnp
+from jax.typing import ArrayLike
+
+from qjax._config import Config
+from qjax.envs._discretize import table_row
+from qjax.training._keys import as_key
+from qjax.training._schedules import schedules
+
+
+class Running(NamedTuple):
+    """The part of a :class:`TrainState` that a transition changes (one seed).
+
+    Attributes:
+      algorithm_state: the algorithm's own state (``config.algorithm.init``):
+        one float32 ``(num_states, num_actions)`` table, flat over buckets,
+        for Q-learning; two for Double Q-learning; whatever a user's
+        algorithm keeps (counts, traces, a model). Inside a chunk its tables
+        are in the body's form (``qjax.training._tables.QCells``).
+      env_state: the environment state of the running episode.
+      state: int32, table row of the current observation.
+      explore_rate: float32, epsilon of the running episode.
+      learning_rate: float32, alpha of the running episode.
+      episode: int32, index of the running episode (or of the one that just
+        ended, while ``waiting``).
+      time_step: int32, steps taken in the running episode.
+      episode_return: float32, return so far in the running episode.
+      streak: int32, consecutive episodes that reached ``solved_time``.
+      num_steps: int32, transitions taken so far.
+      stopped: bool, the seed has finished and is frozen.
+      waiting: bool, an episode ended and the next one starts with the next
+        chunk.
+      next_action: int32, the action chosen for the current state before the
+        last update (Sarsa); None for other algorithms.
+    """
+
+    algorithm_state: Any
+    env_state: Any
+    state: jax.Array
+    explore_rate: jax.Array
+    learning_rate: jax.Array
+    episode: jax.Array
+    time_step: jax.Array
+    episode_return: jax.Array
+    streak: jax.Array
+    num_steps: jax.Array
+    stopped: jax.Array
+    waiting: jax.Array
+    next_action: jax.Array | None
+
+
+class TrainState(NamedTuple):
+    """Everything the loop carries for one seed (shapes for one seed).
+
+    Attributes:
+      running: the :class:`Running` part, which every transition changes.
+      act_key: PRNG key of the action draws (folded with ``num_steps``).
+      reset_key: PRNG key of the episode starts (folded with the episode index).
+      recent_returns: float32 ``(window,)``, ring buffer of the last returns.
+      solved_episode: int32, Gym's episodes-before-solve so far, -1 if not yet.
+      episode_length: int32 ``(max_episodes,)`` or None (summary-only runs).
+      episode_returns: float32 ``(max_episodes,)`` or None.
+      episode_streak: int32 ``(max_episodes,)`` or None.
+    """
+
+    running: Running
+    act_key: jax.Array
+    reset_key: jax.Array
+    recent_returns: jax.Array
+    solved_episode: jax.Array
+    episode_length: jax.Array | None
+    episode_returns: jax.Array | None
+    episode_streak: jax.Array | None
+
+
+class TrainResult(NamedTuple):
+    """The outcome of :func:`train` for one seed (add a leading axis per vmap).
+
+    Attributes:
+      q_table: float32 ``buckets + (num_actions,)``: the table the greedy
+        policy acts on (for Double Q-learning, the mean of its two tables).
+      episode_length: int32 ``(max_episodes,)``, steps per episode, 0 if not run.
+      episode_return: float32 ``(max_episodes,)``, return per episode, 0 if not run.
+      explore_rate: float32 ``(max_episodes,)``, epsilon used, 0 if not run.
+      learning_rate: float32 ``(max_episodes,)``, alpha used, 0 if not run.
+      streak: int32 ``(max_episodes,)``, streak after each episode, 0 if not run.
+      num_episodes: int32 scalar, episodes run before the loop stopped.
+      num_steps: int32 scalar, transitions taken (the sum of ``episode_length``).
+      solved_episode: int32 scalar, Gym's "episodes before solve": the first
+        episode ``e`` such that episodes ``e .. e + 99`` average at least the
+        task's threshold (195 for CartPole-v0); -1 if never.
+      q_tables: float32 ``(num_tables,) + buckets + (num_actions,)``, the
+        tables the algorithm reports (``Algorithm.result_tables``: Double
+        Q-learning's two); None otherwise.
+
+    In a summary-only study the five per-episode fields are None.
+    """
+
+    q_table: jax.Array
+    episode_length: jax.Array | None
+    episode_return: jax.Array | None
+    explore_rate: jax.Array | None
+    learning_rate: jax.Array | None
+    streak: jax.Array | None
+    num_episodes: jax.Array
+    num_steps: jax.Array
+    solved_episode: jax.Array
+    q_tables: jax.Array | None = None
+
+
+class EpisodeStart(NamedTuple):
+    env_state: Any
+    state: jax.Array
+    explore_rate: jax.Array
+    learning_rate: jax.Array
+
+
+def episode_start(config: Config, reset_key: jax.Array, episode) -> EpisodeStart:
+    """Initial state and rates of ``episode`` (a pure function of its index)."""
+    explore, learn = schedules(config)
+    features, env_state = config.env.reset(jax.random.fold_in(reset_key, episode))
+    return EpisodeStart(
+        env_state=env_state,
+        state=table_row(features, config),
+        explore_rate=jnp.asarray(explore(episode), jnp.float32),
+        learning_rate=jnp.asarray(learn(episode), jnp.float32),
+    )
+
+
+def init_state(
+    key: ArrayLike, config: Config, *, record_episodes: bool = True
+) -> TrainState:
+    """The loop state of one seed before its first transition.
+
+    Args:
+      key: PRNG key of the seed.
+      config: the :class:`~qjax.Config`.
+      record_episodes: keep per-episode arrays; False keeps only per-seed
+        scalars (for studies of very many seeds).
+
+    Returns:
+      A :class:`TrainState`.
+    """
+    act_key, reset_key = jax.random.split(as_key(key))
+    start = episode_start(config, reset_key, jnp.int32(0))
+
+    def per_episode(dtype):
+        return jnp.zeros((config.max_episodes,), dtype) if record_episodes else None
+
+    rule = config.algorithm
+    running = Running(
+        algorithm_state=rule.init(config.num_states, config.num_actions),
+        env_state=start.env_state,
+        state=start.state,
+        explore_rate=start.explore_rate,
+        learning_rate=start.learning_rate,
+        episode=jnp.int32(0),
+        time_step=jnp.int32(0),
+        episode_return=jnp.float32(0.0),
+        streak=jnp.int32(0),
+        num_steps=jnp.int32(0),
+        stopped=jnp.bool_(False),
+        waiting=jnp.bool_(False),
+        next_action=jnp.int32(0) if rule.needs_next_action else None,
+    )
+    return TrainState(
+        running=running,
+        act_key=act_key,
+        reset_key=reset_key,
+        recent_returns=jnp.zeros((config.env.window,), jnp.float32),
+        solved_episode=jnp.int32(-1),
+        episode_length=per_episode(jnp.int32),
+        episode_returns=per_episode(jnp.float32),
+        episode_streak=per_episode(jnp.int32),
+    )

@@ -1,0 +1,202 @@
+"""One transition of the article's loop, for one seed.
+
+Inside a chunk the loop carries only per-seed scalars: the :class:`Running`
+part of the loop state (its tables in the body's form), the per-chunk log of
+ended episodes (:class:`Chunk`) and the transition's random bits. Work the
+article does once per episode (the next initial state, the episode's rates)
+is prepared per chunk for the next ``RESET_POOL`` episodes; a seed that ends
+more episodes than that within one chunk waits, idle, for the next chunk.
+Since every random draw is keyed by the seed's own step or episode counter,
+waiting changes nothing but time.
+"""
+
+from __future__ import annotations
+
+from typing import Any, NamedTuple
+
+import jax
+import jax.numpy as jnp
+
+from qjax._config import Config
+from qjax.algorithms import Decision, Transition
+from qjax.envs._discretize import table_row
+from qjax.training import _random
+from qjax.training._state import EpisodeStart, Running
+from qjax.training._tables import QCells
+
+# Episode starts prepared per chunk (see the module docstring).
+RESET_POOL = 3
+
+
+class Chunk(NamedTuple):
+    """Per-chunk bookkeeping carried through the scan next to the loop state.
+
+    Tuples hold one scalar per slot, so that under ``vmap`` every slot is a
+    contiguous array across seeds (see ``qjax.training._tables``).
+    """
+
+    first_episode: jax.Array  # int32: the episode that log slot 0 describes
+    used: jax.Array  # int32: pool entries taken so far
+    log_length: tuple  # RESET_POOL + 1 int32: episodes ended in the chunk
+    log_return: tuple  # RESET_POOL + 1 float32
+    log_streak: tuple  # RESET_POOL + 1 int32
+
+
+def _pick(pool: tuple, slot: jax.Array) -> Any:
+    """``pool[slot]`` for a tuple of equal pytrees, as an elementwise select."""
+    index = jnp.clip(slot, 0, len(pool) - 1).astype(jnp.int32)
+    return jax.tree.map(lambda *leaves: jax.lax.select_n(index, *leaves), *pool)
+
+
+def begin_episode(run: Running, fresh: EpisodeStart, begin: jax.Array) -> Running:
+    """``run`` with the episode ``fresh`` begun where ``begin`` (the episode
+    counter advanced, the clock and the return reset); unchanged elsewhere."""
+
+    def start(fresh_value, old):
+        return jnp.where(begin, fresh_value, old)
+
+    return run._replace(
+        env_state=jax.tree.map(start, fresh.env_state, run.env_state),
+        state=start(fresh.state, run.state),
+        explore_rate=start(fresh.explore_rate, run.explore_rate),
+        learning_rate=start(fresh.learning_rate, run.learning_rate),
+        episode=run.episode + begin,
+        time_step=start(0, run.time_step),
+        episode_return=start(0.0, run.episode_return),
+    )
+
+
+def transition(config: Config, table: QCells, pool: tuple, carry, bits):
+    """One transition of the article's loop; a no-op for a stopped or waiting seed.
+
+    ``carry`` is ``(run, chunk)``: a :class:`Running` and a :class:`Chunk`.
+    Inside a chunk, ``run.waiting`` means "the previous transition ended an
+    episode": this transition first logs that episode and begins the next one
+    from the pool (if the pool has one left; otherwise the seed waits for the
+    next chunk), then steps. Deferring the restart by half a step changes no
+    result, and it lets every per-seed output read the carried flag instead of
+    recomputing the end-of-episode test (see the note above).
+    """
+    run, chunk = carry
+    spec = config.env
+
+    # --- the episode that ended last transition: log it, begin the next one
+    ended = run.waiting
+    chunk = log_ended(run, chunk)
+    begin = ended & ~run.stopped & (chunk.used < RESET_POOL)
+    fresh = _pick(pool, chunk.used)
+    run = begin_episode(run, fresh, begin)._replace(waiting=ended & ~begin)
+    chunk = chunk._replace(used=chunk.used + begin)
+
+    # --- one transition
+    active = jnp.logical_not(run.stopped | run.waiting)
+    rule = config.algorithm
+    legal = None if spec.legal_actions is None else spec.legal_actions(run.env_state)
+    # More random words of this transition, keyed by its bits: each use has
+    # its own block, so that draws stay independent; XLA removes the blocks
+    # that a configuration does not use.
+    tie_bits, coin = _random.more_bits(bits, 1)
+    env_key = jax.random.wrap_key_data(jnp.stack(_random.more_bits(bits, 2)))
+
+    def act(s, legal_now, policy_bits, tie):
+        decision = Decision(
+            s=s, epsilon=run.explore_rate, legal=legal_now, bits=policy_bits,
+            tie_bits=tie, tie_break=config.tie_break, time_step=run.time_step,
+        )  # fmt: skip
+        return rule.act(table, run.algorithm_state, decision)
+
+    action = act(run.state, legal, bits, tie_bits)
+    if rule.needs_next_action:  # chosen before the last update (Sarsa)
+        action = jnp.where(run.time_step == 0, action, run.next_action)
+    features, env_state, reward, terminated, truncated = spec.step(
+        env_key, run.env_state, action, config.num_actions
+    )
+    done = terminated | truncated
+    next_state = table_row(features, config)
+
+    discount = jnp.asarray(config.discount, jnp.float32)
+    if config.bootstrap == "textbook":  # no bootstrap from a terminal state
+        discount = jnp.where(terminated, 0.0, discount)
+    # The article's target: bootstrap from the next state, even a terminal one.
+    legal_t = None if spec.legal_actions is None else spec.legal_actions(env_state)
+    next_action = None
+    if rule.needs_next_action:
+        next_bits = jnp.stack(_random.more_bits(bits, 3))
+        next_tie = _random.more_bits(bits, 4)[0]
+        next_action = act(next_state, legal_t, next_bits, next_tie)
+    algorithm_state = rule.update(
+        table,
+        run.algorithm_state,
+        Transition(
+            s_tm1=run.state, a_tm1=action, r_t=reward, discount_t=discount,
+            s_t=next_state, a_t=next_action,
+            learning_rate=jnp.where(active, run.learning_rate, 0.0),
+            epsilon_t=run.explore_rate, legal_t=legal_t, active=active,
+            terminated=terminated, done=done, tie_break=config.tie_break,
+            tie_bits=tie_bits, coin=coin,
+        ),
+    )  # fmt: skip
+
+    length = run.time_step + 1
+    episode_return = run.episode_return + reward
+    # The episode ends when the env says done, or when the article's loop over
+    # max_time_steps runs out (then the streak is left as it was).
+    over = active & (done | (length >= config.max_time_steps))
+    if config.streak_return is None:  # the article: the episode lasted long
+        counts = run.time_step >= config.solved_time
+    else:
+        counts = episode_return >= config.streak_return
+    streak = jnp.where(active & done, jnp.where(counts, run.streak + 1, 0), run.streak)
+    last = run.episode + 1 >= config.max_episodes
+    if config.streak_to_end is not None:
+        last = last | (streak > config.streak_to_end)
+
+    def advance(new, old):  # the running episode goes on
+        return jnp.where(active, new, old)
+
+    run = Running(
+        algorithm_state=algorithm_state,
+        env_state=jax.tree.map(advance, env_state, run.env_state),
+        state=advance(next_state, run.state),
+        explore_rate=run.explore_rate,
+        learning_rate=run.learning_rate,
+        episode=run.episode,
+        time_step=advance(length, run.time_step),
+        episode_return=advance(episode_return, run.episode_return),
+        streak=streak,
+        num_steps=run.num_steps + active,
+        stopped=run.stopped | (over & last),
+        waiting=run.waiting | over,
+        next_action=None
+        if next_action is None
+        else jnp.where(active, next_action, run.next_action),
+    )
+    return run, chunk
+
+
+def log_ended(run: Running, chunk: Chunk) -> Chunk:
+    """Writes the episode that just ended (``run.waiting``) into its log slot.
+
+    Idempotent: a seed that stays waiting or stopped rewrites the same values.
+    """
+    slot = run.episode - chunk.first_episode
+
+    def log(buffer, value):
+        return tuple(
+            jnp.where(run.waiting & (slot == i), value, old)
+            for i, old in enumerate(buffer)
+        )
+
+    return chunk._replace(
+        log_length=log(chunk.log_length, run.time_step),
+        log_return=log(chunk.log_return, run.episode_return),
+        log_streak=log(chunk.log_streak, run.streak),
+    )
+
+
+def end_chunk(run: Running, chunk: Chunk) -> tuple[Running, Chunk]:
+    """Logs an episode that ended on a chunk's last transition."""
+    chunk = log_ended(run, chunk)
+    # Between chunks, waiting means: an episode ended and the next one starts
+    # with the next chunk (a stopped seed never waits).
+    return run._replace(waiting=run.waiting & ~run.stopped), chunk
