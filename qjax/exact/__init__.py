@@ -5,7 +5,9 @@ exact score of a learned greedy policy (``_optimum``)."""
 
 from qjax.exact._mdp import MDP, make_mdp, mdp
 from qjax.exact._optimum import (
+    ExactScores,
     Optimum,
+    exact_scores,
     fraction_of_optimum,
     greedy_policy,
     greedy_value,
@@ -16,8 +18,10 @@ from qjax.exact._value_iteration import Solution, policy_value, value_iteration
 
 __all__ = [
     "MDP",
+    "ExactScores",
     "Optimum",
     "Solution",
+    "exact_scores",
     "fraction_of_optimum",
     "greedy_policy",
     "greedy_value",

@@ -6,7 +6,7 @@ return of an episode, both undiscounted and within the task's time limit.
 task's start, by value iteration on :func:`qjax.mdp`; :func:`greedy_value`
 is the exact expected score of a learned Q-table's greedy policy, by policy
 evaluation, with no sampling noise; :func:`fraction_of_optimum` puts the two
-together.
+together, and :func:`exact_scores` does all three for a study's seeds.
 
 The learner's policy is stationary while the finite-horizon optimum may
 depend on the time left, so a fraction of 1 is an upper bound that a table
@@ -208,3 +208,50 @@ def fraction_of_optimum(value: ArrayLike, optimum_value: float) -> np.ndarray:
         costly = value < 0
         return np.where(costly, best / np.where(costly, value, -1.0), 1.0) + 0.0
     return np.where(value >= 0, 1.0, 0.0)
+
+
+class ExactScores(NamedTuple):
+    """What :func:`exact_scores` returns.
+
+    Attributes:
+      values: float64, each greedy policy's exact expected score
+        (:func:`greedy_value`); ``-inf`` for one that never ends its episodes
+        where the task has no time limit.
+      fractions: float64 of the same shape, each value's
+        :func:`fraction_of_optimum`.
+      optimum: the task's :class:`Optimum`.
+    """
+
+    values: np.ndarray
+    fractions: np.ndarray
+    optimum: Optimum
+
+
+def exact_scores(q_tables: ArrayLike, config: Any) -> ExactScores:
+    """Each seed's greedy policy scored exactly, and against the task's optimum.
+
+    :func:`greedy_value`, :func:`optimum` and :func:`fraction_of_optimum`
+    together, on the task's undiscounted score within its time limit.
+
+    Args:
+      q_tables: one seed's table or a batch of them (a leading seed axis, as
+        a study returns).
+      config: the :class:`~qjax.Config` they were trained with.
+
+    Returns:
+      An :class:`ExactScores`.
+
+    Raises:
+      ValueError: for a task with no model or a table of the wrong shape.
+
+    Example:
+      >>> import jax, qjax
+      >>> config = qjax.Config(env_id="FrozenLake-v1", max_episodes=2000)
+      >>> result = qjax.study(jax.random.key(0), config, 4)
+      >>> scores = qjax.exact.exact_scores(result.q_table, config)
+      >>> scores.fractions.shape, round(scores.optimum.value, 3)
+      ((4,), 0.744)
+    """
+    best = optimum(config.env_id)
+    values = np.asarray(greedy_value(q_tables, config), np.float64)
+    return ExactScores(values, fraction_of_optimum(values, best.value), best)

@@ -168,6 +168,20 @@ def test_fraction_of_optimum():
     np.testing.assert_allclose(fraction_of_optimum([0.0, -1.0], 0.0), [1.0, 0.0])
 
 
+def test_exact_scores_puts_greedy_value_and_optimum_together():
+    config = qjax.Config(env_id="CliffWalking-v1")
+    path = jax.nn.one_hot(qjax.optimum("CliffWalking-v1").solution.policy, 4)
+    # All zeros: the first action (up) from the start, which never ends.
+    tables = jnp.stack([path, jnp.zeros_like(path)])
+    scores = qjax.exact.exact_scores(tables, config)
+    assert scores.optimum.value == -13.0 and scores.optimum.score == "return"
+    np.testing.assert_array_equal(scores.values, [-13.0, -np.inf])
+    np.testing.assert_array_equal(scores.fractions, [1.0, 0.0])
+    assert scores.values.dtype == scores.fractions.dtype == np.float64
+    one = qjax.exact.exact_scores(path, config)
+    assert one.values.shape == () and float(one.fractions) == 1.0
+
+
 def test_bad_arguments_name_the_field():
     mdp = _choice_mdp()
     with pytest.raises(ValueError, match=r"discount=1.5 must be in \[0, 1\]"):
