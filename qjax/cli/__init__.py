@@ -1,6 +1,26 @@
-"""The ``qjax`` command line: ``train``, ``evaluate`` and ``render``.
+"""The ``qjax`` command line: ``train``, ``evaluate``, ``render`` and ``optimum``.
 
 It parses flags and calls the library; it does not re-implement it.
+
+- ``_main``: parse a command line, dispatch to a command, map errors to exit
+  statuses.
+- ``_flags``: the Config flags generated from the dataclass; checking a
+  command line before tyro parses it.
+- ``_train``: ``qjax train``'s flow: plan, write the run files, run the study,
+  write the results, outputs and summary.
+- ``_train_flags``: ``qjax train``'s options, ``--preset`` and the two-pass
+  parser whose Config flags default to the task's or preset's values.
+- ``_train_plan``: train afresh, resume or finish a run, checked against the
+  run directory (read, never written); starting a study from a checkpoint.
+- ``_interrupts``: SIGINT/SIGTERM turned into a stop between device calls.
+- ``_progress``: the progress bar on stderr.
+- ``_train_outputs``: summary.json, learning_curve.png, policy.gif and
+  policy.png from a run's results.
+- ``_train_report``: the summary printed when a run ends.
+- ``_evaluate``: ``qjax evaluate``, each seed's greedy policy evaluated.
+- ``_render``: ``qjax render``, an animation of one episode (and policy.gif's
+  episode).
+- ``_optimum``: ``qjax optimum``, a task's exact optimum.
 """
 
 from qjax.cli._main import main

@@ -28,7 +28,7 @@ from PIL import Image
 
 import qjax
 from qjax.analysis._stats import summarize
-from qjax.cli import _flags, _train
+from qjax.cli import _flags, _train_flags
 from qjax.cli._main import main, parse
 from qjax.rundir import _rundir
 
@@ -602,7 +602,7 @@ def test_help_shows_the_tasks_defaults(in_process):
 def test_flags_left_out_keep_the_tasks_or_presets_defaults(in_process):
     def config(*args):
         _, parsed, _ = parse(["train", *args])
-        return _train.config_from_flags(parsed)
+        return _train_flags.config_from_flags(parsed)
 
     assert config() == qjax.Config()
     assert config("--env-id", "MountainCar-v0") == qjax.Config(env_id="MountainCar-v0")

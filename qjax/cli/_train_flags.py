@@ -1,0 +1,154 @@
+"""``qjax train``'s flags: its options, ``--preset`` and the Config flags.
+
+Parsing is two-pass (see :func:`parser_class`): ``--preset`` and ``--env-id``
+are read first, and the Config flags then default to that config's values.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import pathlib
+from typing import Annotated, Any, Literal
+
+import tyro
+
+from qjax._config import Config
+from qjax.cli import _flags
+from qjax.cli._flags import UsageError, arg
+from qjax.runners._presets import preset as make_preset
+from qjax.runners._presets import preset_names
+
+
+@dataclasses.dataclass(frozen=True)
+class TrainOptions:
+    """Train seeds of a tabular TD learner (the article's Q-learner by default).
+
+    Seed i trains on jax.random.split(jax.random.key(SEED), SEEDS)[i], exactly
+    as qjax.train would, through qjax.Study. The Config flags default to the
+    task's settings (qjax.Config(env_id=...)), or to those of --preset; the
+    flags given override them. A progress bar on stderr shows the episodes
+    done, the seeds stopped and the transitions per second; a summary on
+    stdout ends the run.
+
+    The run directory (--out) receives config.json (every Config field),
+    run.json (seeds, PRNG seed, command line), results.npz (each seed's
+    TrainResult, arrays with a leading seed axis), summary.json,
+    learning_curve.png (median and 25-75% band over seeds of what the task
+    scores: episode length, return, or success rate; with the task's solved
+    line) and policy.gif (seed 0's greedy policy for one episode: one frame
+    per observation, the initial one included, so an episode of L steps has
+    L + 1 frames; skipped, with a note, for a task qjax cannot draw) and
+    policy.png (seed 0's greedy Q-table as a picture: for a grid task such as
+    FrozenLake, CliffWalking or FourRooms, the greedy policy's arrows over the
+    map on a heat map of max_a Q; for a Box task whose buckets vary in two
+    features, such as CartPole's (1, 1, 6, 3), the Q-table as one heat map per
+    action and the greedy action per cell; no file for other tasks). While
+    training, checkpoint.npz is rewritten every --checkpoint-every seconds and
+    on Ctrl-C, and removed once the results are written. Continue an
+    interrupted run with qjax train --resume DIR: it ends with the same
+    results as an uninterrupted run.
+    """
+
+    seeds: Annotated[int, arg("number of seeds to train", "N")] = 1
+    seed: Annotated[
+        int, arg("PRNG seed of the study: seed i trains on split(key(K), N)[i]", "K")
+    ] = 0
+    out: Annotated[
+        pathlib.Path | None,
+        arg(
+            "run directory; it must be new, empty, or an unfinished run of the same"
+            " config and seeds (which is then resumed)",
+            "DIR",
+            help_behavior_hint="(default: runs/<timestamp>)",
+        ),
+    ] = None
+    resume: Annotated[
+        pathlib.Path | None,
+        arg(
+            "continue the interrupted run in RUN_DIR from its config.json and"
+            " checkpoint.npz (config flags may be repeated but must not differ);"
+            " for a finished run, rewrite the outputs derived from results.npz",
+            "RUN_DIR",
+        ),
+    ] = None
+    force: Annotated[
+        bool,
+        arg(
+            "train afresh in --out even if it holds another run (its run files are"
+            " replaced, other files are left alone)"
+        ),
+    ] = False
+    checkpoint_every: Annotated[
+        float,
+        arg("seconds between checkpoints (0: after every device call)", "SECONDS"),
+    ] = 10.0
+    verbose: Annotated[
+        bool,
+        arg(
+            "after training, print seed 0's per-episode metrics as the article's"
+            " loop does (episode, steps, explore rate, learning rate, streak), then"
+            " the best Q value of its final Q-table (the article prints the best Q"
+            " value at every step; a TrainResult keeps only the final table)"
+        ),
+    ] = False
+    progress: Annotated[bool, arg("show the progress bar on stderr")] = True
+
+
+def _command_class(defaults: Config) -> type:
+    """TrainOptions with --preset and the Config flags, defaulting to ``defaults``."""
+    flags_class = _flags.config_flags_class(defaults)
+    cls = dataclasses.make_dataclass(
+        "Train",
+        [
+            (
+                "preset",
+                Annotated[
+                    Literal[preset_names()] | None,
+                    arg(
+                        "start from qjax.preset(NAME); the Config flags given"
+                        " override its values",
+                        "NAME",
+                    ),
+                ],
+                dataclasses.field(default=None),
+            ),
+            (
+                "config",
+                Annotated[flags_class, tyro.conf.OmitArgPrefixes],
+                dataclasses.field(default_factory=flags_class),
+            ),
+        ],
+        bases=(TrainOptions,),
+        frozen=True,
+    )
+    cls.__doc__ = TrainOptions.__doc__
+    return cls
+
+
+def base_config(preset: str | None, env_id: str | None) -> Config:
+    """The config the flags default to: the preset's, else the task's."""
+    try:
+        if preset is not None:
+            config = make_preset(preset)
+            return config if env_id is None else config.replace(env_id=env_id)
+        return Config() if env_id is None else Config(env_id=env_id)
+    except ValueError as error:
+        raise UsageError(_flags.config_error_to_flags(str(error))) from None
+
+
+def parser_class(tokens: list[str]) -> type:
+    """Pass one reads --preset and --env-id; pass two's flags default to them."""
+    generic = _command_class(Config())
+    specs = _flags.flag_specs(generic)
+    if not _flags.wants_help(tokens):
+        _flags.scan(tokens, specs, "train")  # bad values fail before they are used
+    preset = _flags.tokens_value(tokens, "--preset")
+    env_id = _flags.tokens_value(tokens, "--env-id")
+    if preset is None and env_id is None:
+        return generic
+    return _command_class(base_config(preset, env_id))
+
+
+def config_from_flags(args: Any) -> Config:
+    """The Config of a parsed command line (its Config flags, checked)."""
+    return _flags.build_config(**_flags.flag_values(args.config))

@@ -1,0 +1,107 @@
+"""The files ``qjax train`` derives from a run's results, and its pictures.
+
+summary.json (the statistics, the exact scores where the task's MDP is
+known, the timing), learning_curve.png, policy.gif (seed 0's greedy episode,
+for a task qjax can draw) and policy.png (seed 0's greedy Q-table as a
+picture, for a grid task or a two-feature Box table).
+"""
+
+from __future__ import annotations
+
+import pathlib
+import time
+from typing import Any
+
+import numpy as np
+
+from qjax._config import Config
+from qjax.analysis._plots import plot_learning_curve, save_figure
+from qjax.analysis._stats import summarize
+from qjax.cli._render import (
+    POLICY_EPISODE_SEED,
+    drawable,
+    policy_episode,
+    save_animation,
+)
+from qjax.exact import exact_scores
+from qjax.rendering._policy_map import has_policy_map, plot_policy_map
+from qjax.rendering._q_table import has_q_table_map, plot_q_table
+from qjax.rundir import _rundir
+
+
+def write_outputs(
+    run_dir: pathlib.Path,
+    config: Config,
+    result: Any,
+    train_seconds: float,
+    timing: dict[str, float],
+    wall_start: float,
+) -> dict[str, Any]:
+    """Writes summary.json, learning_curve.png, policy.gif and policy.png.
+
+    policy.gif needs a task qjax can draw, policy.png a grid task or a
+    two-feature Box table (see :func:`_policy_picture`). Returns the summary.
+    """
+    summary = summarize(result, max_episodes=config.max_episodes)
+    total_steps = summary["total_steps"]
+    timing = {
+        "train_s": train_seconds,
+        "transitions_per_s": total_steps / train_seconds if train_seconds else None,
+        **timing,
+    }
+    exact = _exact_summary(result, config)
+    if exact is not None:
+        summary = {**summary, "exact": exact}
+    ax = plot_learning_curve(
+        result,
+        env_id=config.env_id,
+        optimum=None if exact is None else exact["optimum"],
+        title=f"{config.env_id}, {summary['num_seeds']} seed"
+        f"{'s' if summary['num_seeds'] != 1 else ''}",
+    )
+    save_figure(ax.figure, run_dir / _rundir.CURVE_FILE)
+    if drawable(config.env_id):
+        obs, _ = policy_episode(result.q_table[0], config, POLICY_EPISODE_SEED, None)
+        save_animation(
+            run_dir / _rundir.POLICY_FILE, obs, config.env_id, None,
+            "greedy policy, seed 0",
+        )  # fmt: skip
+    else:
+        print(f"{_rundir.POLICY_FILE} skipped: qjax cannot draw {config.env_id}")
+    picture = _policy_picture(result.q_table[0], config)
+    if picture is not None:
+        save_figure(picture, run_dir / _rundir.POLICY_MAP_FILE)
+    timing["wall_s"] = time.perf_counter() - wall_start
+    summary = {**summary, "timing": timing}
+    _rundir.write_json(run_dir / _rundir.SUMMARY_FILE, summary)
+    return summary
+
+
+def _exact_summary(result: Any, config: Config) -> dict[str, Any] | None:
+    """The exact score of each seed's greedy policy, where the task's MDP is known."""
+    if config.env.model is None:
+        return None
+    values, fractions, best = exact_scores(result.q_table, config)
+    median = float(np.median(values))
+    # JSON has no infinity: null marks a greedy policy that never ends its
+    # episodes (worth -inf with no time limit).
+    return {
+        "score": best.score,
+        "horizon": best.horizon,
+        "optimum": best.value,
+        "greedy_values": [float(v) if np.isfinite(v) else None for v in values],
+        "median_greedy_value": median if np.isfinite(median) else None,
+        "fractions_of_optimum": [float(f) for f in fractions],
+        "median_fraction_of_optimum": float(np.median(fractions)),
+    }
+
+
+def _policy_picture(q_table: np.ndarray, config: Config) -> Any:
+    """policy.png's figure of one seed's greedy Q-table, or None for no picture."""
+    if has_policy_map(config.env_id):
+        rows = np.asarray(q_table).reshape(config.num_states, -1)
+        title = f"{config.env_id}: greedy policy of seed 0 ({config.algorithm})"
+        return plot_policy_map(config.env_id, q_table=rows, title=title).figure
+    if has_q_table_map(config):
+        return plot_q_table(q_table, config)
+    return None

@@ -1,0 +1,188 @@
+"""Planning a ``qjax train`` run: train afresh, resume, or finish the outputs.
+
+:func:`plan_run` reads (never writes) the run directory and checks it against
+the flags: a new or empty directory (or ``--force``) trains afresh; an
+unfinished run of the same config and seeds resumes from its checkpoint; a
+finished one (``--resume``) only rewrites the outputs derived from its
+results. :func:`load_checkpoint` then starts the study from the checkpoint.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import datetime
+import pathlib
+import sys
+from typing import Any, Literal
+
+import numpy as np
+
+from qjax._config import Config
+from qjax.cli._flags import CONFIG_FLAG_NAMES, UsageError, flag
+from qjax.cli._train_flags import config_from_flags
+from qjax.rundir import _rundir
+from qjax.rundir._rundir import RunDirError, RunInfo
+
+
+@dataclasses.dataclass(frozen=True)
+class Plan:
+    """What :func:`plan_run` decided: where, which run, and how to go on."""
+
+    run_dir: pathlib.Path
+    config: Config
+    info: RunInfo
+    mode: Literal["fresh", "resume", "finish"]
+    clear: bool = False  # remove an old run's files first (--force)
+    checkpoint: dict[str, np.ndarray] | None = None  # the saved loop states
+
+
+def plan_run(args: Any, given: dict[str, list[str]]) -> Plan:
+    """Decides where and what to train, reading (never writing) existing files."""
+    if args.resume is not None:
+        if args.force:
+            raise UsageError("--force and --resume exclude each other")
+        if args.out is not None and args.out.resolve() != args.resume.resolve():
+            raise UsageError(
+                f"--out {args.out} and --resume {args.resume} name different"
+                " directories; a resumed run stays in its directory"
+            )
+        run_dir = args.resume
+        config, info = _rundir.read_run(run_dir)
+        _check_resume_flags(args, given, config, info, run_dir)
+        if (run_dir / _rundir.RESULTS_FILE).exists():
+            return Plan(run_dir, config, info, "finish")
+        return Plan(run_dir, config, info, "resume", checkpoint=_checkpoint(run_dir))
+
+    config = config_from_flags(args)
+    info = RunInfo(num_seeds=args.seeds, seed=args.seed)
+    try:
+        _rundir.config_to_json(config)
+    except ValueError as error:  # not reachable from flags; kept for safety
+        raise UsageError(str(error)) from None
+    run_dir = args.out if args.out is not None else _default_run_dir()
+    if run_dir.exists() and not run_dir.is_dir():
+        raise RunDirError(f"--out {run_dir} exists and is not a directory")
+    if _rundir.is_empty(run_dir):
+        return Plan(run_dir, config, info, "fresh")
+    if args.force:
+        return Plan(run_dir, config, info, "fresh", clear=True)
+    try:
+        old_config, old_info = _rundir.read_run(run_dir)
+    except RunDirError:
+        raise RunDirError(
+            f"--out {run_dir} is not empty and holds no readable qjax run; choose"
+            " another --out, or pass --force to write into it"
+        ) from None
+    differences = _differences(config, info, old_config, old_info)
+    if differences:
+        raise RunDirError(
+            f"--out {run_dir} holds a run with other settings"
+            f" ({'; '.join(differences)}); choose another --out or pass --force"
+        )
+    if (run_dir / _rundir.RESULTS_FILE).exists():
+        raise RunDirError(
+            f"--out {run_dir} already holds a finished run of this config; pass"
+            f" --force to train again, or `qjax train --resume {run_dir}` to"
+            " rewrite its outputs"
+        )
+    return Plan(
+        run_dir, old_config, old_info, "resume", checkpoint=_checkpoint(run_dir)
+    )
+
+
+def _checkpoint(run_dir: pathlib.Path) -> dict[str, np.ndarray] | None:
+    """The checked checkpoint of an unfinished run, or None if it has none yet."""
+    if not (run_dir / _rundir.CHECKPOINT_FILE).exists():
+        return None
+    config, info = _rundir.read_run(run_dir)
+    try:
+        return _rundir.read_checkpoint(run_dir, config, info)
+    except RunDirError as error:
+        raise RunDirError(
+            f"{error}; remove it to restart this run from its first episode"
+        ) from None
+
+
+def _differences(
+    config: Config, info: RunInfo, old_config: Config, old_info: RunInfo
+) -> list[str]:
+    out = []
+    for name in CONFIG_FLAG_NAMES:
+        new, old = getattr(config, name), getattr(old_config, name)
+        if new != old:
+            out.append(f"{flag(name)} {_show(old)} there, {_show(new)} here")
+    for name in ("num_seeds", "seed"):
+        new, old = getattr(info, name), getattr(old_info, name)
+        if new != old:
+            cli = "seeds" if name == "num_seeds" else "seed"
+            out.append(f"{flag(cli)} {old} there, {new} here")
+    return out
+
+
+def _check_resume_flags(
+    args: Any,
+    given: dict[str, list[str]],
+    config: Config,
+    info: RunInfo,
+    run_dir: pathlib.Path,
+) -> None:
+    """The flags given with --resume must agree with the run's (the others are
+    not looked at); with --preset, the whole config it makes must."""
+    if args.preset is not None:
+        names = CONFIG_FLAG_NAMES
+        ours = config_from_flags(args)
+    else:
+        names = tuple(n for n in CONFIG_FLAG_NAMES if n in given)
+        ours = args.config
+    for name in names:
+        value = getattr(ours, name)
+        if value != getattr(config, name):
+            via = f" (from --preset {args.preset})" if name not in given else ""
+            raise UsageError(
+                f"{flag(name)} {_show(value)}{via} differs from the resumed run's"
+                f" {_show(getattr(config, name))} ({run_dir / _rundir.CONFIG_FILE});"
+                " a resumed run keeps its config"
+            )
+    for cli, stored in (("seeds", info.num_seeds), ("seed", info.seed)):
+        value = getattr(args, cli)
+        if cli in given and value != stored:
+            raise UsageError(
+                f"{flag(cli)} {value} differs from the resumed run's {stored}"
+                f" ({run_dir / _rundir.RUN_FILE})"
+            )
+
+
+def _show(value: Any) -> str:
+    if isinstance(value, tuple):
+        return " ".join(str(v) for v in value)
+    return str(value)
+
+
+def _default_run_dir() -> pathlib.Path:
+    stamp = datetime.datetime.now().strftime("%Y%m%d-%H%M%S")
+    run_dir = pathlib.Path("runs") / stamp
+    suffix = 1
+    while not _rundir.is_empty(run_dir):
+        suffix += 1
+        run_dir = pathlib.Path("runs") / f"{stamp}-{suffix}"
+    return run_dir
+
+
+def load_checkpoint(
+    study: Any, saved: dict[str, np.ndarray], info: RunInfo, path: pathlib.Path
+) -> None:
+    """Starts ``study`` from the checkpoint ``saved``, read from ``path``."""
+    arrays = _rundir.fit_checkpoint(saved, study.state_arrays(), info, path)
+    try:
+        study.load_state_arrays(arrays)
+    except ValueError as error:
+        raise RunDirError(f"{path}: {error}") from None
+    devices = _rundir.checkpoint_devices(saved)
+    if devices is not None and devices != study.num_devices:
+        print(
+            f"warning: {path} was written with {devices} devices, this run has"
+            f" {study.num_devices}; seeds are batched per device, and other"
+            " batches may round floats differently, so the results can drift"
+            " from an uninterrupted run's",
+            file=sys.stderr,
+        )
