@@ -6,12 +6,15 @@ import dataclasses
 import pathlib
 from typing import Annotated
 
+import jax
 import numpy as np
 import tyro
 
 from qjax.cli._flags import MAX_SEED, arg, check_int
 from qjax.cli._render import check_seed_index
+from qjax.exact import exact_scores
 from qjax.rundir import _rundir
+from qjax.training._rollout import evaluate
 
 # Seeds evaluated together (jax.lax.map's batch), so memory stays bounded.
 SEED_BATCH = 16
@@ -46,10 +49,6 @@ def parser_class(tokens: list[str]) -> type:
 
 
 def run(args: Evaluate, argv: list[str], given: dict[str, list[str]]) -> int:
-    import jax
-
-    from qjax.training._rollout import evaluate
-
     check_int("episodes", args.episodes, 1)
     check_int("seed", args.seed, 0, MAX_SEED)
     config, info = _rundir.read_run(args.run_dir)
@@ -82,7 +81,7 @@ def run(args: Evaluate, argv: list[str], given: dict[str, list[str]]) -> int:
     rows = [(str(i), lengths[j], returns[j]) for j, i in enumerate(indices)]
     if len(indices) > 1:
         rows.append(("all", lengths.reshape(-1), returns.reshape(-1)))
-    exact = _exact_scores(q_tables, config)
+    exact = None if config.env.model is None else exact_scores(q_tables, config)
     if exact is not None:
         print(
             header
@@ -98,13 +97,13 @@ def run(args: Evaluate, argv: list[str], given: dict[str, list[str]]) -> int:
         )
         line += f" {float(np.mean(ret > 0)):8.3f}" if success else ""
         if exact is not None:
-            values, fractions, _ = exact
+            values, fractions = exact.values, exact.fractions
             value = values[row] if row < len(indices) else values.mean()
             fraction = fractions[row] if row < len(indices) else fractions.mean()
             line += f" {value:8.4f} {fraction:10.3f}"
         print(line)
     if exact is not None:
-        best = exact[2]
+        best = exact.optimum
         within = (
             f"within {best.horizon} steps" if best.horizon is not None else "no limit"
         )
@@ -113,14 +112,3 @@ def run(args: Evaluate, argv: list[str], given: dict[str, list[str]]) -> int:
             f" qjax.mdp; optimum {best.value:.4f} (qjax optimum {config.env_id})"
         )
     return 0
-
-
-def _exact_scores(q_tables, config):
-    """(values, fractions, optimum) of each greedy policy, or None without an MDP."""
-    if config.env.model is None:
-        return None
-    from qjax.exact import fraction_of_optimum, greedy_value, optimum
-
-    best = optimum(config.env_id)
-    values = np.asarray(greedy_value(q_tables, config), np.float64)
-    return values, fraction_of_optimum(values, best.value), best
