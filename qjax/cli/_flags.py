@@ -29,6 +29,7 @@ import tyro
 from qjax._checks import is_int
 from qjax._config import BOOTSTRAP_MODES, Config
 from qjax.algorithms import ALGORITHMS, TIE_BREAKS
+from qjax.envs import registered_envs
 from qjax.rundir import _rundir
 
 PROG = "qjax"
@@ -70,8 +71,6 @@ def _is_function_type(tp: Any) -> bool:
 
 def _choices() -> dict[str, Any]:
     """Fields with a fixed set of values; read when a parser is built."""
-    from qjax.envs import registered_envs
-
     return {
         "env_id": Literal[tuple(registered_envs())],
         "algorithm": Literal[tuple(ALGORITHMS)],

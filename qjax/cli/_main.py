@@ -29,6 +29,7 @@ import tyro
 from qjax.cli import _evaluate, _flags, _optimum, _render, _train
 from qjax.cli._flags import PROG, UsageError
 from qjax.rundir._rundir import RunDirError
+from qjax.runners._study import use_cpu_cores
 
 # Each command's module has parser_class(tokens) -> dataclass and
 # run(args, argv, given) -> exit status.
@@ -121,8 +122,6 @@ def main(argv: Sequence[str] | None = None) -> int:
       0 on success, 1 for an unusable run directory or a failed write, 2 for a
       bad flag or value, 128 + signal number when interrupted.
     """
-    from qjax.runners._study import use_cpu_cores
-
     # Before any JAX computation (the backend starts with the first one).
     use_cpu_cores()
     argv = list(sys.argv[1:] if argv is None else argv)

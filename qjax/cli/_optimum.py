@@ -7,9 +7,14 @@ import math
 import pathlib
 from typing import Annotated
 
+import numpy as np
 import tyro
 
+from qjax.analysis._plots import save_figure
 from qjax.cli._flags import UsageError, arg, check_int, flag
+from qjax.envs import env_adapter, is_registered, registered_envs
+from qjax.exact import optimum
+from qjax.rendering._policy_map import grid_env_ids, plot_policy_map
 
 
 @dataclasses.dataclass(frozen=True)
@@ -46,15 +51,10 @@ def parser_class(tokens: list[str]) -> type:
 
 
 def _known_ids() -> list[str]:
-    from qjax.envs import env_adapter, registered_envs
-
     return [i for i in registered_envs() if env_adapter(i).model is not None]
 
 
 def run(args: OptimumOptions, argv: list[str], given: dict[str, list[str]]) -> int:
-    from qjax.envs import is_registered
-    from qjax.exact import optimum
-
     # Every check before any work or write.
     if not is_registered(args.env_id) or args.env_id not in _known_ids():
         raise UsageError(
@@ -72,8 +72,6 @@ def run(args: OptimumOptions, argv: list[str], given: dict[str, list[str]]) -> i
                 f"{flag('horizon')} and {flag('no_time_limit')} cannot be used together"
             )
     if args.out is not None:
-        from qjax.rendering._policy_map import grid_env_ids
-
         if args.env_id not in grid_env_ids():
             raise UsageError(
                 f"{flag('out')}: {args.env_id} is not a grid task; grid tasks:"
@@ -101,11 +99,6 @@ def run(args: OptimumOptions, argv: list[str], given: dict[str, list[str]]) -> i
     if not bool(best.solution.converged):
         print("  warning: value iteration did not converge (some values are +-inf)")
     if args.out is not None:
-        import numpy as np
-
-        from qjax.analysis._plots import save_figure
-        from qjax.rendering._policy_map import plot_policy_map
-
         policy = np.asarray(best.solution.policy)
         first = policy[0] if policy.ndim == 2 else policy
         ax = plot_policy_map(

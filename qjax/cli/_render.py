@@ -12,13 +12,17 @@ import pathlib
 import warnings
 from typing import Annotated, Any, Literal
 
+import jax
 import numpy as np
 import tyro
 
 from qjax._config import Config
 from qjax.cli._flags import MAX_SEED, UsageError, arg, check_int
+from qjax.envs import env_adapter, registered_envs
+from qjax.rendering import _render as rendering
 from qjax.rundir import _rundir
 from qjax.rundir._rundir import RunInfo
+from qjax.training._rollout import rollout
 
 RENDER_SUFFIXES = (".gif", ".mp4")
 RANDOM_ENV_ID = "CartPole-v0"  # the article's "Running an environment"
@@ -72,8 +76,6 @@ class RenderOptions:
 
 def parser_class(tokens: list[str]) -> type:
     """RenderOptions with ``--env-id``, whose choices are the registered ids."""
-    from qjax.envs import registered_envs
-
     env_id = (
         "env_id",
         Annotated[
@@ -94,10 +96,6 @@ def parser_class(tokens: list[str]) -> type:
 
 @functools.cache
 def _rollout(epsilon: float):
-    import jax
-
-    from qjax.training._rollout import rollout
-
     return jax.jit(functools.partial(rollout, epsilon=epsilon))
 
 
@@ -105,8 +103,6 @@ def policy_episode(
     q_table: np.ndarray, config: Config, seed: int, steps: int | None
 ) -> tuple[np.ndarray, str]:
     """One greedy episode: its observations ``obs[: length + 1]`` and why it ended."""
-    import jax
-
     trajectory = _rollout(0.0)(jax.random.key(seed), q_table, config)
     length = int(trajectory.length)
     if bool(trajectory.terminated):
@@ -120,8 +116,6 @@ def policy_episode(
 
 def random_episode(env_id: str, seed: int, steps: int) -> tuple[np.ndarray, str]:
     """Random actions for at most ``steps`` steps, as qjax.rollout's random policy."""
-    import jax
-
     config = Config(env_id=env_id, max_time_steps=steps)
     trajectory = _rollout(1.0)(jax.random.key(seed), None, config)
     length = int(trajectory.length)
@@ -137,20 +131,16 @@ def random_episode(env_id: str, seed: int, steps: int) -> tuple[np.ndarray, str]
 def save_animation(
     path: pathlib.Path, obs: np.ndarray, env_id: str, fps: float | None, title: str
 ) -> None:
-    from qjax.rendering._render import save_animation
-
     with warnings.catch_warnings():
         # MP4s go through an ffmpeg subprocess (fork + exec at once), which JAX
         # warns about; the warning does not apply to an immediate exec.
         warnings.filterwarnings(
             "ignore", message=r"os\.fork\(\) was called", category=RuntimeWarning
         )
-        save_animation(path, obs, env_id=env_id, fps=fps, title=title)
+        rendering.save_animation(path, obs, env_id=env_id, fps=fps, title=title)
 
 
 def drawable(env_id: str) -> bool:
-    from qjax.envs import env_adapter
-
     return env_adapter(env_id).drawing is not None
 
 
@@ -212,8 +202,6 @@ def run(args: Any, argv: list[str], given: dict[str, list[str]]) -> int:
 
 
 def _no_drawing(env_id: str) -> str:
-    from qjax.envs import registered_envs
-
     drawn = [e for e in registered_envs() if _safe_drawable(e)]
     return f"{env_id}, which qjax cannot draw; tasks it can draw: {', '.join(drawn)}"
 

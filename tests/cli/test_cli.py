@@ -584,6 +584,22 @@ def test_unusable_run_directories_fail_cleanly(trained, tmp_path, env, in_proces
     assert after == before  # nothing was written or removed
 
 
+def test_importing_the_command_stays_light():
+    """The pictures' modules import matplotlib only when they draw."""
+    code = (
+        "import sys, qjax.cli._main;"
+        " print([m for m in ('matplotlib', 'scipy.stats') if m in sys.modules])"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", code],
+        capture_output=True,
+        text=True,
+        timeout=TIMEOUT,
+        check=True,
+    )
+    assert out.stdout.strip() == "[]"
+
+
 # --- flags from the Config and the task's defaults -----------------------------------
 
 
