@@ -71,7 +71,7 @@ from qjax.envs import (
     registered_envs,
     unregister_env,
 )
-from qjax.envs._discretize import discretize, state_index, table_row
+from qjax.training._rows import discretize, state_index, table_row
 from qjax.exact import (
     MDP,
     fraction_of_optimum,

@@ -1,5 +1,8 @@
 """Argument checks for the public functions: clear ``ValueError``s.
 
+A leaf module: it imports nothing of qjax (``check_config``, which needs the
+:class:`~qjax.Config` class, lives beside it in ``qjax._config``).
+
 Shapes and ranks are static under ``jit``, so these checks run once, at trace
 time, and cost nothing in the compiled function. They use chex's assertions
 and restate a failure as a ``ValueError`` that names the function, the
@@ -45,13 +48,3 @@ def check_shape(
             f"{where}: {name} has shape {jnp.shape(value)}; expected {shape}"
             + (f" ({hint})" if hint else "")
         ) from None
-
-
-def check_config(config: Any, where: str) -> None:
-    """Raises TypeError unless ``config`` is a :class:`~qjax.Config`."""
-    from qjax._config import Config
-
-    if not isinstance(config, Config):
-        raise TypeError(
-            f"{where}: config must be a qjax.Config, got {type(config).__name__}"
-        )

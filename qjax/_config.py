@@ -19,7 +19,7 @@ import numpy as np
 from qjax._checks import is_int as _is_int
 from qjax.algorithms import ALGORITHMS, TIE_BREAKS
 from qjax.envs import Discrete, EnvAdapter, env_adapter
-from qjax.envs._buckets import edges_for
+from qjax.features import edges_for
 
 BOOTSTRAP_MODES = ("article", "textbook")
 
@@ -567,3 +567,11 @@ def stack_configs(configs: Sequence[Config]) -> Config:
     return jax.tree.map(
         lambda *xs: np.stack([np.asarray(x, np.float32) for x in xs]), *configs
     )
+
+
+def check_config(config: Any, where: str) -> None:
+    """Raises TypeError unless ``config`` is a :class:`~qjax.Config`."""
+    if not isinstance(config, Config):
+        raise TypeError(
+            f"{where}: config must be a qjax.Config, got {type(config).__name__}"
+        )

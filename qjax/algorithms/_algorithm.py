@@ -20,12 +20,12 @@ from typing import NamedTuple
 import jax
 import jax.numpy as jnp
 
+from qjax._select import take
 from qjax.algorithms._double_q_learning import double_q_td_error
 from qjax.algorithms._expected_sarsa import expected_sarsa_td_error
 from qjax.algorithms._policy import epsilon_greedy_probs, greedy, max_value
 from qjax.algorithms._q_learning import td_error
 from qjax.algorithms._sarsa import sarsa_td_error
-from qjax.training._tables import take
 
 
 class TDInputs(NamedTuple):

@@ -7,7 +7,7 @@ import jax.numpy as jnp
 from jax.typing import ArrayLike
 
 from qjax._checks import check_rank
-from qjax.training._tables import take
+from qjax._select import max_and_argmax, take
 
 
 def double_q_td_error(
@@ -51,8 +51,6 @@ def double_q_td_error(
         [1, 1, 1, 0, 0, 0],
     )
     if a_t_star is None:
-        from qjax.training._tables import max_and_argmax
-
         a_t_star = max_and_argmax(q_t_selector)[1]
     bootstrap = jax.lax.optimization_barrier(discount_t * take(q_t_value, a_t_star))
     return (r_t + bootstrap) - take(q_tm1, a_tm1)

@@ -7,7 +7,7 @@ import jax.numpy as jnp
 from jax.typing import ArrayLike
 
 from qjax._checks import check_rank
-from qjax.training._tables import take
+from qjax._select import take
 
 
 def expected_sarsa_td_error(

@@ -7,7 +7,7 @@ import jax.numpy as jnp
 from jax.typing import ArrayLike
 
 from qjax._checks import check_rank
-from qjax.training._tables import max_and_argmax, take
+from qjax._select import max_and_argmax, take
 
 
 def td_error(

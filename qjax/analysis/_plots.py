@@ -16,8 +16,8 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from qjax.analysis._stats import _solved_array
-from qjax.rundir._atomic import atomic_path
+from qjax.analysis._stats import solved_array
+from qjax._atomic import atomic_path
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
@@ -266,7 +266,7 @@ def plot_solve_histogram(
       ...                                max_episodes=1000)
     """
     where = "plot_solve_histogram"
-    solved = _solved_array(solved_episode, where)
+    solved = solved_array(solved_episode, where)
     if max_episodes is not None:
         if not isinstance(max_episodes, int | np.integer) or max_episodes < 1:
             raise ValueError(

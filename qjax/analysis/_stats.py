@@ -70,7 +70,7 @@ def episodes_before_solve(
       >>> qjax.episodes_before_solve(np.array([120, -1, 80]), unsolved=1000)
       array([ 120., 1000.,   80.])
     """
-    solved = _solved_array(result_or_solved, "episodes_before_solve")
+    solved = solved_array(result_or_solved, "episodes_before_solve")
     out = solved.astype(np.float64)
     fill = np.nan if unsolved is None else float(unsolved)
     out[solved < 0] = fill
@@ -92,7 +92,7 @@ def success_rate(result_or_solved: Any) -> float:
       >>> qjax.success_rate(np.array([120, -1, 80, 95]))
       0.75
     """
-    solved = _solved_array(result_or_solved, "success_rate")
+    solved = solved_array(result_or_solved, "success_rate")
     return float(np.mean(solved >= 0))
 
 
@@ -359,7 +359,7 @@ def summarize(
             f"{where}: max_episodes={max_episodes!r} must be an integer >= 1"
         )
     max_episodes = int(max_episodes)
-    solved = _solved_array(result.solved_episode, where, require_1d=True)
+    solved = solved_array(result.solved_episode, where, require_1d=True)
     num_episodes = _per_seed(result.num_episodes, "num_episodes", solved.size)
     num_steps = _per_seed(result.num_steps, "num_steps", solved.size)
     lengths = getattr(result, "episode_length", None)
@@ -474,7 +474,7 @@ def _values(
     return array
 
 
-def _solved_array(
+def solved_array(
     result_or_solved: Any, where: str, *, require_1d: bool = False
 ) -> np.ndarray:
     """``solved_episode`` per seed as int64 ``(num_seeds,)``."""

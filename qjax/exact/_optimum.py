@@ -119,9 +119,9 @@ def greedy_policy(q_table: ArrayLike, config: Any) -> jax.Array:
       float32 ``(num_states, num_actions)`` probabilities.
     """
     from qjax.algorithms._policy import epsilon_greedy_probs
-    from qjax.training._rollout import _flat_q_table
+    from qjax.training._rollout import flat_q_table
 
-    table = _flat_q_table(q_table, config)
+    table = flat_q_table(q_table, config)
     probs = jax.vmap(lambda q: epsilon_greedy_probs(q, 0.0, tie_break=config.tie_break))
     return probs(table)
 

@@ -34,7 +34,7 @@ from typing import TYPE_CHECKING, Any, NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike
 
-from qjax.rundir._atomic import atomic_path
+from qjax._atomic import atomic_path
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes

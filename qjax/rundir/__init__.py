@@ -1,2 +1,3 @@
 """Run directories: what ``qjax train`` writes and reads back (``_rundir``),
-every file written atomically (``_atomic``)."""
+every file written atomically (with :mod:`qjax._atomic`, shared with the plots
+and the animations)."""

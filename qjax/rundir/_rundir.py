@@ -38,7 +38,7 @@ import numpy as np
 
 from qjax._checks import is_int
 from qjax._config import Config
-from qjax.rundir._atomic import _fsync_dir, atomic_file
+from qjax._atomic import fsync_dir, atomic_file
 from qjax.training._train import TrainResult
 
 CONFIG_FILE = "config.json"
@@ -476,4 +476,4 @@ def remove_run_files(run_dir: pathlib.Path) -> None:
 def remove_file(path: pathlib.Path) -> None:
     with contextlib.suppress(FileNotFoundError):
         path.unlink()
-    _fsync_dir(path.parent)
+    fsync_dir(path.parent)

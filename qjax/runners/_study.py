@@ -38,8 +38,8 @@ from jax.sharding import Mesh, NamedSharding
 from jax.sharding import PartitionSpec as P
 from jax.typing import ArrayLike
 
-from qjax._checks import check_config, is_int
-from qjax._config import Config
+from qjax._checks import is_int
+from qjax._config import Config, check_config
 from qjax.runners import _xla
 from qjax.training._train import (
     CHUNK_STEPS,

@@ -10,7 +10,7 @@ from jax.typing import ArrayLike
 
 from qjax._config import Config
 from qjax.algorithms._policy import epsilon_greedy
-from qjax.envs._discretize import table_row
+from qjax.training._rows import table_row
 from qjax.training._train import as_key
 
 
@@ -75,7 +75,7 @@ def rollout(
         if epsilon != 1.0:
             raise ValueError("rollout: q_table=None needs epsilon=1 (random actions)")
         q_table = jnp.zeros(config.buckets + (config.num_actions,), jnp.float32)
-    q_flat = _flat_q_table(q_table, config)
+    q_flat = flat_q_table(q_table, config)
     key = as_key(key)
     features0, env_state = spec.reset(key)
 
@@ -153,7 +153,12 @@ def evaluate(
     return returns
 
 
-def _flat_q_table(q_table: ArrayLike, config: Config) -> jax.Array:
+def flat_q_table(q_table: ArrayLike, config: Config) -> jax.Array:
+    """``q_table`` (``config.buckets + (num_actions,)``) as ``(num_states, num_actions)``.
+
+    Raises:
+      ValueError: for a table of another shape (the message names the one needed).
+    """
     q_table = jnp.asarray(q_table, jnp.float32)
     expected = config.buckets + (config.num_actions,)
     if q_table.shape != expected:

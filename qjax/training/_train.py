@@ -38,11 +38,10 @@ import jax
 import jax.numpy as jnp
 from jax.typing import ArrayLike
 
-from qjax._checks import check_config
-from qjax._config import Config
+from qjax._config import Config, check_config
 from qjax.algorithms import TDInputs, algorithm, epsilon_greedy_from_bits
-from qjax.envs._discretize import table_row
 from qjax.training import _random
+from qjax.training._rows import table_row
 from qjax.training._schedules import log_decay_schedule
 from qjax.training._tables import QCells, take
 

@@ -39,7 +39,7 @@ def atomic_path(path: str | os.PathLike[str]) -> Iterator[pathlib.Path]:
     except BaseException:
         tmp.unlink(missing_ok=True)
         raise
-    _fsync_dir(path.parent)
+    fsync_dir(path.parent)
 
 
 @contextlib.contextmanager
@@ -62,7 +62,7 @@ def _create_temp(path: pathlib.Path) -> pathlib.Path:
         return tmp
 
 
-def _fsync_dir(directory: pathlib.Path) -> None:
+def fsync_dir(directory: pathlib.Path) -> None:
     # Makes the rename itself durable; not every platform allows it.
     with contextlib.suppress(OSError):
         fd = os.open(directory, os.O_RDONLY)

@@ -1,13 +1,17 @@
-"""The article's discretizer: continuous observations to bucket indices."""
+"""A config's table row: the discretizer of :mod:`qjax.features`, read from a Config.
+
+``qjax.features`` takes bucket counts, bounds and edges; these are the
+functions of a :class:`~qjax.Config` that the loop, the rollouts and users
+call (``qjax.discretize``, ``qjax.state_index``, ``qjax.table_row``).
+"""
 
 from __future__ import annotations
 
 import jax
-import jax.numpy as jnp
 from jax.typing import ArrayLike
 
-from qjax._checks import check_config, check_shape
-from qjax._config import Config
+from qjax._config import Config, check_config
+from qjax.features import bucketize, discrete_row, flat_index
 
 
 def discretize(obs: ArrayLike, config: Config) -> jax.Array:
@@ -49,45 +53,15 @@ def discretize(obs: ArrayLike, config: Config) -> jax.Array:
             f"discretize: {config.env_id} is Discrete; its observation is the table"
             " row already (see table_row)"
         )
-    obs = jnp.asarray(obs, jnp.float32)
-    check_shape(
-        "discretize",
-        "obs",
+    return bucketize(
         obs,
-        (len(config.buckets),),
-        f"one value per feature of {config.env_id}; vmap for a batch",
+        config.buckets,
+        config.obs_low,
+        config.obs_high,
+        config.bucket_edges,
+        where="discretize",
+        task=config.env_id,
     )
-    # One dimension at a time: under vmap each stays a contiguous array across
-    # seeds, which vectorizes better on the CPU than a (seeds, obs_dim) block.
-    return jnp.stack(
-        [
-            _bucket(obs[i], config.obs_low[i], config.obs_high[i], n, edges)
-            for i, (n, edges) in enumerate(
-                zip(config.buckets, config.bucket_edges, strict=True)
-            )
-        ]
-    )
-
-
-def _bucket(x: jax.Array, lo, hi, n: int, edges) -> jax.Array:
-    """The article's bucket index of one value (see :func:`discretize`)."""
-    if n == 1:
-        return jnp.zeros(jnp.shape(x), jnp.int32)
-    lo32, hi32 = jnp.asarray(lo, jnp.float32), jnp.asarray(hi, jnp.float32)
-    if edges is not None:  # count the edges passed (qjax.envs._buckets)
-        inside = sum(
-            (x >= jnp.asarray(e, jnp.float32)).astype(jnp.int32) for e in edges
-        )
-    else:  # bounds that were traced when the config was built: the formula
-        width = hi32 - lo32
-        # The barrier keeps XLA from fusing the product into the difference
-        # (a fused multiply-add rounds once, the article rounds twice).
-        product = jax.lax.optimization_barrier((n - 1) / width * x)
-        value = jnp.round(product - (n - 1) * lo32 / width)
-        inside = jnp.clip(jnp.where(jnp.isnan(value), 0.0, value), 0, n - 1)
-        inside = inside.astype(jnp.int32)
-    index = jnp.where(x <= lo32, 0, jnp.where(x >= hi32, n - 1, inside))
-    return index.astype(jnp.int32)
 
 
 def state_index(bucket_index: ArrayLike, config: Config) -> jax.Array:
@@ -103,19 +77,7 @@ def state_index(bucket_index: ArrayLike, config: Config) -> jax.Array:
     Returns:
       int32 scalar in ``[0, config.num_states)``.
     """
-    bucket_index = jnp.asarray(bucket_index, jnp.int32)
-    check_shape(
-        "state_index",
-        "bucket_index",
-        bucket_index,
-        (len(config.buckets),),
-        "one bucket index per feature",
-    )
-    # Horner's scheme, unrolled: a sum over a short axis would not vectorize.
-    flat = bucket_index[0]
-    for i, n in enumerate(config.buckets[1:], start=1):
-        flat = flat * n + bucket_index[i]
-    return flat
+    return flat_index(bucket_index, config.buckets, where="state_index")
 
 
 def table_row(features: ArrayLike, config: Config) -> jax.Array:
@@ -132,6 +94,5 @@ def table_row(features: ArrayLike, config: Config) -> jax.Array:
       int32 scalar in ``[0, config.num_states)``.
     """
     if config.discrete:
-        row = jnp.asarray(features, jnp.int32).reshape(())
-        return jnp.clip(row, 0, config.num_states - 1)
+        return discrete_row(features, config.num_states)
     return state_index(discretize(features, config), config)

@@ -1,0 +1,24 @@
+"""Features: the article's discretizer, a Box task's features to a table row.
+
+* ``_buckets``: the float32 values where the article's bucket index steps up
+  (:func:`bucket_edges`, :func:`edges_for`), found once on the host;
+* ``_discretize``: :func:`bucketize` (one bucket per feature),
+  :func:`flat_index` (the table row of those buckets) and
+  :func:`discrete_row` (a Discrete task's row).
+
+They take bucket counts, bounds and edges, not a :class:`~qjax.Config`, and
+import nothing of qjax but its argument checks; ``qjax.discretize``,
+``qjax.state_index`` and ``qjax.table_row`` read them from a config.
+"""
+
+from qjax.features._buckets import article_index, bucket_edges, edges_for
+from qjax.features._discretize import bucketize, discrete_row, flat_index
+
+__all__ = [
+    "article_index",
+    "bucket_edges",
+    "bucketize",
+    "discrete_row",
+    "edges_for",
+    "flat_index",
+]
