@@ -1,4 +1,4 @@
-"""Environments: adapters, the registry, and the built-in tasks.
+"""Environments: adapters, the registry, the built-in tasks and their models.
 
 * ``_adapter``: :class:`EnvAdapter`, everything qjax knows about one task,
   and :func:`from_gymnax`, which builds one from a gymnax ``Environment``;
@@ -12,8 +12,15 @@
   UmbrellaChain-bsuite, DiscountingChain-bsuite, BernoulliBandit-misc,
   GaussianBandit-misc, each with a documented table row); and the ids a
   table cannot hold (MinAtar's images, MemoryChain, ...), refused with why;
-* ``_buckets``, ``_discretize``: the article's discretizer, which turns a
-  Box task's features into a table row.
+* ``_mdp``, ``_tabulate``: a task's exact finite model, :class:`MDP`
+  (:func:`make_mdp`), built by tabulating the task's own step function
+  (:func:`tabulate`); solved in :mod:`qjax.exact`;
+* ``_grids``: :class:`GridMap`, a grid task's tiles and moves as plain data
+  (:mod:`qjax.rendering` draws it; an environment never imports the
+  renderer).
+
+The discretizer that turns a Box task's features into a table row is
+:mod:`qjax.features`.
 """
 
 from qjax.envs._adapter import (
@@ -24,6 +31,8 @@ from qjax.envs._adapter import (
     EnvAdapter,
     from_gymnax,
 )
+from qjax.envs._grids import GridMap
+from qjax.envs._mdp import MDP, make_mdp
 from qjax.envs._registry import (
     env_adapter,
     is_registered,
@@ -31,17 +40,22 @@ from qjax.envs._registry import (
     registered_envs,
     unregister_env,
 )
+from qjax.envs._tabulate import tabulate
 
 __all__ = [
     "MAX_BOX_FEATURES",
+    "MDP",
     "AdapterError",
     "Box",
     "Discrete",
     "EnvAdapter",
+    "GridMap",
     "env_adapter",
     "from_gymnax",
     "is_registered",
+    "make_mdp",
     "register_env",
     "registered_envs",
+    "tabulate",
     "unregister_env",
 ]

@@ -5,8 +5,10 @@ facts, in the spirit of optax's ``GradientTransformation`` and gymnax's
 ``Environment``: ``reset`` and ``step`` (termination and truncation kept
 apart), the table's rows and actions, the time limit, the solve rule, the
 optional legal-action mask, how an observation becomes a table row, the
-defaults that learn it, and how it is drawn. The training loop, the rollouts,
-the command line, the plots and the renderer all read the task from here.
+defaults that learn it, its exact model where one is known, and plain data on
+how it is drawn (the renderer holds the drawings). The training loop, the
+rollouts, the command line, the plots and the renderer all read the task
+from here.
 
 How an observation becomes a table row is the adapter's ``features``:
 
@@ -108,8 +110,13 @@ class EnvAdapter(NamedTuple):
         messages, e.g. ``"the pole fell or the cart left the track"``).
       defaults: :class:`~qjax.Config` values that learn this task, for the
         fields a config leaves at their defaults (the rest are the article's).
-      drawing: how a feature row is drawn (``qjax.rendering.Drawing``), or
-        None for a task qjax cannot draw.
+      drawing: plain data on how the task is drawn, which
+        :func:`qjax.rendering.drawing_of` turns into a picture: the key of
+        one of the renderer's drawings (``"cartpole"``, ``"mountain_car"``,
+        ``"acrobot"``, ``"pendulum"``), a :class:`~qjax.envs.GridMap` (a grid
+        task's tiles and moves), a ``qjax.rendering.Drawing`` of the user's
+        own, or None for a task qjax cannot draw. The adapter never holds the
+        renderer's code.
       description: one line for listings.
       model: ``adapter -> qjax.MDP``: the task's exact finite model, built
         from the environment's definition (see :func:`qjax.mdp`), or None
@@ -221,13 +228,14 @@ def from_gymnax(
       score: ``"length"``, ``"return"`` or ``"success"``.
       terminated: why an episode ends before its time limit, for messages.
       defaults: :class:`~qjax.Config` values that learn the task.
-      drawing: a ``qjax.rendering.Drawing`` or None.
+      drawing: a drawing key, a :class:`~qjax.envs.GridMap`, a
+        ``qjax.rendering.Drawing``, or None (see :class:`EnvAdapter`).
       description: one line for listings.
       action_shape: the shape the environment wants each action in (``(1,)``
         for Gymnasium's functional CliffWalking).
       model: ``adapter -> qjax.MDP``, the exact finite model (for
         :func:`qjax.mdp`, :func:`qjax.optimum` and exact scores), e.g. built
-        with :func:`qjax.exact.tabulate`; called when first asked for.
+        with :func:`qjax.envs.tabulate`; called when first asked for.
 
     Returns:
       An :class:`EnvAdapter`.

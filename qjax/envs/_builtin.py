@@ -3,15 +3,37 @@
 Each line names a task and the factory of its adapter; the factories live
 with their family (``_classic_control``, ``_toy_text``, ``_misc``) and run on
 first use. Ids of gymnax tasks that a table cannot hold are refused with the
-reason.
+reason. This module only lists them (:data:`BUILTINS`, :data:`REFUSED`); the
+registry (``_registry``) reads the lists when it is first asked for an id, so
+the import runs one way.
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 from qjax.envs import _classic_control as cc
 from qjax.envs import _misc as misc
 from qjax.envs import _toy_text as tt
-from qjax.envs._registry import freeze_builtins, refuse, register_builtin
+from qjax.envs._adapter import EnvAdapter
+
+# env_id -> the factory of its adapter, in the order listed.
+BUILTINS: dict[str, Callable[[], EnvAdapter]] = {}
+# Known ids that a table cannot hold, with the reason.
+REFUSED: dict[str, str] = {}
+
+
+def register_builtin(env_id: str, factory: Callable[[], EnvAdapter]) -> None:
+    """Lists a built-in task whose adapter is built on first use."""
+    if env_id in BUILTINS:
+        raise ValueError(f"env_id={env_id!r} is already registered")
+    BUILTINS[env_id] = factory
+
+
+def refuse(env_id: str, reason: str) -> None:
+    """Lists a known id as one qjax cannot tabulate, with the reason."""
+    REFUSED[env_id] = reason
+
 
 # Gym's registrations: CartPole-v0 has a 200-step limit and is solved at an
 # average return of 195 over 100 episodes; CartPole-v1 has 500 and 475.
@@ -74,5 +96,3 @@ refuse(
 refuse("PointRobot-misc", "its action is continuous in two dimensions")
 refuse("Reacher-misc", "its observation has 8 continuous features and its action 2")
 refuse("Swimmer-misc", "its observation has 16 continuous features and its action 2")
-
-freeze_builtins()

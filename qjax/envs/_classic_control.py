@@ -23,14 +23,6 @@ import numpy as np
 from qjax.envs._adapter import Box, EnvAdapter, from_gymnax
 
 
-def _drawing(name: str):
-    # Imported when the adapter is built: rendering needs matplotlib only when
-    # a picture is drawn.
-    from qjax.rendering import _render
-
-    return getattr(_render, name)
-
-
 def cartpole(env_id: str, max_steps: int, threshold: float) -> EnvAdapter:
     import gymnax
 
@@ -56,7 +48,7 @@ def cartpole(env_id: str, max_steps: int, threshold: float) -> EnvAdapter:
         score="length",
         terminated="the pole fell or the cart left the track",
         defaults=defaults,
-        drawing=_drawing("CARTPOLE"),
+        drawing="cartpole",
         description=f"balance a pole on a cart ({max_steps} steps, solved at"
         f" {threshold:g})",
     )
@@ -95,7 +87,7 @@ def mountain_car() -> EnvAdapter:
         threshold=-110.0,
         terminated="the car reached the flag",
         defaults=MOUNTAIN_CAR_DEFAULTS,
-        drawing=_drawing("MOUNTAIN_CAR"),
+        drawing="mountain_car",
         description="drive an underpowered car up a hill (200 steps, solved at -110)",
     )
 
@@ -134,7 +126,7 @@ def mountain_car_continuous() -> EnvAdapter:
             min_learning_rate=0.02,
             decay_constant=300.0,
         ),
-        drawing=_drawing("MOUNTAIN_CAR"),
+        drawing="mountain_car",
         description="MountainCar with a continuous force, spread over num_actions"
         " values (999 steps, solved at 90)",
     )
@@ -184,7 +176,7 @@ def acrobot() -> EnvAdapter:
             discount=1.0,
             decay_constant=100.0,
         ),
-        drawing=_drawing("ACROBOT"),
+        drawing="acrobot",
         description="swing a two-link arm's tip above a line (500 steps, solved at"
         " -100)",
     )
@@ -227,6 +219,6 @@ def pendulum() -> EnvAdapter:
             min_explore_rate=0.0,
             decay_constant=100.0,
         ),
-        drawing=_drawing("PENDULUM"),
+        drawing="pendulum",
         description="swing a pendulum up and hold it (200 steps, continuous torque)",
     )

@@ -52,13 +52,8 @@ import jax
 import jax.numpy as jnp
 
 from qjax.envs._adapter import Discrete, EnvAdapter, from_gymnax
-
-
-def _drawing(name: str, *args):
-    from qjax.rendering import _grids
-
-    return getattr(_grids, name)(*args)
-
+from qjax.envs._grids import grid_map
+from qjax.envs._tabulate import tabulate
 
 # --- FourRooms -----------------------------------------------------------------
 
@@ -83,8 +78,6 @@ def four_rooms_model(adapter: EnvAdapter):
     """
     import numpy as np
     from gymnax.environments.misc.rooms import EnvState
-
-    from qjax.exact import tabulate
 
     env, params = adapter.env, adapter.params
     if params.resample_init_pos or params.resample_goal_pos:
@@ -123,6 +116,15 @@ def four_rooms_model(adapter: EnvAdapter):
     )
 
 
+def _four_rooms_tiles(env_map, goal: tuple[int, int]) -> tuple[str, ...]:
+    """The rooms' map: floor where ``env_map`` is open, walls elsewhere, the goal."""
+    import numpy as np
+
+    tiles = np.where(np.asarray(env_map, bool), ".", "#")
+    tiles[goal] = "G"
+    return tuple("".join(row) for row in tiles)
+
+
 def four_rooms() -> EnvAdapter:
     import gymnax
     import numpy as np
@@ -140,8 +142,8 @@ def four_rooms() -> EnvAdapter:
         defaults=FOUR_ROOMS_DEFAULTS,
         model=four_rooms_model,
         # env.directions: the (drow, dcol) of each action (up, right, down, left).
-        drawing=_drawing(
-            "four_rooms", np.asarray(env.env_map), goal, np.asarray(env.directions)
+        drawing=grid_map(
+            "four_rooms", _four_rooms_tiles(env.env_map, goal), env.directions
         ),
         description="find the goal in four rooms (13x13, slippery, 500 steps)",
     )
@@ -183,8 +185,6 @@ def deep_sea_model(adapter: EnvAdapter):
     gymnax's default ``deterministic=True`` (tabulate checks it).
     """
     import numpy as np
-
-    from qjax.exact import tabulate
 
     size = adapter.env.size
     _, start = adapter.env.reset_env(jax.random.key(0), adapter.params)

@@ -24,18 +24,6 @@ _FACTORIES: dict[str, Callable[[], EnvAdapter]] = {}
 _REFUSED: dict[str, str] = {}
 
 
-def register_builtin(env_id: str, factory: Callable[[], EnvAdapter]) -> None:
-    """Registers a built-in task whose adapter is built on first use."""
-    if env_id in _FACTORIES:
-        raise ValueError(f"env_id={env_id!r} is already registered")
-    _FACTORIES[env_id] = factory
-
-
-def refuse(env_id: str, reason: str) -> None:
-    """Marks a known id as one qjax cannot tabulate, with the reason."""
-    _REFUSED[env_id] = reason
-
-
 def register_env(
     env_id: str, make: Callable[[], tuple[Any, Any]], **options: Any
 ) -> EnvAdapter:
@@ -113,8 +101,7 @@ def unregister_env(env_id: str) -> None:
 
 def registered_envs() -> tuple[str, ...]:
     """The ids :func:`env_adapter` accepts (built-in first, then the user's)."""
-    from qjax.envs import _builtin  # noqa: F401 - registers the built-in tasks
-
+    _load_builtins()
     return tuple(_FACTORIES)
 
 
@@ -149,9 +136,20 @@ def is_registered(env_id: Any) -> bool:
     return isinstance(env_id, str) and env_id in _FACTORIES
 
 
+# The built-in ids, once loaded: they cannot be removed.
 _BUILTIN: set[str] = set()
 
 
-def freeze_builtins() -> None:
-    """Called once the built-in tasks are registered: they cannot be removed."""
-    _BUILTIN.update(_FACTORIES)
+def _load_builtins() -> None:
+    """Registers the built-in tasks (``_builtin``'s lists), once, on first use.
+
+    Imported here, not at the top: the families import gymnax, which starts
+    JAX's backend (see :func:`qjax.use_cpu_cores`).
+    """
+    if _BUILTIN:
+        return
+    from qjax.envs import _builtin
+
+    _FACTORIES.update(_builtin.BUILTINS)
+    _REFUSED.update(_builtin.REFUSED)
+    _BUILTIN.update(_builtin.BUILTINS)

@@ -46,6 +46,8 @@ from flax import struct
 from gymnax.environments import environment, spaces
 
 from qjax.envs._adapter import Discrete, EnvAdapter, from_gymnax
+from qjax.envs._grids import grid_map
+from qjax.envs._tabulate import tabulate
 
 # Gymnasium's standard maps (gymnasium/envs/toy_text/frozen_lake.py MAPS).
 FROZEN_LAKE_MAPS = {
@@ -181,13 +183,6 @@ class FunctionalEnv(environment.Environment):
         return spaces.Box(0, 32, (3,), jnp.int32)
 
 
-def _drawing(name: str, *args):
-    # Imported when the adapter is built: matplotlib is needed only to draw.
-    from qjax.rendering import _grids
-
-    return getattr(_grids, name)(*args)
-
-
 # --- FrozenLake --------------------------------------------------------------
 
 # FrozenLake-v1: 1,000 episodes, discount 0.99, exploration 1 -> 0.01 and
@@ -221,12 +216,25 @@ FROZEN_LAKE_8X8_DEFAULTS = dict(
 )
 
 
-def _frozen_lake_moves():
-    # The (drow, dcol) of each action, from gymnax's FrozenLake itself (0 left,
-    # 1 down, 2 right, 3 up); the slip turns the intended move by 90 degrees.
-    from gymnax.environments.misc import frozen_lake as gymnax_frozen_lake
+def _frozen_lake_moves() -> tuple[tuple[int, int], ...]:
+    """The ``(drow, dcol)`` of each action, read from gymnax's FrozenLake itself.
 
-    return np.asarray(gymnax_frozen_lake._DIRECTIONS)
+    Each action is stepped once from the centre of a 3x3 lake without slips,
+    with the environment's public ``step_env``; where the agent lands is the
+    move (0 left, 1 down, 2 right, 3 up; a slip turns it by 90 degrees).
+    """
+    from gymnax.environments.misc.frozen_lake import EnvState, FrozenLake
+
+    lake = FrozenLake(desc=("FFF", "FSF", "FFG"), is_slippery=False)
+    centre = EnvState(position=jnp.int32(4), time=jnp.int32(0))
+    moves = []
+    for action in range(lake.num_actions):
+        _, state, _, _, _ = lake.step_env(
+            jax.random.key(0), centre, jnp.int32(action), lake.default_params
+        )
+        row, col = divmod(int(state.position), lake.ncol)
+        moves.append((row - 1, col - 1))
+    return tuple(moves)
 
 
 def frozen_lake_model(adapter: EnvAdapter):
@@ -238,8 +246,6 @@ def frozen_lake_model(adapter: EnvAdapter):
     every cell. The goal and the holes are terminal.
     """
     from gymnax.environments.misc.frozen_lake import EnvState, FrozenLake
-
-    from qjax.exact import tabulate
 
     env = adapter.env
     tiles = np.asarray(env.desc)
@@ -300,7 +306,7 @@ def frozen_lake(
         terminated="the agent fell into a hole or reached the goal",
         defaults=defaults,
         model=frozen_lake_model,
-        drawing=_drawing("frozen_lake", desc, _frozen_lake_moves()),
+        drawing=grid_map("frozen_lake", desc, _frozen_lake_moves()),
         description=f"cross a slippery {size}x{size} frozen lake to the goal"
         f" ({limit} steps, solved at {threshold:g})",
     )
@@ -320,7 +326,7 @@ def frozen_lake_misc() -> EnvAdapter:
         terminated="the agent fell into a hole or reached the goal",
         defaults=FROZEN_LAKE_DEFAULTS,
         model=frozen_lake_model,
-        drawing=_drawing("frozen_lake", desc, _frozen_lake_moves()),
+        drawing=grid_map("frozen_lake", desc, _frozen_lake_moves()),
         description="gymnax's FrozenLake (slippery 4x4, 100 steps)",
     )
 
@@ -343,6 +349,9 @@ def _cliff_canonical(state):
 # with no table to read; tests/rendering/test_policy_map.py checks this one
 # against its transition).
 CLIFF_WALKING_MOVES = ((-1, 0), (0, 1), (1, 0), (0, -1))
+# Its 4x12 map: the start and the goal at the ends of the bottom row, the
+# cliff between them.
+CLIFF_WALKING_TILES = ("." * 12,) * 3 + ("S" + "C" * 10 + "G",)
 
 
 def _cell(obs, env_state) -> jax.Array:
@@ -359,8 +368,6 @@ def cliff_walking_model(adapter: EnvAdapter):
     and, like the goal, are marked terminal.
     """
     from gymnasium.envs.tabular.cliffwalking import EnvState as CliffState
-
-    from qjax.exact import tabulate
 
     rows = np.arange(3 * 12 + 1)  # the top three rows, then the start (3, 0)
     inner = CliffState(
@@ -425,7 +432,7 @@ def cliff_walking() -> EnvAdapter:
             decay_constant=20.0,
         ),
         model=cliff_walking_model,
-        drawing=_drawing("cliff_walking", CLIFF_WALKING_MOVES),
+        drawing=grid_map("cliff_walking", CLIFF_WALKING_TILES, CLIFF_WALKING_MOVES),
         description="walk along a cliff to the goal (4x12, -1 a step, -100 a fall;"
         " no time limit)",
     )

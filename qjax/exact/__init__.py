@@ -1,9 +1,12 @@
-"""Exact references for finite tasks: the :class:`MDP` of a task (``_mdp``),
-built by tabulating its own step function (``_tabulate``); value iteration
-and policy evaluation in JAX (``_value_iteration``); a task's optimum and the
-exact score of a learned greedy policy (``_optimum``)."""
+"""Exact references for finite tasks: the :class:`MDP` of a registered task
+(``_mdp``: :func:`mdp`); value iteration and policy evaluation in JAX
+(``_value_iteration``); a task's optimum and the exact score of a learned
+greedy policy (``_optimum``). :class:`MDP`, :func:`make_mdp` and
+:func:`tabulate` are facts of a task and live in :mod:`qjax.envs`
+(``_mdp``, ``_tabulate``); they are re-exported here."""
 
-from qjax.exact._mdp import MDP, make_mdp, mdp
+from qjax.envs import MDP, make_mdp, tabulate
+from qjax.exact._mdp import mdp
 from qjax.exact._optimum import (
     Optimum,
     fraction_of_optimum,
@@ -11,7 +14,6 @@ from qjax.exact._optimum import (
     greedy_value,
     optimum,
 )
-from qjax.exact._tabulate import tabulate
 from qjax.exact._value_iteration import Solution, policy_value, value_iteration
 
 __all__ = [

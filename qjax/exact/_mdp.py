@@ -1,167 +1,13 @@
-"""A finite Markov decision process as arrays, and the model of a registered task.
+"""The exact finite model of a registered task: :func:`mdp`.
 
-:class:`MDP` holds a finite model in the form value iteration wants it:
-``transitions[s, a, s']`` (each row a distribution over next states),
-``rewards[s, a, s']`` (the expected reward of that transition), which states
-end an episode, and where episodes start. Its states are the task's table
-rows, so a learned Q-table, its greedy policy and the exact values all index
-the same way.
-
-A task's model lives in its :class:`~qjax.envs.EnvAdapter` (``model``): a
-function of the adapter that builds the MDP from the environment's own
-definition (see :mod:`qjax.exact._tabulate`). :func:`mdp` calls it.
-
-Conventions: a terminal state is worth 0 (its outgoing transitions are
-self-loops with no reward, and value iteration keeps it at 0). A state that
-can never be reached (a wall) is marked terminal too.
-
-Reference: Sutton & Barto (2018), *Reinforcement Learning: An Introduction*,
-2nd ed., section 3.1 (the four-argument dynamics ``p(s', r | s, a)``).
+The :class:`~qjax.envs.MDP` and the task's ``model`` live with the
+environments (``qjax.envs._mdp``, ``qjax.envs._tabulate``); this asks the
+registry for a task's adapter and checks what its model returns.
 """
 
 from __future__ import annotations
 
-from typing import NamedTuple
-
-import jax
-import jax.numpy as jnp
-import numpy as np
-from jax.typing import ArrayLike
-
-# How far a probability row may be from summing to 1 (float32 arithmetic).
-_SUM_TOLERANCE = 1e-5
-
-
-class MDP(NamedTuple):
-    """A finite MDP (a pytree of arrays; vmap and jit take it as it is).
-
-    Attributes:
-      transitions: float32 ``(S, A, S)``: ``P(s' | s, a)``; each ``[s, a]``
-        row sums to 1.
-      rewards: float32 ``(S, A, S)``: the expected reward of the step from
-        ``s`` to ``s'`` under ``a`` (0 where that step cannot happen).
-      terminal: bool ``(S,)``: the states that end an episode (worth 0).
-      initial: float32 ``(S,)``: the start distribution; sums to 1.
-    """
-
-    transitions: jax.Array
-    rewards: jax.Array
-    terminal: jax.Array
-    initial: jax.Array
-
-    @property
-    def num_states(self) -> int:
-        return int(self.transitions.shape[0])
-
-    @property
-    def num_actions(self) -> int:
-        return int(self.transitions.shape[1])
-
-    def start_value(self, v: ArrayLike) -> jax.Array:
-        """The expected value at the start of an episode: ``sum initial * v``.
-
-        States the start cannot be in are left out, so that an unreachable
-        state worth ``-inf`` does not turn the sum into NaN.
-        """
-        v = jnp.asarray(v)
-        return jnp.sum(jnp.where(self.initial > 0, self.initial * v, 0.0), axis=-1)
-
-    def expected_rewards(self) -> jax.Array:
-        """``r(s, a)``: the expected reward of action ``a`` in ``s``, ``(S, A)``."""
-        return jnp.sum(self.transitions * self.rewards, axis=-1)
-
-
-def make_mdp(
-    transitions: ArrayLike,
-    rewards: ArrayLike,
-    terminal: ArrayLike,
-    initial: ArrayLike,
-    *,
-    where: str = "make_mdp",
-) -> MDP:
-    """Checks a finite model and returns it as an :class:`MDP`.
-
-    Terminal states' outgoing transitions are replaced by self-loops with no
-    reward, so that every row is a distribution and a terminal state is worth
-    0 whatever the arrays held there.
-
-    Args:
-      transitions: ``(S, A, S)`` probabilities, each ``[s, a]`` row summing to
-        1 (rows of terminal states may be anything).
-      rewards: ``(S, A, S)`` expected rewards, finite; or ``(S, A)``, the same
-        reward whatever the next state.
-      terminal: bool ``(S,)``.
-      initial: ``(S,)`` start probabilities, summing to 1.
-      where: the caller's name, for error messages.
-
-    Returns:
-      The :class:`MDP`, float32 (bool ``terminal``).
-
-    Raises:
-      ValueError: naming the argument, for wrong shapes, negative or
-        non-normalized probabilities, or non-finite rewards.
-
-    Example:
-      >>> import numpy as np, qjax
-      >>> # Two states: from 0, action 0 stays (reward 0), action 1 ends (+1).
-      >>> p = np.zeros((2, 2, 2)); p[0, 0, 0] = 1; p[0, 1, 1] = 1
-      >>> m = qjax.make_mdp(p, [[0.0, 1.0], [0.0, 0.0]], [False, True], [1.0, 0.0])
-      >>> m.num_states, m.num_actions
-      (2, 2)
-    """
-    p = np.asarray(transitions, np.float64)
-    if p.ndim != 3 or p.shape[0] != p.shape[2] or p.shape[0] < 1 or p.shape[1] < 1:
-        raise ValueError(
-            f"{where}: transitions has shape {p.shape}; expected (S, A, S) with"
-            " S, A >= 1"
-        )
-    num_states, num_actions, _ = p.shape
-    r = np.asarray(rewards, np.float64)
-    if r.shape == (num_states, num_actions):
-        r = np.broadcast_to(r[:, :, None], p.shape)
-    if r.shape != p.shape:
-        raise ValueError(
-            f"{where}: rewards has shape {r.shape}; expected {p.shape} (S, A, S)"
-            f" or {(num_states, num_actions)} (S, A)"
-        )
-    done = np.asarray(terminal)
-    if done.shape != (num_states,) or done.dtype != np.bool_:
-        raise ValueError(
-            f"{where}: terminal has shape {done.shape} and dtype {done.dtype};"
-            f" expected bool ({num_states},)"
-        )
-    start = np.asarray(initial, np.float64)
-    if start.shape != (num_states,):
-        raise ValueError(
-            f"{where}: initial has shape {start.shape}; expected ({num_states},)"
-        )
-    if not np.all(np.isfinite(p)) or np.any(p < 0):
-        raise ValueError(f"{where}: transitions must be finite and non-negative")
-    if not np.all(np.isfinite(r)):
-        raise ValueError(f"{where}: rewards must be finite")
-    sums = p.sum(axis=-1)
-    bad = np.argwhere(~done[:, None] & (np.abs(sums - 1.0) > _SUM_TOLERANCE))
-    if bad.size:
-        s, a = (int(i) for i in bad[0])
-        raise ValueError(
-            f"{where}: transitions[{s}, {a}] sums to {sums[s, a]:.6g}; each row"
-            " of a non-terminal state must sum to 1"
-        )
-    if np.any(start < 0) or abs(start.sum() - 1.0) > _SUM_TOLERANCE:
-        raise ValueError(
-            f"{where}: initial must be non-negative and sum to 1 (it sums to"
-            f" {start.sum():.6g})"
-        )
-    # A terminal state loops on itself with no reward.
-    loop = np.eye(num_states)[:, None, :].repeat(num_actions, axis=1)
-    p = np.where(done[:, None, None], loop, p)
-    r = np.where(done[:, None, None], 0.0, r)
-    return MDP(
-        transitions=jnp.asarray(p, jnp.float32),
-        rewards=jnp.asarray(r, jnp.float32),
-        terminal=jnp.asarray(done),
-        initial=jnp.asarray(start, jnp.float32),
-    )
+from qjax.envs import MDP, env_adapter, registered_envs
 
 
 def mdp(env_id: str) -> MDP:
@@ -187,8 +33,6 @@ def mdp(env_id: str) -> MDP:
       >>> lake.transitions.shape
       (16, 4, 16)
     """
-    from qjax.envs import env_adapter, registered_envs
-
     adapter = env_adapter(env_id)
     if adapter.model is None:
         known = [i for i in registered_envs() if env_adapter(i).model is not None]

@@ -25,8 +25,11 @@ import jax.numpy as jnp
 import numpy as np
 from jax.typing import ArrayLike
 
-from qjax.exact._mdp import MDP, mdp
+from qjax.algorithms import epsilon_greedy_probs
+from qjax.envs import MDP, env_adapter
+from qjax.exact._mdp import mdp
 from qjax.exact._value_iteration import Solution, policy_value, value_iteration
+from qjax.training._rollout import flat_q_table
 
 # The task's own measure: its time limit as the horizon.
 TASK = "task"
@@ -55,8 +58,6 @@ class Optimum(NamedTuple):
 
 
 def _measure(env_id: str, discount: Any, horizon: Any) -> tuple[float, int | None]:
-    from qjax.envs import env_adapter
-
     adapter = env_adapter(env_id)
     discount = 1.0 if discount is None else float(discount)
     horizon = adapter.time_limit if horizon == TASK else horizon
@@ -92,8 +93,6 @@ def optimum(
       -13.0
     """
     model = mdp(env_id)
-    from qjax.envs import env_adapter
-
     discount, horizon = _measure(env_id, discount, horizon)
     solution = value_iteration(model, discount, horizon)
     value = float(model.start_value(solution.v))
@@ -118,9 +117,6 @@ def greedy_policy(q_table: ArrayLike, config: Any) -> jax.Array:
     Returns:
       float32 ``(num_states, num_actions)`` probabilities.
     """
-    from qjax.algorithms._policy import epsilon_greedy_probs
-    from qjax.training._rollout import flat_q_table
-
     table = flat_q_table(q_table, config)
     probs = jax.vmap(lambda q: epsilon_greedy_probs(q, 0.0, tie_break=config.tie_break))
     return probs(table)

@@ -33,7 +33,7 @@ import numpy as np
 from jax.typing import ArrayLike
 
 from qjax._checks import is_int
-from qjax.exact._mdp import MDP
+from qjax.envs import MDP
 
 # A change below this (times max(1, |v|)) counts as converged: float32 sweeps
 # stall a few ulps from the fixed point.

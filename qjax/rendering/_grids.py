@@ -7,25 +7,26 @@ the cliff, start and goal; walls and the goal) are drawn once, and each frame
 moves only the agent, a disc on its cell.
 
 Each grid shape gets its own scene type (a NamedTuple of the axes, the agent
-and the step text), registered with the renderer's table of move functions,
+and the step text), registered with the drawings' table of move functions,
 so that a scene knows how to decode its cell.
 
-Each drawing also holds a :class:`Grid`: the tiles, which cells hold no
-choice (walls, holes, the cliff, the goal) and which way each action moves
-the agent, as the task's adapter reads them from the task's own definition.
-:func:`qjax.plot_policy_map` draws a policy over the map from it.
+The task's adapter carries its map as plain data, a :class:`~qjax.envs.GridMap`
+(its tiles and which way each action moves the agent, read from the task's
+own definition); :func:`grid_drawing` turns it into a :class:`Drawing`, and
+:func:`grid_of` into a :class:`Grid`, the colours, labels and blocked cells
+(walls, holes, the cliff, the goal: no choice there) that
+:func:`qjax.plot_policy_map` draws a policy over.
 """
 
 from __future__ import annotations
 
 import functools
-from collections.abc import Sequence
 from typing import NamedTuple
 
 import numpy as np
-from numpy.typing import ArrayLike
 
-from qjax.rendering import _render
+from qjax.envs import GridMap
+from qjax.rendering._drawing import MOVES, Drawing, fit_limits
 
 _MARGIN = 0.3
 _ICE_COLOR = "#d6ecf8"
@@ -38,6 +39,25 @@ _FLOOR_COLOR = "#f4f6f7"
 _GRID_COLOR = "#9aa5ad"
 _AGENT_COLOR = "#c0392b"
 _AGENT_RADIUS = 0.3
+
+# Each tile's colour (GridMap.tiles), and the blocked tiles' legend names.
+_TILE_COLORS = {
+    "S": _START_COLOR,
+    "F": _ICE_COLOR,
+    "H": _HOLE_COLOR,
+    "G": _GOAL_COLOR,
+    "C": _CLIFF_COLOR,
+    "#": _WALL_COLOR,
+    ".": _FLOOR_COLOR,
+}
+_LEGEND = (("H", "hole"), ("C", "cliff"), ("#", "wall"), ("G", "goal"))
+_LABELS = ("S", "G")
+# Each family's name in messages and its frames per second (Gymnasium's 4).
+_KINDS = {
+    "frozen_lake": ("FrozenLake {nrow}x{ncol}", 4.0),
+    "cliff_walking": ("CliffWalking", 4.0),
+    "four_rooms": ("FourRooms", 8.0),
+}
 
 
 class Grid(NamedTuple):
@@ -52,27 +72,6 @@ class Grid(NamedTuple):
     moves: np.ndarray  # int (num_actions, 2): action a moves by (drow, dcol)
     blocked: np.ndarray  # bool (nrow, ncol): walls and terminal cells (no choice)
     legend: tuple[tuple[str, str], ...]  # (name, colour) of the blocked tiles
-
-
-def _grid(
-    colors: np.ndarray,
-    labels: dict[tuple[int, int], str],
-    moves: ArrayLike,
-    blocked: np.ndarray,
-    legend: tuple[tuple[str, str], ...],
-) -> Grid:
-    moves = np.asarray(moves, np.int64)
-    if moves.ndim != 2 or moves.shape[1] != 2:
-        raise ValueError(
-            f"moves has shape {moves.shape}; expected (num_actions, 2): one"
-            " (drow, dcol) per action"
-        )
-    blocked = np.asarray(blocked, bool)
-    if blocked.shape != colors.shape:
-        raise ValueError(
-            f"blocked has shape {blocked.shape}; expected {colors.shape}, the grid's"
-        )
-    return Grid(colors, dict(labels), moves, blocked, tuple(legend))
 
 
 @functools.cache
@@ -91,7 +90,7 @@ def _scene_type(nrow: int, ncol: int) -> type:
         row, col = divmod(cell, ncol)
         scene_.agent.set_center(cell_centre(row, col, nrow))
 
-    _render._MOVES[scene] = move
+    MOVES[scene] = move
     return scene
 
 
@@ -108,26 +107,45 @@ def cell_tile(row: int, col: int, nrow: int, facecolor: str, **style):
     return patches.Rectangle((x - 0.5, y - 0.5), 1.0, 1.0, facecolor=facecolor, **style)
 
 
-def _grid_drawing(
-    name: str,
-    colors: np.ndarray,
-    labels: dict[tuple[int, int], str],
-    fps: float,
-    grid: Grid | None = None,
-) -> _render.Drawing:
-    """A Drawing of a grid of cell ``colors`` (``nrow x ncol`` strings).
+@functools.cache
+def grid_of(grid_map: GridMap) -> Grid:
+    """The :class:`Grid` of a task's map: colours, labels, moves, blocked cells.
 
-    Args:
-      name: the task's name in messages.
-      colors: object ``(nrow, ncol)``: each tile's colour.
-      labels: ``(row, col) -> text`` drawn on the tiles.
-      fps: frames per second of an animation.
-      grid: the tiles and moves for a policy map, or None.
-
-    Returns:
-      The :class:`~qjax.rendering.Drawing`, its ``grid`` field ``grid``.
+    Holes, the cliff, walls and the goal are blocked (the agent never acts
+    from them: an episode ends there, or the agent is never on them).
     """
+    tiles = np.array([list(row) for row in grid_map.tiles])
+    colors = np.empty(tiles.shape, dtype=object)
+    for tile, color in _TILE_COLORS.items():
+        colors[tiles == tile] = color
+    labels = {
+        tuple(int(i) for i in np.argwhere(tiles == tile)[0]): tile
+        for tile in _LABELS
+        if np.any(tiles == tile)
+    }
+    blocked = np.isin(tiles, list("HCG#"))
+    legend = tuple(
+        (name, _TILE_COLORS[tile]) for tile, name in _LEGEND if np.any(tiles == tile)
+    )
+    moves = np.asarray(grid_map.moves, np.int64).reshape(-1, 2)
+    return Grid(colors, labels, moves, blocked, legend)
+
+
+@functools.cache
+def grid_drawing(grid_map: GridMap) -> Drawing:
+    """The :class:`Drawing` of a grid task's map, its ``grid`` field :func:`grid_of`.
+
+    Raises:
+      ValueError: for a ``kind`` this module does not know.
+    """
+    if grid_map.kind not in _KINDS:
+        raise ValueError(
+            f"GridMap kind {grid_map.kind!r} has no drawing; known: {', '.join(_KINDS)}"
+        )
+    grid = grid_of(grid_map)
+    colors, labels = grid.colors, grid.labels
     nrow, ncol = colors.shape
+    name, fps = _KINDS[grid_map.kind]
     scene_type = _scene_type(nrow, ncol)
 
     def draw(ax, ylim, animated: bool):
@@ -150,95 +168,16 @@ def _grid_drawing(
         ax.add_patch(agent)
         return scene_type(ax, agent, None)
 
-    return _render.Drawing(
-        name,
+    return Drawing(
+        name.format(nrow=nrow, ncol=ncol),
         f"(cell,): row * {ncol} + col of the {nrow}x{ncol} grid",
         1,
         fps,
         draw,
-        _render._MOVES[scene_type],
-        _render.fit_limits(
+        MOVES[scene_type],
+        fit_limits(
             (-0.5 - _MARGIN, ncol - 0.5 + _MARGIN),
             (-0.5 - _MARGIN, nrow - 0.5 + _MARGIN),
         ),
         grid,
     )
-
-
-def frozen_lake(desc: Sequence[str], moves: ArrayLike) -> _render.Drawing:
-    """FrozenLake: ice, holes, the start and the goal (Gymnasium's 4 fps).
-
-    Args:
-      desc: the map, one string per row of ``S``, ``F``, ``H``, ``G`` tiles.
-      moves: int ``(4, 2)``: the ``(drow, dcol)`` of each action (gymnax's
-        ``_DIRECTIONS``: left, down, right, up).
-
-    Returns:
-      The Drawing; holes and the goal end an episode (blocked in its grid).
-    """
-    tiles = np.array([list(row) for row in desc])
-    colors = np.full(tiles.shape, _ICE_COLOR, dtype=object)
-    colors[tiles == "H"] = _HOLE_COLOR
-    colors[tiles == "G"] = _GOAL_COLOR
-    colors[tiles == "S"] = _START_COLOR
-    labels = {
-        tuple(int(i) for i in np.argwhere(tiles == "S")[0]): "S",
-        tuple(int(i) for i in np.argwhere(tiles == "G")[0]): "G",
-    }
-    grid = _grid(
-        colors,
-        labels,
-        moves,
-        (tiles == "H") | (tiles == "G"),
-        (("hole", _HOLE_COLOR), ("goal", _GOAL_COLOR)),
-    )
-    name = f"FrozenLake {len(desc)}x{len(desc[0])}"
-    return _grid_drawing(name, colors, labels, 4.0, grid)
-
-
-def cliff_walking(moves: ArrayLike) -> _render.Drawing:
-    """CliffWalking's 4x12 grid: the cliff, the start and the goal.
-
-    Args:
-      moves: int ``(4, 2)``: the ``(drow, dcol)`` of each action (up, right,
-        down, left).
-
-    Returns:
-      The Drawing; the cliff (a step into it goes back to the start, so the
-      agent is never on it) and the goal are blocked in its grid.
-    """
-    colors = np.full((4, 12), _FLOOR_COLOR, dtype=object)
-    colors[3, 1:11] = _CLIFF_COLOR
-    colors[3, 0] = _START_COLOR
-    colors[3, 11] = _GOAL_COLOR
-    labels = {(3, 0): "S", (3, 11): "G"}
-    blocked = np.zeros((4, 12), bool)
-    blocked[3, 1:] = True
-    legend = (("cliff", _CLIFF_COLOR), ("goal", _GOAL_COLOR))
-    grid = _grid(colors, labels, moves, blocked, legend)
-    return _grid_drawing("CliffWalking", colors, labels, 4.0, grid)
-
-
-def four_rooms(
-    open_map: np.ndarray, goal: tuple[int, int], moves: ArrayLike
-) -> _render.Drawing:
-    """FourRooms: walls (``open_map`` False), floor and the goal cell.
-
-    Args:
-      open_map: bool ``(13, 13)``, True where the agent may stand.
-      goal: ``(row, col)`` of the goal.
-      moves: int ``(4, 2)``: the ``(drow, dcol)`` of each action (gymnax's
-        ``env.directions``: up, right, down, left).
-
-    Returns:
-      The Drawing; walls and the goal are blocked in its grid.
-    """
-    open_map = np.asarray(open_map, bool)
-    colors = np.where(open_map, _FLOOR_COLOR, _WALL_COLOR).astype(object)
-    colors[goal] = _GOAL_COLOR
-    labels = {tuple(goal): "G"}
-    blocked = ~open_map
-    blocked[goal] = True
-    legend = (("wall", _WALL_COLOR), ("goal", _GOAL_COLOR))
-    grid = _grid(colors, labels, moves, blocked, legend)
-    return _grid_drawing("FourRooms", colors, labels, 8.0, grid)

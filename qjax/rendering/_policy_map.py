@@ -4,10 +4,11 @@ For FrozenLake, CliffWalking and FourRooms (the tasks whose
 :class:`~qjax.rendering.Drawing` holds a ``grid``), the picture Sutton &
 Barto draw for gridworlds (Figure 4.1, Example 6.6): each cell coloured by
 its value, an arrow the way the policy moves from it. The map and the moves
-come from the task's adapter (``env_adapter(env_id).drawing.grid``): which
-action moves which way is read from the task's own definition, never from a
-table here. Only the Agg canvas is used (no pyplot, no display), and
-matplotlib is imported when a function first needs it.
+come from the task's adapter (its ``drawing``, a :class:`~qjax.envs.GridMap`,
+through :func:`~qjax.rendering.drawing_of`): which action moves which way is
+read from the task's own definition, never from a table here. Only the Agg
+canvas is used (no pyplot, no display), and matplotlib is imported when a
+function first needs it.
 """
 
 from __future__ import annotations
@@ -17,13 +18,14 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import ArrayLike
 
+from qjax.envs import env_adapter, registered_envs
+from qjax.rendering._drawing import ink
+from qjax.rendering._grids import Grid, cell_tile
 from qjax.rendering._grids import cell_centre as _centre
-from qjax.rendering._grids import cell_tile
+from qjax.rendering._render import drawing_of
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
-
-    from qjax.rendering._grids import Grid
 
 # gids of the artists, so that callers and tests can find them on an Axes.
 VALUES_GID = "values"
@@ -138,9 +140,7 @@ def plot_policy_map(
             va="top",
             size=8 if max(nrow, ncol) > 8 else 10,
             weight="bold",
-            color="#333333"
-            if grid.blocked[row, col]
-            else _ink(image, values[row, col]),
+            color="#333333" if grid.blocked[row, col] else ink(image, values[row, col]),
             gid=LABEL_GID,
             zorder=5,
         )
@@ -163,7 +163,7 @@ def plot_policy_map(
                 xytext=(x - _ARROW_HALF * dx, y - _ARROW_HALF * dy),
                 arrowprops=dict(
                     arrowstyle="-|>",
-                    color=_ink(image, values[row, col]),
+                    color=ink(image, values[row, col]),
                     lw=1.4,
                     mutation_scale=10 if max(nrow, ncol) > 8 else 14,
                     shrinkA=0,
@@ -211,15 +211,11 @@ def plot_policy_map(
 
 def has_policy_map(env_id: str) -> bool:
     """Whether :func:`plot_policy_map` can draw ``env_id`` (its drawing has a grid)."""
-    from qjax.envs import env_adapter
-
-    return getattr(env_adapter(env_id).drawing, "grid", None) is not None
+    return getattr(drawing_of(env_adapter(env_id)), "grid", None) is not None
 
 
 def grid_env_ids() -> list[str]:
     """The registered ids :func:`plot_policy_map` can draw."""
-    from qjax.envs import registered_envs
-
     return [env_id for env_id in registered_envs() if has_policy_map(env_id)]
 
 
@@ -227,11 +223,9 @@ def grid_env_ids() -> list[str]:
 
 
 def _grid(env_id: str) -> Grid:
-    from qjax.envs import env_adapter
-
     if not isinstance(env_id, str):
         raise ValueError(f"{_WHERE}: env_id={env_id!r} must be a registered id (str)")
-    drawing = env_adapter(env_id).drawing
+    drawing = drawing_of(env_adapter(env_id))
     grid = getattr(drawing, "grid", None)
     if grid is None:
         raise ValueError(
@@ -316,12 +310,6 @@ def _float_array(
 def _unit(dx: float, dy: float) -> tuple[float, float]:
     norm = float(np.hypot(dx, dy))
     return (dx / norm, dy / norm) if norm else (0.0, 0.0)
-
-
-def _ink(image, value: float) -> str:
-    """Black on a light cell of the heat map, white on a dark one."""
-    red, green, blue, _ = image.cmap(image.norm(value))
-    return "#111111" if 0.299 * red + 0.587 * green + 0.114 * blue > 0.5 else "white"
 
 
 def _draw_cell_lines(ax: Axes, nrow: int, ncol: int) -> None:

@@ -20,7 +20,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from qjax._config import Config
-from qjax.rendering._policy_map import _ink
+from qjax.rendering._drawing import ink
 
 if TYPE_CHECKING:
     from collections.abc import Sequence
@@ -132,7 +132,7 @@ def plot_q_table(
                         ha="center",
                         va="center",
                         size=8,
-                        color=_ink(image, value),
+                        color=ink(image, value),
                         gid=Q_TEXT_GID,
                     )
         panel.set_title(f"Q(s, action {action})")

@@ -1,8 +1,12 @@
 """Pictures and animations of classic-control episodes, drawn with matplotlib.
 
-Each task is drawn from the feature rows of :class:`~qjax.Trajectory` (see
-:class:`~qjax.EnvSpec`), as Gym's renderers draw them, in world units on
-equal-aspect axes so that angles and slopes on screen are the physical ones:
+Each task is drawn from the feature rows of :class:`~qjax.Trajectory` (the
+features of its :class:`~qjax.envs.EnvAdapter`), as Gym's renderers draw them,
+in world units on equal-aspect axes so that angles and slopes on screen are
+the physical ones. The drawings live here, not in the environments: an
+adapter carries only plain data on how it is drawn (its ``drawing``: a key
+of one of the drawings below, or a grid map), and :func:`drawing_of` picks
+the :class:`Drawing` by it:
 
 * CartPole: a track spanning the termination limits ``x = +-2.4``, a cart
   centred at ``obs[0]`` and a pole of full length ``2 * 0.5`` hinged on the
@@ -16,6 +20,7 @@ equal-aspect axes so that angles and slopes on screen are the physical ones:
   length above the pivot.
 * Pendulum: a rod of length 1 at angle ``obs[0]`` from upright (positive turns
   counterclockwise, the direction of a positive torque).
+* Grid tasks (FrozenLake, CliffWalking, FourRooms): their map, see ``_grids``.
 
 Only the Agg canvas is used (no pyplot, no display). matplotlib and Pillow are
 imported when a function first needs them, so ``import qjax`` works without
@@ -28,13 +33,17 @@ import itertools
 import math
 import os
 import pathlib
-from collections.abc import Callable, Iterator
-from typing import TYPE_CHECKING, Any, NamedTuple
+from collections.abc import Iterator
+from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike
 
 from qjax._atomic import atomic_path
+from qjax.envs import EnvAdapter, GridMap, env_adapter, registered_envs
+from qjax.rendering._drawing import MOVES as _MOVES
+from qjax.rendering._drawing import Drawing, fit_limits
+from qjax.rendering._grids import grid_drawing
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
@@ -137,25 +146,33 @@ class _PendulumScene(NamedTuple):
     step_text: Text
 
 
-class Drawing(NamedTuple):
-    """How one task is drawn: an :class:`~qjax.envs.EnvAdapter` holds one."""
+def drawing_of(adapter: EnvAdapter) -> Drawing | None:
+    """The :class:`Drawing` of a task, picked by the plain data its adapter carries.
 
-    name: str  # e.g. "CartPole" (used in messages)
-    obs_names: str  # what each drawn row holds
-    obs_dim: int
-    fps: float  # Gym's render_fps for the task
-    draw: Callable[..., NamedTuple]  # (ax, aspect, animated) -> scene
-    move: Callable[[NamedTuple, np.ndarray], None]  # moves a scene to obs
-    limits: Callable[[float], tuple]  # height/width -> (xlim, ylim) in world units
-    # A grid task's tiles and moves (qjax.rendering._grids.Grid), for
-    # qjax.plot_policy_map; None for a task that is not a grid.
-    grid: Any = None
+    An adapter's ``drawing`` is a key of one of the classic-control drawings
+    (``"cartpole"``, ``"mountain_car"``, ``"acrobot"``, ``"pendulum"``), a
+    :class:`~qjax.envs.GridMap` (drawn as a grid of its tiles), a
+    :class:`Drawing` of the user's own (returned as it is), or None.
+
+    Raises:
+      ValueError: for a key that names no drawing.
+    """
+    drawing = adapter.drawing
+    if isinstance(drawing, GridMap):
+        return grid_drawing(drawing)
+    if isinstance(drawing, str):
+        if drawing not in DRAWINGS:
+            raise ValueError(
+                f"{adapter.env_id}: drawing={drawing!r} names no drawing; known:"
+                f" {', '.join(DRAWINGS)} (or pass a qjax.envs.GridMap or a"
+                " qjax.rendering.Drawing)"
+            )
+        return DRAWINGS[drawing]
+    return drawing
 
 
 def _task(env_id: str) -> Drawing:
-    from qjax.envs import env_adapter, registered_envs
-
-    drawing = env_adapter(env_id).drawing
+    drawing = drawing_of(env_adapter(env_id))
     if drawing is None:
         drawn = [e for e in registered_envs() if env_adapter(e).drawing is not None]
         raise ValueError(
@@ -180,7 +197,8 @@ def render_frame(
         which ``x`` (metres) and ``theta`` (radians, 0 upright, positive leans
         right) are drawn; see the module docstring for the other tasks.
       step: the time step shown in the picture's corner.
-      env_id: the task, one of :func:`~qjax.env_ids`.
+      env_id: the task, one of :func:`~qjax.registered_envs` that has a
+        drawing.
       ax: axes to draw on; they are cleared, their limits set and their aspect
         made equal. ``None`` draws on a new 400x300 px Agg figure.
       title: optional text shown at the top, e.g. the policy's name.
@@ -225,8 +243,8 @@ def frames(
       obs_sequence: float ``(T, obs_dim)`` feature rows of ``env_id``, e.g.
         ``trajectory.obs[: trajectory.length + 1]`` from :func:`~qjax.rollout`.
         Row ``t`` is shown as step ``t``.
-      env_id: the task, one of :func:`~qjax.env_ids` (see the module docstring
-        for what is drawn).
+      env_id: the task, one of :func:`~qjax.registered_envs` that has a
+        drawing (see the module docstring for what is drawn).
       title: optional text shown at the top of every frame.
       size: ``(width, height)`` of each frame in pixels.
 
@@ -271,7 +289,8 @@ def save_animation(
       path: output file ending in ``.gif`` or ``.mp4``; its directory must exist.
       obs_sequence: float ``(T, obs_dim)`` feature rows of ``env_id``, one
         frame per row.
-      env_id: the task, one of :func:`~qjax.env_ids`.
+      env_id: the task, one of :func:`~qjax.registered_envs` that has a
+        drawing.
       fps: frames per second; ``None`` plays at Gym's ``render_fps`` for the
         task: 50 for CartPole (its time step is 0.02 s, so real time), 30 for
         MountainCar and Pendulum, 15 for Acrobot. GIF stores delays in 10 ms
@@ -369,22 +388,6 @@ def _cartpole_limits(aspect: float) -> tuple[tuple[float, float], ...]:
     half_width = _X_THRESHOLD + _MARGIN
     half_height = half_width * aspect
     return (-half_width, half_width), (_Y_CENTRE - half_height, _Y_CENTRE + half_height)
-
-
-def fit_limits(x_range, y_range) -> Callable[[float], tuple]:
-    """Limits that fit a whole scene, centred, on axes of ``height / width``."""
-
-    def limits(aspect: float) -> tuple[tuple[float, float], tuple[float, float]]:
-        width, height = x_range[1] - x_range[0], y_range[1] - y_range[0]
-        half_width = max(width, height / aspect) / 2
-        half_height = half_width * aspect
-        x_mid, y_mid = sum(x_range) / 2, sum(y_range) / 2
-        return (x_mid - half_width, x_mid + half_width), (
-            y_mid - half_height,
-            y_mid + half_height,
-        )
-
-    return limits
 
 
 def _draw_scene(
@@ -688,11 +691,20 @@ PENDULUM = Drawing(
         (-_PENDULUM_BOUND, _PENDULUM_BOUND), (-_PENDULUM_BOUND, _PENDULUM_BOUND)
     ),
 )
-_MOVES = {
-    _Scene: _move_cartpole,
-    _MountainCarScene: _move_mountain_car,
-    _AcrobotScene: _move_acrobot,
-    _PendulumScene: _move_pendulum,
+_MOVES.update(
+    {
+        _Scene: _move_cartpole,
+        _MountainCarScene: _move_mountain_car,
+        _AcrobotScene: _move_acrobot,
+        _PendulumScene: _move_pendulum,
+    }
+)
+# The classic-control drawings, by the key an adapter's ``drawing`` holds.
+DRAWINGS = {
+    "cartpole": CARTPOLE,
+    "mountain_car": MOUNTAIN_CAR,
+    "acrobot": ACROBOT,
+    "pendulum": PENDULUM,
 }
 
 

@@ -379,7 +379,8 @@ def _env_single(env_id: str, obs) -> np.ndarray:
 
 def _to_pixel(env_id: str, xy) -> np.ndarray:
     """World ``(x, y)`` to frame ``(column, row)`` for the default frame size."""
-    (x0, x1), (y0, y1) = qjax.env_adapter(env_id).drawing.limits(HEIGHT / WIDTH)
+    drawing = qjax.rendering.drawing_of(qjax.env_adapter(env_id))
+    (x0, x1), (y0, y1) = drawing.limits(HEIGHT / WIDTH)
     x, y = xy
     return np.array([(x - x0) / (x1 - x0) * WIDTH, (y1 - y) / (y1 - y0) * HEIGHT])
 

@@ -23,7 +23,7 @@ import jax.numpy as jnp
 import numpy as np
 from jax.typing import ArrayLike
 
-from qjax.exact._mdp import MDP, make_mdp
+from qjax.envs._mdp import MDP, make_mdp
 
 
 def tabulate(
