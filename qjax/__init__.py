@@ -8,12 +8,16 @@ registered gymnax environment, thousands of seeds at a time.
 >>> import jax, qjax
 >>> result = jax.jit(qjax.train)(jax.random.key(0), qjax.Config())
 
-The packages: ``qjax.envs`` (adapters, registry, tasks), ``qjax.algorithms``
-(TD rules, policies), ``qjax.training`` (the loop, rollouts), ``qjax.runners``
-(studies, sweeps, presets), ``qjax.analysis`` (statistics, plots),
-``qjax.rendering`` (animations, policy maps, Q-table heat maps),
-``qjax.rundir`` (run directories), ``qjax.cli`` (the ``qjax`` command);
-``qjax.internal`` documents the loop's semi-public pieces.
+The packages, each importing only from those before it (the layers in
+``pyproject.toml``, checked by import-linter): the leaves ``qjax._checks``,
+``qjax._select``, ``qjax._atomic``; ``qjax.features`` (the article's
+discretizer); ``qjax.envs`` (adapters, registry, tasks, their exact models);
+``qjax.algorithms`` (TD rules, policies); ``qjax._config`` (``Config``);
+``qjax.training`` (the loop, rollouts); ``qjax.exact`` (value iteration,
+optima); ``qjax.analysis`` (statistics, plots); ``qjax.runners`` (studies,
+sweeps, presets); ``qjax.rendering`` (animations, policy maps, Q-table heat
+maps); ``qjax.rundir`` (run directories); ``qjax.cli`` (the ``qjax``
+command). ``qjax.internal`` documents the loop's semi-public pieces.
 """
 
 # Before anything can start JAX's backend (QJAX_FUSE_LOOPS=0 opts out): see
@@ -33,6 +37,7 @@ from qjax.runners._cache import (
 enable_compile_cache_by_default()
 
 from qjax._config import BOOTSTRAP_MODES, TASK_DEFAULT, Config, stack_configs
+from qjax._version import __version__ as __version__
 from qjax.algorithms import (
     ALGORITHMS,
     TIE_BREAKS,
@@ -71,7 +76,6 @@ from qjax.envs import (
     registered_envs,
     unregister_env,
 )
-from qjax.training._rows import discretize, state_index, table_row
 from qjax.exact import (
     MDP,
     fraction_of_optimum,
@@ -91,10 +95,9 @@ from qjax.runners._study import Study, StudyProgress, study, use_cpu_cores
 from qjax.runners._sweep import SweepResult, grid_configs, sweep
 from qjax.training._metrics import solved_episode
 from qjax.training._rollout import Trajectory, evaluate, rollout
+from qjax.training._rows import discretize, state_index, table_row
 from qjax.training._schedules import log_decay_schedule
 from qjax.training._train import TrainResult, train
-
-__version__ = "0.2.0"
 
 __all__ = [
     "ALGORITHMS",

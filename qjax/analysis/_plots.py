@@ -16,8 +16,9 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from qjax.analysis._stats import solved_array
 from qjax._atomic import atomic_path
+from qjax.analysis._stats import solved_array
+from qjax.envs import env_adapter
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
@@ -110,8 +111,6 @@ def plot_learning_curve(
     """
     where = "plot_learning_curve"
     if TASK in (threshold, score, window):
-        from qjax.envs import env_adapter
-
         adapter = env_adapter(env_id)
         threshold = adapter.threshold if threshold == TASK else threshold
         score = adapter.score if score == TASK else score

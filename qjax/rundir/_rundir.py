@@ -36,9 +36,11 @@ from typing import Any
 
 import numpy as np
 
+from qjax._atomic import atomic_file, fsync_dir
 from qjax._checks import is_int
 from qjax._config import Config
-from qjax._atomic import fsync_dir, atomic_file
+from qjax._version import __version__
+from qjax.algorithms import algorithm
 from qjax.training._train import TrainResult
 
 CONFIG_FILE = "config.json"
@@ -214,8 +216,6 @@ def read_config(run_dir: pathlib.Path) -> Config:
 
 
 def write_run_info(run_dir: pathlib.Path, info: RunInfo, argv: list[str]) -> None:
-    from qjax import __version__
-
     write_json(
         run_dir / RUN_FILE,
         {
@@ -454,8 +454,6 @@ def read_results(
 
 
 def _num_tables(config: Config) -> int:
-    from qjax.algorithms import algorithm
-
     return algorithm(config.algorithm).num_tables
 
 

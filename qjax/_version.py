@@ -1,0 +1,3 @@
+"""qjax's version, a leaf: the package and the run directories read it here."""
+
+__version__ = "0.2.0"
