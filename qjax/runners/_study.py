@@ -121,8 +121,8 @@ def use_cpu_cores(count: int | None = None) -> int:
 
     Must run before JAX initializes its backend (before the first computation);
     afterwards it has no effect and returns the number of devices JAX has.
-    (:func:`~qjax.fuse_small_loops`, the opt-in faster loop compilation, has
-    the same rule.)
+    (:func:`~qjax.fuse_small_loops`, the faster loop compilation that
+    ``import qjax`` turns on unless ``QJAX_FUSE_LOOPS=0``, has the same rule.)
 
     Args:
       count: number of CPU devices; ``None`` uses ``os.cpu_count()``.

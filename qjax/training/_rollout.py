@@ -154,7 +154,7 @@ def evaluate(
 
 
 def flat_q_table(q_table: ArrayLike, config: Config) -> jax.Array:
-    """``q_table`` (``config.buckets + (num_actions,)``) as ``(num_states, num_actions)``.
+    """A ``config.buckets + (num_actions,)`` table as ``(num_states, num_actions)``.
 
     Raises:
       ValueError: for a table of another shape (the message names the one needed).

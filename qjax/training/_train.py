@@ -707,7 +707,7 @@ def train(key: ArrayLike, config: Config) -> TrainResult:
 
     Follows "Balancing CartPole with Machine Learning" (Sean Saito): per
     episode, epsilon and alpha come from the schedules; each step picks an
-    epsilon-greedy action, steps gymnax's CartPole, discretizes the next
+    epsilon-greedy action, steps the config's task, discretizes the next
     observation and applies the Q-learning update (Watkins 1989; Sutton &
     Barto, 2nd ed., section 6.5); an episode that lasts past ``solved_time``
     extends the streak, a shorter one resets it; training stops once the streak
