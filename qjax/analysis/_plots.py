@@ -16,8 +16,9 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from qjax.analysis._stats import _solved_array
-from qjax.rundir._atomic import atomic_path
+from qjax._atomic import atomic_path
+from qjax.analysis._stats import solved_array
+from qjax.envs import env_adapter
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
@@ -110,8 +111,6 @@ def plot_learning_curve(
     """
     where = "plot_learning_curve"
     if TASK in (threshold, score, window):
-        from qjax.envs import env_adapter
-
         adapter = env_adapter(env_id)
         threshold = adapter.threshold if threshold == TASK else threshold
         score = adapter.score if score == TASK else score
@@ -266,7 +265,7 @@ def plot_solve_histogram(
       ...                                max_episodes=1000)
     """
     where = "plot_solve_histogram"
-    solved = _solved_array(solved_episode, where)
+    solved = solved_array(solved_episode, where)
     if max_episodes is not None:
         if not isinstance(max_episodes, int | np.integer) or max_episodes < 1:
             raise ValueError(

@@ -37,10 +37,11 @@ from typing import Any
 import jax
 import numpy as np
 
+from qjax._atomic import atomic_file, fsync_dir
 from qjax._checks import is_int
 from qjax._config import Config
+from qjax._version import __version__
 from qjax.algorithms import ALGORITHMS, Algorithm
-from qjax.rundir._atomic import _fsync_dir, atomic_file
 from qjax.training import TrainResult
 
 CONFIG_FILE = "config.json"
@@ -231,8 +232,6 @@ def read_config(run_dir: pathlib.Path) -> Config:
 
 
 def write_run_info(run_dir: pathlib.Path, info: RunInfo, argv: list[str]) -> None:
-    from qjax import __version__
-
     write_json(
         run_dir / RUN_FILE,
         {
@@ -496,4 +495,4 @@ def remove_run_files(run_dir: pathlib.Path) -> None:
 def remove_file(path: pathlib.Path) -> None:
     with contextlib.suppress(FileNotFoundError):
         path.unlink()
-    _fsync_dir(path.parent)
+    fsync_dir(path.parent)

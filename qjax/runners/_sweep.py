@@ -30,11 +30,11 @@ import jax
 import numpy as np
 from jax.typing import ArrayLike
 
-from qjax._checks import check_config
 from qjax._config import (
     LEAF_FIELDS,
     STATIC_FIELDS,
     Config,
+    check_config,
     stack_configs,
     static_values,
 )

@@ -11,6 +11,8 @@
   and the records of the episodes that ended in it;
 * ``_transition``: one transition, composed at trace time from the config's
   task and algorithm;
+* ``_rows``: a config's table row (``discretize``, ``state_index``,
+  ``table_row``: :mod:`qjax.features` read from a :class:`~qjax.Config`);
 * ``_tables``: how a small table is carried through the loop body (``QCells``);
 * ``_random``: per-transition random bits (JAX's threefry, written out);
 * ``_keys``: typed and legacy PRNG keys;

@@ -10,8 +10,8 @@ from jax.typing import ArrayLike
 
 from qjax._config import Config
 from qjax.algorithms._policy import epsilon_greedy
-from qjax.envs._discretize import table_row
 from qjax.training._keys import as_key
+from qjax.training._rows import table_row
 
 
 class Trajectory(NamedTuple):
@@ -154,6 +154,11 @@ def evaluate(
 
 
 def flat_q_table(q_table: ArrayLike, config: Config) -> jax.Array:
+    """A ``config.buckets + (num_actions,)`` table as ``(num_states, num_actions)``.
+
+    Raises:
+      ValueError: for a table of another shape (the message names the one needed).
+    """
     q_table = jnp.asarray(q_table, jnp.float32)
     expected = config.buckets + (config.num_actions,)
     if q_table.shape != expected:

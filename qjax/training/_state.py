@@ -15,8 +15,8 @@ import jax.numpy as jnp
 from jax.typing import ArrayLike
 
 from qjax._config import Config
-from qjax.envs._discretize import table_row
 from qjax.training._keys import as_key
+from qjax.training._rows import table_row
 from qjax.training._schedules import schedules
 
 

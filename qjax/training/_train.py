@@ -22,8 +22,7 @@ import jax
 import jax.numpy as jnp
 from jax.typing import ArrayLike
 
-from qjax._checks import check_config
-from qjax._config import Config
+from qjax._config import Config, check_config
 from qjax.training._lanes import run_chunk
 from qjax.training._schedules import schedules
 from qjax.training._state import TrainResult, TrainState, init_state

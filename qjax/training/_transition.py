@@ -19,8 +19,8 @@ import jax.numpy as jnp
 
 from qjax._config import Config
 from qjax.algorithms import Decision, Transition
-from qjax.envs._discretize import table_row
 from qjax.training import _random
+from qjax.training._rows import table_row
 from qjax.training._state import EpisodeStart, Running
 from qjax.training._tables import QCells
 
