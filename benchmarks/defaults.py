@@ -35,6 +35,7 @@ def measure(env_id: str) -> dict:
     import numpy as np
 
     import qjax
+    from qjax._defaults import task_defaults
 
     config = qjax.Config(env_id=env_id)
     adapter = config.env
@@ -61,7 +62,7 @@ def measure(env_id: str) -> dict:
         reached = int((mean_returns >= adapter.threshold).sum())
     defaults = {
         k: (list(v) if isinstance(v, tuple) else v)
-        for k, v in adapter.defaults.items()
+        for k, v in task_defaults(env_id, adapter.defaults).items()
         if not callable(v)
     }
     return {

@@ -37,6 +37,7 @@ from qjax.runners._cache import (
 enable_compile_cache_by_default()
 
 from qjax._config import BOOTSTRAP_MODES, TASK_DEFAULT, Config, stack_configs
+from qjax._presets import preset, preset_names
 from qjax._version import __version__ as __version__
 from qjax.algorithms import (
     ALGORITHMS,
@@ -90,7 +91,6 @@ from qjax.exact import (
 from qjax.rendering._policy_map import plot_policy_map
 from qjax.rendering._q_table import plot_q_table
 from qjax.rendering._render import frames, render_frame, save_animation
-from qjax.runners._presets import preset, preset_names
 from qjax.runners._study import Study, StudyProgress, study, use_cpu_cores
 from qjax.runners._sweep import SweepResult, grid_configs, sweep
 from qjax.training import TrainResult, train

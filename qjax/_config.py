@@ -17,6 +17,7 @@ import jax
 import numpy as np
 
 from qjax._checks import is_int as _is_int
+from qjax._defaults import task_defaults
 from qjax.algorithms import TIE_BREAKS, Algorithm
 from qjax.algorithms import algorithm as _algorithm
 from qjax.envs import Discrete, EnvAdapter, env_adapter
@@ -26,8 +27,8 @@ BOOTSTRAP_MODES = ("article", "textbook")
 
 
 class _TaskDefault:
-    """The default of a field: the task's value (``EnvAdapter.defaults``), else
-    the article's."""
+    """The default of a field: the task's value (``qjax/_defaults.py``, or the
+    ``defaults`` a registered task brings), else the article's."""
 
     _instance = None
 
@@ -89,9 +90,10 @@ class Config:
     value (``Config(algorithm=qjax.algorithms.sarsa())``, or one of your own)
     or as a built-in name. Nothing past construction looks either up again.
 
-    Every other field defaults to :data:`~qjax.TASK_DEFAULT`: the task's own
-    setting (its adapter's ``defaults``, the values that learn it) where it
-    has one, else the article's, applied once, here. So
+    Every other field defaults to :data:`~qjax.TASK_DEFAULT`: the setting
+    that learns the task (the table of ``qjax/_defaults.py`` for a built-in
+    task, the ``defaults`` given to ``register_env`` for a user's) where it has
+    one, else the article's, applied once, here. So
     ``Config(env_id="FrozenLake-v1")`` learns FrozenLake with no other field.
 
     Static fields (shapes, loop lengths, switches) are pytree metadata; float
@@ -344,7 +346,8 @@ def _resolve_defaults(config: Config) -> EnvAdapter:
     returns the task's adapter."""
     adapter = _resolve_task(config)
     env_id = adapter.env_id
-    unknown = set(adapter.defaults) - set(INIT_FIELDS)
+    defaults = task_defaults(env_id, adapter.defaults)
+    unknown = set(defaults) - set(INIT_FIELDS)
     if unknown:
         raise ValueError(
             f"Config.env_id={env_id!r}: the task's defaults name unknown fields"
@@ -352,7 +355,7 @@ def _resolve_defaults(config: Config) -> EnvAdapter:
         )
     for name in INIT_FIELDS:
         if getattr(config, name) is TASK_DEFAULT:
-            value = adapter.defaults.get(name, ARTICLE[name])
+            value = defaults.get(name, ARTICLE[name])
             if name == "buckets" and isinstance(adapter.features, Discrete):
                 value = (adapter.features.n,)
             object.__setattr__(config, name, value)

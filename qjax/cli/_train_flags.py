@@ -13,10 +13,10 @@ from typing import Annotated, Any, Literal
 import tyro
 
 from qjax._config import Config
+from qjax._presets import preset as make_preset
+from qjax._presets import preset_names
 from qjax.cli import _flags
 from qjax.cli._flags import UsageError, arg
-from qjax.runners._presets import preset as make_preset
-from qjax.runners._presets import preset_names
 
 
 @dataclasses.dataclass(frozen=True)

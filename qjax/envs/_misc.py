@@ -42,8 +42,9 @@ Refused in ``_builtin``: ``MemoryChain-bsuite`` (its context is shown only
 once; a table has no memory) and ``SimpleBandit-bsuite`` (gymnax reshuffles
 the arms at every one-pull episode, so no arm is better on average).
 
-Each factory's ``defaults`` learn the task; ``benchmarks/defaults.py``
-measures what they reach, and the README shows its figures.
+The settings that learn each task are the learner's, in one table
+(``qjax/_defaults.py``); ``benchmarks/defaults.py`` measures what they reach,
+and the README shows its figures.
 """
 
 from __future__ import annotations
@@ -139,7 +140,6 @@ def four_rooms() -> EnvAdapter:
         features=Discrete(_ROOMS * _ROOMS, "cell of the 13x13 map (y * 13 + x)"),
         score="success",
         terminated="the agent reached the goal",
-        defaults=FOUR_ROOMS_DEFAULTS,
         model=four_rooms_model,
         # env.directions: the (drow, dcol) of each action (up, right, down, left).
         drawing=grid_map(
@@ -147,19 +147,6 @@ def four_rooms() -> EnvAdapter:
         ),
         description="find the goal in four rooms (13x13, slippery, 500 steps)",
     )
-
-
-FOUR_ROOMS_DEFAULTS = dict(
-    max_episodes=200,
-    max_time_steps=500,
-    streak_to_end=None,
-    bootstrap="textbook",
-    discount=0.95,
-    min_learning_rate=0.5,
-    max_learning_rate=0.5,
-    decay_constant=20.0,
-    tie_break="random",
-)
 
 
 # --- DeepSea -------------------------------------------------------------------
@@ -233,24 +220,9 @@ def deep_sea() -> EnvAdapter:
         features=Discrete((size + 1) * size, f"(row 0..{size}, column) of the grid"),
         score="return",
         terminated="the agent reached the bottom row",
-        defaults=DEEP_SEA_DEFAULTS,
         model=deep_sea_model,
         description=f"dive to the bottom-right of a {size}x{size} deep sea (bsuite)",
     )
-
-
-DEEP_SEA_DEFAULTS = dict(
-    max_episodes=1500,
-    max_time_steps=8,
-    streak_to_end=None,
-    bootstrap="textbook",
-    discount=1.0,
-    min_explore_rate=0.0,
-    max_explore_rate=1.0,
-    decay_constant=500.0,
-    min_learning_rate=0.5,
-    max_learning_rate=0.5,
-)
 
 
 # --- Catch ---------------------------------------------------------------------
@@ -282,21 +254,8 @@ def catch() -> EnvAdapter:
         ),
         score="return",
         terminated="the ball reached the bottom row",
-        defaults=CATCH_DEFAULTS,
         description=f"catch a falling ball with a paddle ({rows}x{columns}, bsuite)",
     )
-
-
-CATCH_DEFAULTS = dict(
-    max_episodes=2000,
-    max_time_steps=10,
-    streak_to_end=None,
-    bootstrap="textbook",
-    discount=0.99,
-    decay_constant=200.0,
-    min_learning_rate=0.5,
-    max_learning_rate=0.5,
-)
 
 
 # --- UmbrellaChain -------------------------------------------------------------
@@ -323,22 +282,9 @@ def umbrella_chain() -> EnvAdapter:
         features=Discrete((length + 1) * 4, "(time, need umbrella, has umbrella)"),
         score="return",
         terminated=f"the chain ended ({length} steps)",
-        defaults=UMBRELLA_DEFAULTS,
         description=f"take the umbrella if rain is coming, {length} steps ahead"
         " (bsuite)",
     )
-
-
-UMBRELLA_DEFAULTS = dict(
-    max_episodes=1000,
-    max_time_steps=10,
-    streak_to_end=None,
-    bootstrap="textbook",
-    discount=1.0,
-    decay_constant=100.0,
-    min_learning_rate=0.1,
-    max_learning_rate=0.5,
-)
 
 
 # --- DiscountingChain ----------------------------------------------------------
@@ -369,21 +315,8 @@ def discounting_chain() -> EnvAdapter:
         ),
         score="return",
         terminated="never (the chain ends at its time limit)",
-        defaults=DISCOUNTING_DEFAULTS,
         description="pick the chain whose delayed reward is worth most (bsuite)",
     )
-
-
-DISCOUNTING_DEFAULTS = dict(
-    max_episodes=300,
-    max_time_steps=100,
-    streak_to_end=None,
-    bootstrap="textbook",
-    discount=1.0,
-    decay_constant=50.0,
-    min_learning_rate=0.5,
-    max_learning_rate=0.5,
-)
 
 
 # --- Bandits -------------------------------------------------------------------
@@ -412,7 +345,6 @@ def bernoulli_bandit() -> EnvAdapter:
         time_limit=int(params.max_steps_in_episode),
         score="return",
         terminated="never (the bandit ends at its time limit)",
-        defaults=BANDIT_DEFAULTS,
         description="two Bernoulli arms (0.1 / 0.9, swapped at random each episode)",
     )
 
@@ -439,33 +371,5 @@ def gaussian_bandit() -> EnvAdapter:
         time_limit=int(params.max_steps_in_episode),
         score="return",
         terminated="never (the bandit ends at its time limit)",
-        defaults=GAUSSIAN_DEFAULTS,
         description="a safe arm (0) and a Gaussian arm (mean drawn each episode)",
     )
-
-
-BANDIT_DEFAULTS = dict(
-    max_episodes=500,
-    max_time_steps=100,
-    streak_to_end=None,
-    bootstrap="textbook",
-    discount=0.95,
-    decay_constant=50.0,
-    min_learning_rate=0.05,
-    max_learning_rate=0.3,
-)
-
-# Discounted (0.98): the derived state has no clock, so with a discount of 1
-# the values bootstrapped across the time limit grow without bound. Trying
-# arm 1 costs about 1 now and pays about 0.5 per pull afterwards in the 16% of
-# episodes where its mean is positive (an optimal reactive policy makes about
-# +7 per episode); the greedy policies mostly settle on the safe arm (measured
-# in the README).
-GAUSSIAN_DEFAULTS = dict(
-    BANDIT_DEFAULTS,
-    discount=0.98,
-    max_episodes=1000,
-    decay_constant=100.0,
-    min_learning_rate=0.02,
-    max_learning_rate=0.2,
-)

@@ -185,36 +185,6 @@ class FunctionalEnv(environment.Environment):
 
 # --- FrozenLake --------------------------------------------------------------
 
-# FrozenLake-v1: 1,000 episodes, discount 0.99, exploration 1 -> 0.01 and
-# learning 0.5 -> 0.05 (decay constant 100), textbook bootstrap, no early
-# stop; tie_break="random" so that an all-zero row does not always walk left.
-# The 8x8 lake: 4,000 episodes and discount 0.995 (the stationary policy that
-# is optimal for 0.99 succeeds less often within the 200 steps). These are the
-# "frozenlake-4x4"/"frozenlake-8x8" presets; benchmarks/presets.py measures
-# them against the exact optimum.
-FROZEN_LAKE_DEFAULTS = dict(
-    max_episodes=1000,
-    max_time_steps=100,
-    streak_to_end=None,
-    bootstrap="textbook",
-    discount=0.99,
-    min_learning_rate=0.05,
-    max_learning_rate=0.5,
-    decay_constant=100.0,
-    tie_break="random",
-)
-FROZEN_LAKE_8X8_DEFAULTS = dict(
-    max_episodes=4000,
-    max_time_steps=200,
-    streak_to_end=None,
-    bootstrap="textbook",
-    discount=0.995,
-    min_learning_rate=0.05,
-    max_learning_rate=0.5,
-    decay_constant=400.0,
-    tie_break="random",
-)
-
 
 def _frozen_lake_moves() -> tuple[tuple[int, int], ...]:
     """The ``(drow, dcol)`` of each action, read from gymnax's FrozenLake itself.
@@ -295,7 +265,6 @@ def frozen_lake(
     # Gymnasium's registrations: 100 steps (4x4) and 200 steps (8x8).
     limit = 200 if map_name == "8x8" else 100
     params = env.default_params.replace(max_steps_in_episode=limit)
-    defaults = FROZEN_LAKE_8X8_DEFAULTS if map_name == "8x8" else FROZEN_LAKE_DEFAULTS
     size = len(desc)
     return from_gymnax(
         env_id,
@@ -304,7 +273,6 @@ def frozen_lake(
         threshold=threshold,
         score="success",
         terminated="the agent fell into a hole or reached the goal",
-        defaults=defaults,
         model=frozen_lake_model,
         drawing=grid_map("frozen_lake", desc, _frozen_lake_moves()),
         description=f"cross a slippery {size}x{size} frozen lake to the goal"
@@ -324,7 +292,6 @@ def frozen_lake_misc() -> EnvAdapter:
         threshold=0.70,
         score="success",
         terminated="the agent fell into a hole or reached the goal",
-        defaults=FROZEN_LAKE_DEFAULTS,
         model=frozen_lake_model,
         drawing=grid_map("frozen_lake", desc, _frozen_lake_moves()),
         description="gymnax's FrozenLake (slippery 4x4, 100 steps)",
@@ -418,19 +385,6 @@ def cliff_walking() -> EnvAdapter:
         time_limit=None,
         score="return",
         terminated="the agent reached the goal",
-        # Q-learning (Sutton & Barto's Example 6.6 learner): undiscounted,
-        # exploration 1 -> 0.01 over the first episodes, learning rate 0.5,
-        # episodes cut at 100 steps (a truncation: textbook bootstrap goes on).
-        defaults=dict(
-            max_episodes=300,
-            max_time_steps=100,
-            streak_to_end=None,
-            bootstrap="textbook",
-            discount=1.0,
-            min_learning_rate=0.5,
-            max_learning_rate=0.5,
-            decay_constant=20.0,
-        ),
         model=cliff_walking_model,
         drawing=grid_map("cliff_walking", CLIFF_WALKING_TILES, CLIFF_WALKING_MOVES),
         description="walk along a cliff to the goal (4x12, -1 a step, -100 a fall;"
@@ -485,21 +439,6 @@ def blackjack() -> EnvAdapter:
         time_limit=None,
         score="return",
         terminated="the player stuck or went bust",
-        defaults=BLACKJACK_DEFAULTS,
         description="play Blackjack against the dealer (Sutton & Barto's rules,"
         " stick 0 / hit 1)",
     )
-
-
-BLACKJACK_DEFAULTS = dict(
-    max_episodes=20_000,
-    max_time_steps=20,
-    streak_to_end=None,
-    bootstrap="textbook",
-    discount=1.0,
-    max_explore_rate=0.5,
-    min_explore_rate=0.05,
-    min_learning_rate=0.01,
-    max_learning_rate=0.1,
-    decay_constant=2000.0,
-)

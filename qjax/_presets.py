@@ -1,7 +1,9 @@
 """Named configurations: the article's setup and settings that learn faster.
 
-Each preset is a plain :class:`~qjax.Config`; how the tuned ones were found
-(the sweep, its size, the runner-up settings) is recorded in the notebooks.
+Each preset is a plain :class:`~qjax.Config`, beside the table of each
+task's defaults (``qjax/_defaults.py``), which several of them are; how the
+tuned ones were found (the sweep, its size, the runner-up settings) is
+recorded in the notebooks.
 """
 
 from __future__ import annotations
@@ -43,9 +45,9 @@ _PRESETS: dict[str, Callable[[], Config]] = {
         decay_constant=8.0,
         discount=0.99,
     ),
-    # --- other tasks: each task's own defaults (its adapter's ``defaults``,
-    # e.g. qjax/envs/_classic_control.py), which are the settings that learn
-    # it; measured in the README and notebooks/05_classic_control.ipynb.
+    # --- other tasks: each task's defaults (the table of qjax/_defaults.py),
+    # which are the settings that learn it; measured in the README and
+    # notebooks/05_classic_control.ipynb.
     "mountaincar-v0": lambda: Config(env_id="MountainCar-v0"),
     "acrobot-v1": lambda: Config(env_id="Acrobot-v1"),
     "pendulum-v1": lambda: Config(env_id="Pendulum-v1"),
