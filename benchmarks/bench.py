@@ -232,7 +232,7 @@ def worker_env_random(env_id: str, num_seeds: int, num_steps: int) -> dict:
 
     import qjax
 
-    adapter = qjax.env_adapter(env_id)
+    adapter = qjax.envs.env_adapter(env_id)
     num_actions = qjax.Config(env_id=env_id).num_actions
 
     def run(key):

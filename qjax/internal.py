@@ -16,11 +16,16 @@ user who wants to checkpoint or inspect it.
 * :func:`epsilon_greedy_from_bits`: the policy, from given random words;
 * :class:`QCells`: how the loop carries a small Q-table cell by cell;
 * :class:`StudySchedule`, :func:`study_schedule`: how a study lays seeds out
-  on a CPU or a GPU (``qjax.Study(..., schedule=...)``).
+  on a CPU or a GPU (``qjax.Study(..., schedule=...)``);
+* :func:`fuse_small_loops`: the XLA:CPU option that compiles a loop chunk as
+  one kernel, which ``import qjax`` sets (``QJAX_FUSE_LOOPS=0`` opts out);
+* :data:`BOOTSTRAP_MODES`: the values ``Config.bootstrap`` allows.
 """
 
+from qjax._config import BOOTSTRAP_MODES
 from qjax.algorithms import epsilon_greedy_from_bits
 from qjax.runners._study import StudySchedule, study_schedule
+from qjax.runners._xla import fuse_small_loops
 from qjax.training import (
     CHUNK_STEPS,
     QCells,
@@ -36,6 +41,7 @@ from qjax.training import (
 )
 
 __all__ = [
+    "BOOTSTRAP_MODES",
     "CHUNK_STEPS",
     "QCells",
     "Running",
@@ -44,6 +50,7 @@ __all__ = [
     "as_key",
     "epsilon_greedy_from_bits",
     "finalize",
+    "fuse_small_loops",
     "init_state",
     "num_episodes_done",
     "run_chunk",

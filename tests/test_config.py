@@ -334,3 +334,21 @@ def test_edge_values_are_accepted(changes):
     config = qjax.Config(**changes)
     for name, value in changes.items():
         assert getattr(config, name) == value
+
+
+def test_every_built_in_task_has_its_learners_settings_in_one_table():
+    from qjax._defaults import TASK_DEFAULTS
+
+    usable = []
+    for env_id in qjax.registered_envs():
+        try:
+            adapter = qjax.envs.env_adapter(env_id)
+        except ValueError:  # refused: a table cannot hold it
+            continue
+        usable.append(env_id)
+        # The adapter holds facts about the task, not the learner's choices.
+        assert adapter.defaults == {}, env_id
+        config = qjax.Config(env_id=env_id)
+        for name, value in TASK_DEFAULTS[env_id].items():
+            assert getattr(config, name) == value, (env_id, name)
+    assert set(TASK_DEFAULTS) == set(usable)

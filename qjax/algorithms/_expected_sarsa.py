@@ -34,7 +34,7 @@ def expected_sarsa_td_error(
     Expected Sarsa bootstraps from the expected value of the next state under
     the policy (van Seijen, van Hasselt, Whiteson & Wiering, 2009; Sutton &
     Barto, 2nd ed., section 6.6); qjax passes the epsilon-greedy policy's
-    probabilities (``qjax.epsilon_greedy_probs``). Same arguments as
+    probabilities (``qjax.algorithms.epsilon_greedy_probs``). Same arguments as
     ``rlax.expected_sarsa``.
 
     Args:

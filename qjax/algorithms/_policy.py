@@ -88,7 +88,7 @@ def greedy(
 
     Example:
       >>> import jax.numpy as jnp, qjax
-      >>> int(qjax.greedy(jnp.array([1.0, 3.0, 3.0])))
+      >>> int(qjax.algorithms.greedy(jnp.array([1.0, 3.0, 3.0])))
       1
     """
     q_values = jnp.asarray(q_values)
@@ -134,7 +134,8 @@ def epsilon_greedy(
 
     Example:
       >>> import jax, jax.numpy as jnp, qjax
-      >>> int(qjax.epsilon_greedy(jax.random.key(0), jnp.array([0.0, 1.0]), 0.0))
+      >>> q = jnp.array([0.0, 1.0])
+      >>> int(qjax.algorithms.epsilon_greedy(jax.random.key(0), q, 0.0))
       1
     """
     q_values = jnp.asarray(q_values)

@@ -47,7 +47,7 @@ def sarsa_td_error(
 
     Example:
       >>> import jax.numpy as jnp, qjax
-      >>> float(qjax.sarsa_td_error(jnp.array([1.0, 2.0]), 0, 1.0, 0.5,
+      >>> float(qjax.algorithms.sarsa_td_error(jnp.array([1.0, 2.0]), 0, 1.0, 0.5,
       ...                           jnp.array([4.0, 6.0]), 1))
       3.0
     """

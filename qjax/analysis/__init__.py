@@ -1,2 +1,34 @@
-"""Analysis: statistics over seeds (IQM, bootstrap intervals, probability of
-improvement; ``_stats``) and learning-curve and histogram plots (``_plots``)."""
+"""Analysis: statistics over seeds and the plots of a study.
+
+* ``_stats``: Gym's "episodes before solve" and the success rate of a study,
+  the interquartile mean (IQM), bootstrap confidence intervals, the
+  probability of improvement (Agarwal et al., 2021) and ``summarize``;
+* ``_plots``: learning curves and solve histograms, written atomically.
+
+The ones a study's reader calls first (``summarize``, ``iqm``,
+``bootstrap_ci``, ``plot_learning_curve``) are also in ``qjax``.
+"""
+
+from qjax.analysis._plots import plot_learning_curve, plot_solve_histogram, save_figure
+from qjax.analysis._stats import (
+    bootstrap_ci,
+    episodes_before_solve,
+    iqm,
+    probability_of_improvement,
+    probability_of_improvement_ci,
+    success_rate,
+    summarize,
+)
+
+__all__ = [
+    "bootstrap_ci",
+    "episodes_before_solve",
+    "iqm",
+    "plot_learning_curve",
+    "plot_solve_histogram",
+    "probability_of_improvement",
+    "probability_of_improvement_ci",
+    "save_figure",
+    "success_rate",
+    "summarize",
+]

@@ -107,7 +107,7 @@ def plot_learning_curve(
       >>> result = qjax.study(jax.random.key(0), qjax.Config(max_episodes=400), 8)
       >>> ax = qjax.plot_learning_curve(result.episode_length,
       ...                               num_episodes=result.num_episodes)
-      >>> qjax.save_figure(ax.figure, "learning_curve.png")  # doctest: +SKIP
+      >>> qjax.analysis.save_figure(ax.figure, "learning_curve.png")  # doctest: +SKIP
     """
     where = "plot_learning_curve"
     if TASK in (threshold, score, window):
@@ -256,12 +256,12 @@ def plot_solve_histogram(
       ``"unsolved"``.
 
     Raises:
-      ValueError: as :func:`~qjax.episodes_before_solve`, or for a solved
+      ValueError: as :func:`~qjax.analysis.episodes_before_solve`, or for a solved
         episode at or beyond ``max_episodes``.
 
     Example:
       >>> import numpy as np, qjax
-      >>> ax = qjax.plot_solve_histogram(np.array([120, 95, -1, 130]),
+      >>> ax = qjax.analysis.plot_solve_histogram(np.array([120, 95, -1, 130]),
       ...                                max_episodes=1000)
     """
     where = "plot_solve_histogram"
@@ -354,7 +354,7 @@ def save_figure(
     Example:
       >>> import numpy as np, qjax
       >>> ax = qjax.plot_learning_curve(np.array([[10, 20, 30], [15, 25, 0]]))
-      >>> qjax.save_figure(ax.figure, "curve.png")  # doctest: +SKIP
+      >>> qjax.analysis.save_figure(ax.figure, "curve.png")  # doctest: +SKIP
       PosixPath('curve.png')
     """
     path = pathlib.Path(path)

@@ -42,7 +42,7 @@ def episodes_before_solve(
 
     A seed's ``solved_episode`` is the first episode ``e`` such that episodes
     ``e .. e + 99`` average at least the task's threshold (195 for CartPole-v0),
-    or -1 if no such window ran (see :func:`qjax.solved_episode`). Here -1 is
+    or -1 if no such window ran (see :func:`qjax.training.solved_episode`). Here -1 is
     replaced by ``unsolved``:
 
     * ``None`` (default): NaN, so that unsolved seeds cannot pass silently into
@@ -67,7 +67,7 @@ def episodes_before_solve(
 
     Example:
       >>> import numpy as np, qjax
-      >>> qjax.episodes_before_solve(np.array([120, -1, 80]), unsolved=1000)
+      >>> qjax.analysis.episodes_before_solve(np.array([120, -1, 80]), unsolved=1000)
       array([ 120., 1000.,   80.])
     """
     solved = solved_array(result_or_solved, "episodes_before_solve")
@@ -89,7 +89,7 @@ def success_rate(result_or_solved: Any) -> float:
 
     Example:
       >>> import numpy as np, qjax
-      >>> qjax.success_rate(np.array([120, -1, 80, 95]))
+      >>> qjax.analysis.success_rate(np.array([120, -1, 80, 95]))
       0.75
     """
     solved = solved_array(result_or_solved, "success_rate")
@@ -224,9 +224,9 @@ def probability_of_improvement(
 
     Example:
       >>> import qjax
-      >>> qjax.probability_of_improvement([100, 120], [150, 160])
+      >>> qjax.analysis.probability_of_improvement([100, 120], [150, 160])
       1.0
-      >>> qjax.probability_of_improvement([100, 150], [150, 160])
+      >>> qjax.analysis.probability_of_improvement([100, 150], [150, 160])
       0.875
     """
     x = _values(x, "probability_of_improvement", name="x")
@@ -266,8 +266,8 @@ def probability_of_improvement_ci(
     Example:
       >>> import numpy as np, qjax
       >>> x, y = np.arange(20.0), np.arange(20.0) + 5
-      >>> low, high = qjax.probability_of_improvement_ci(x, y)
-      >>> bool(low <= qjax.probability_of_improvement(x, y) <= high)
+      >>> low, high = qjax.analysis.probability_of_improvement_ci(x, y)
+      >>> bool(low <= qjax.analysis.probability_of_improvement(x, y) <= high)
       True
     """
     x = _values(x, "probability_of_improvement_ci", name="x", min_size=2)

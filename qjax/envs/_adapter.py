@@ -118,7 +118,7 @@ class EnvAdapter(NamedTuple):
         own, or None for a task qjax cannot draw. The adapter never holds the
         renderer's code.
       description: one line for listings.
-      model: ``adapter -> qjax.MDP``: the task's exact finite model, built
+      model: ``adapter -> qjax.exact.MDP``: the task's exact finite model, built
         from the environment's definition (see :func:`qjax.mdp`), or None
         where none is known.
     """
@@ -233,7 +233,7 @@ def from_gymnax(
       description: one line for listings.
       action_shape: the shape the environment wants each action in (``(1,)``
         for Gymnasium's functional CliffWalking).
-      model: ``adapter -> qjax.MDP``, the exact finite model (for
+      model: ``adapter -> qjax.exact.MDP``, the exact finite model (for
         :func:`qjax.mdp`, :func:`qjax.optimum` and exact scores), e.g. built
         with :func:`qjax.envs.tabulate`; called when first asked for.
 
@@ -316,7 +316,7 @@ def from_gymnax(
         raise AdapterError(f"{env_id}: time_limit={time_limit!r} must be an int >= 1")
     if model is not None and not callable(model):
         raise AdapterError(
-            f"{env_id}: model={model!r} must be a function adapter -> qjax.MDP"
+            f"{env_id}: model={model!r} must be a function adapter -> qjax.exact.MDP"
         )
     if model is not None and not isinstance(features, Discrete):
         raise AdapterError(

@@ -107,7 +107,8 @@ def make_mdp(
       >>> import numpy as np, qjax
       >>> # Two states: from 0, action 0 stays (reward 0), action 1 ends (+1).
       >>> p = np.zeros((2, 2, 2)); p[0, 0, 0] = 1; p[0, 1, 1] = 1
-      >>> m = qjax.make_mdp(p, [[0.0, 1.0], [0.0, 0.0]], [False, True], [1.0, 0.0])
+      >>> r = [[0.0, 1.0], [0.0, 0.0]]
+      >>> m = qjax.exact.make_mdp(p, r, [False, True], [1.0, 0.0])
       >>> m.num_states, m.num_actions
       (2, 2)
     """

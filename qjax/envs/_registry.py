@@ -44,7 +44,7 @@ def register_env(
         ``obs_high``, ``time_limit``, ``score``, ``drawing``, ...).
 
     Returns:
-      The :class:`~qjax.envs.EnvAdapter`, as ``qjax.env_adapter(env_id)``
+      The :class:`~qjax.envs.EnvAdapter`, as ``qjax.envs.env_adapter(env_id)``
       will return it.
 
     Raises:

@@ -1,4 +1,4 @@
-"""Tabulating an environment's own step function into an :class:`~qjax.MDP`.
+"""Tabulating an environment's own step function into an :class:`~qjax.exact.MDP`.
 
 A task's model is built by stepping its environment from every state with
 every action, not by rewriting its rules: the step function is the
@@ -56,7 +56,7 @@ def tabulate(
       where: the caller's name, for error messages.
 
     Returns:
-      The :class:`~qjax.MDP`.
+      The :class:`~qjax.exact.MDP`.
 
     Raises:
       ValueError: if the step depends on its key, reaches a row out of range,

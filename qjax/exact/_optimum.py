@@ -44,7 +44,7 @@ class Optimum(NamedTuple):
       discount: the discount it was computed with (1: the score itself).
       horizon: the steps an episode may last (the time limit), or None.
       solution: the full :class:`~qjax.exact.Solution` (values, policy).
-      mdp: the task's :class:`~qjax.MDP`.
+      mdp: the task's :class:`~qjax.exact.MDP`.
       score: what the value is: ``"success"`` (a probability) or ``"return"``.
     """
 

@@ -70,8 +70,8 @@ class Solution(NamedTuple):
 def _check_args(where: str, mdp: MDP, discount, horizon, tol, max_iterations):
     if not isinstance(mdp, MDP):
         raise ValueError(
-            f"{where}: mdp is a {type(mdp).__name__}; expected a qjax.MDP (from"
-            " qjax.mdp(env_id) or qjax.make_mdp)"
+            f"{where}: mdp is a {type(mdp).__name__}; expected a qjax.exact.MDP (from"
+            " qjax.mdp(env_id) or qjax.exact.make_mdp)"
         )
     if not isinstance(discount, jax.core.Tracer):
         values = np.asarray(discount, np.float64)
@@ -137,7 +137,7 @@ def value_iteration(
     """The optimal values and an optimal policy of a finite MDP.
 
     Args:
-      mdp: the :class:`~qjax.MDP` (e.g. ``qjax.mdp("FrozenLake-v1")``).
+      mdp: the :class:`~qjax.exact.MDP` (e.g. ``qjax.mdp("FrozenLake-v1")``).
       discount: in ``[0, 1]``; 1 needs episodes that end (see the module
         docstring).
       horizon: None for the infinite horizon, or the number of steps ``H`` an
@@ -219,10 +219,10 @@ def policy_value(
     """The exact value of each state under a given policy.
 
     Args:
-      mdp: the :class:`~qjax.MDP`.
+      mdp: the :class:`~qjax.exact.MDP`.
       policy: int ``(S,)`` (an action per state, e.g. a learned greedy
         policy), float ``(S, A)`` (action probabilities, e.g.
-        :func:`qjax.greedy_policy` with random tie-breaks); for a finite
+        :func:`qjax.exact.greedy_policy` with random tie-breaks); for a finite
         horizon also one per step, ``(H, S)`` or ``(H, S, A)``.
       discount: in ``[0, 1]``.
       horizon: None for the infinite horizon, or the steps ``H`` an episode may

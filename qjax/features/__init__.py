@@ -7,8 +7,8 @@
   :func:`discrete_row` (a Discrete task's row).
 
 They take bucket counts, bounds and edges, not a :class:`~qjax.Config`, and
-import nothing of qjax but its argument checks; ``qjax.discretize``,
-``qjax.state_index`` and ``qjax.table_row`` read them from a config.
+import nothing of qjax but its argument checks; ``qjax.training.discretize``,
+``qjax.training.state_index`` and ``qjax.training.table_row`` read them from a config.
 """
 
 from qjax.features._buckets import article_index, bucket_edges, edges_for

@@ -2,8 +2,8 @@
 
 These functions take what they need (the bucket counts, the bounds and the
 bucket edges of each feature), not a :class:`~qjax.Config`: the config's
-versions, :func:`qjax.discretize`, :func:`qjax.state_index` and
-:func:`qjax.table_row` (``qjax.training._rows``), read those from a config
+versions, :func:`qjax.training.discretize`, :func:`qjax.training.state_index` and
+:func:`qjax.training.table_row` (``qjax.training._rows``), read those from a config
 and call these.
 """
 
@@ -32,7 +32,7 @@ def bucketize(
     """Maps one observation to one bucket index per dimension.
 
     This is ``bucketize_state_value`` from "Balancing CartPole with Machine
-    Learning" (Sean Saito); :func:`qjax.discretize` documents the arithmetic.
+    Learning" (Sean Saito); :func:`qjax.training.discretize` documents the arithmetic.
 
     Args:
       obs: float observation of shape ``(len(buckets),)``; one observation,

@@ -91,7 +91,7 @@ def plot_policy_map(
       >>> q_table = np.zeros((16, 4))
       >>> q_table[:, 2] = 1.0  # always right
       >>> ax = qjax.plot_policy_map("FrozenLake-v1", q_table=q_table)
-      >>> qjax.save_figure(ax.figure, "policy.png")  # doctest: +SKIP
+      >>> qjax.analysis.save_figure(ax.figure, "policy.png")  # doctest: +SKIP
     """
     grid = _grid(env_id)
     nrow, ncol = grid.blocked.shape

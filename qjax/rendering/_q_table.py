@@ -6,7 +6,7 @@ pole angle (6 buckets) and the pole's angular velocity (3 buckets): it is a
 dimensions with more than one bucket (MountainCar's 80 x 80, Pendulum's
 21 x 21) is drawn the same way: one panel per action on a shared colour
 scale, and one panel of the greedy action per cell. The table's rows are laid
-out as :func:`~qjax.state_index` lays them out (row-major over the buckets),
+out as :func:`~qjax.training.state_index` lays them out (row-major over the buckets),
 so cell ``(i, j)`` of a panel is the row of the bucket tuple with ``i`` and
 ``j`` in those two dimensions and 0 in the others. Only the Agg canvas is used
 (no pyplot, no display), and matplotlib is imported when first needed.
@@ -56,12 +56,12 @@ def plot_q_table(
     per action (push left, push right) on a shared colour scale, then a panel
     of the greedy action of each cell (the lowest among tied maxima; "tie"
     where all actions are equal, a state never learned). The axes name the
-    features and each bucket's range of values (:func:`~qjax.discretize`'s
+    features and each bucket's range of values (:func:`~qjax.training.discretize`'s
     bucket ``k`` holds the values from edge ``k - 1`` up to edge ``k``).
 
     Args:
       q_table: float ``(num_states, num_actions)`` (rows as
-        :func:`~qjax.state_index` numbers them) or ``buckets +
+        :func:`~qjax.training.state_index` numbers them) or ``buckets +
         (num_actions,)``: a ``TrainResult.q_table`` of one seed.
       config: the :class:`~qjax.Config` it was trained with; None:
         ``qjax.Config()``. Its buckets must have exactly two dimensions with
@@ -85,7 +85,7 @@ def plot_q_table(
       >>> config = qjax.Config(max_episodes=200)
       >>> result = jax.jit(qjax.train)(jax.random.key(0), config)
       >>> figure = qjax.plot_q_table(result.q_table, config)
-      >>> qjax.save_figure(figure, "q_table.png")  # doctest: +SKIP
+      >>> qjax.analysis.save_figure(figure, "q_table.png")  # doctest: +SKIP
     """
     config = Config() if config is None else config
     dims = _heat_dims(config)

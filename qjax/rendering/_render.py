@@ -208,8 +208,8 @@ def render_frame(
 
     Example:
       >>> import qjax
-      >>> ax = qjax.render_frame([0.5, 0.0, 0.1, 0.0], 12, title="greedy")
-      >>> ax = qjax.render_frame([-0.5, 0.0], 3, env_id="MountainCar-v0")
+      >>> ax = qjax.rendering.render_frame([0.5, 0.0, 0.1, 0.0], 12, title="greedy")
+      >>> ax = qjax.rendering.render_frame([-0.5, 0.0], 3, env_id="MountainCar-v0")
       >>> ax.figure.savefig("frame.png")  # doctest: +SKIP
     """
     task = _task(env_id)
@@ -253,9 +253,9 @@ def frames(
 
     Example:
       >>> import qjax
-      >>> qjax.frames([[0.0, 0.0, 0.1, 0.0]] * 3, size=(200, 150)).shape
+      >>> qjax.rendering.frames([[0.0, 0.0, 0.1, 0.0]] * 3, size=(200, 150)).shape
       (3, 150, 200, 3)
-      >>> qjax.frames([[3.0, 0.0]], env_id="Pendulum-v1").shape
+      >>> qjax.rendering.frames([[3.0, 0.0]], env_id="Pendulum-v1").shape
       (1, 300, 400, 3)
     """
     task = _task(env_id)

@@ -80,7 +80,7 @@ class StudySchedule(NamedTuple):
 # is at most 512 bytes (see the note in qjax.training._train): 128 seeds keep
 # each per-seed value within that, and a block of stragglers at the end of a
 # study stays cheap to step. With loops compiled as single kernels
-# (qjax.fuse_small_loops) 64 is faster.
+# (qjax.internal.fuse_small_loops) 64 is faster.
 CPU = StudySchedule(
     block_seeds=128, min_chunks=16, max_chunks=64, target_call_seconds=0.5
 )
@@ -100,7 +100,7 @@ def study_schedule(platform: str, *, fused: bool | None = None) -> StudySchedule
       platform: a JAX platform name (``jax.devices()[0].platform``): ``"cpu"``,
         ``"gpu"``, ``"cuda"``, ``"rocm"`` or ``"tpu"`` (scheduled as a GPU).
       fused: for the CPU, whether loops are compiled as single kernels; None
-        reads it from ``XLA_FLAGS`` (:func:`~qjax.fuse_small_loops`).
+        reads it from ``XLA_FLAGS`` (:func:`~qjax.internal.fuse_small_loops`).
 
     Raises:
       ValueError: for another platform name.
@@ -121,7 +121,7 @@ def use_cpu_cores(count: int | None = None) -> int:
 
     Must run before JAX initializes its backend (before the first computation);
     afterwards it has no effect and returns the number of devices JAX has.
-    (:func:`~qjax.fuse_small_loops`, the faster loop compilation that
+    (:func:`~qjax.internal.fuse_small_loops`, the faster loop compilation that
     ``import qjax`` turns on unless ``QJAX_FUSE_LOOPS=0``, has the same rule.)
 
     Args:

@@ -85,7 +85,7 @@ class SweepResult:
       values: per config, the value of each field in ``fields``.
       configs: per config, the full :class:`~qjax.Config`.
       solved_episode: int32 ``(num_configs, num_seeds)``, Gym's episodes before
-        solve per seed, -1 if unsolved (see :func:`qjax.solved_episode`).
+        solve per seed, -1 if unsolved (see :func:`qjax.training.solved_episode`).
       num_episodes: int32 ``(num_configs, num_seeds)``, episodes run.
       num_steps: int32 ``(num_configs, num_seeds)``, transitions taken.
       seconds: wall time of the sweep, compilation included.

@@ -28,6 +28,7 @@ from qjax.training._keys import as_key
 from qjax.training._lanes import MIN_LANES, run_chunk, run_chunk_lanes
 from qjax.training._metrics import solved_episode
 from qjax.training._rollout import Trajectory, evaluate, flat_q_table, rollout
+from qjax.training._rows import discretize, state_index, table_row
 from qjax.training._schedules import log_decay_schedule, schedules
 from qjax.training._state import (
     Running,
@@ -48,6 +49,7 @@ __all__ = [
     "TrainState",
     "Trajectory",
     "as_key",
+    "discretize",
     "episode_start",
     "evaluate",
     "finalize",
@@ -61,5 +63,7 @@ __all__ = [
     "run_until_stopped",
     "schedules",
     "solved_episode",
+    "state_index",
+    "table_row",
     "train",
 ]

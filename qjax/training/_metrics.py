@@ -32,7 +32,7 @@ def solved_episode(
     Example:
       >>> import jax.numpy as jnp, qjax
       >>> returns = jnp.array([10.0] * 5 + [200.0] * 100)
-      >>> int(qjax.solved_episode(returns, 105, 195.0))
+      >>> int(qjax.training.solved_episode(returns, 105, 195.0))
       3
     """
     returns = jnp.asarray(episode_return, jnp.float32)

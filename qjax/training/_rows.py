@@ -2,7 +2,8 @@
 
 ``qjax.features`` takes bucket counts, bounds and edges; these are the
 functions of a :class:`~qjax.Config` that the loop, the rollouts and users
-call (``qjax.discretize``, ``qjax.state_index``, ``qjax.table_row``).
+call (``qjax.training.discretize``, ``qjax.training.state_index``,
+``qjax.training.table_row``).
 """
 
 from __future__ import annotations
@@ -44,7 +45,8 @@ def discretize(obs: ArrayLike, config: Config) -> jax.Array:
 
     Example:
       >>> import qjax, jax.numpy as jnp
-      >>> qjax.discretize(jnp.array([0.0, 0.0, 0.05, -0.3]), qjax.Config()).tolist()
+      >>> obs = jnp.array([0.0, 0.0, 0.05, -0.3])
+      >>> qjax.training.discretize(obs, qjax.Config()).tolist()
       [0, 0, 3, 1]
     """
     check_config(config, "discretize")

@@ -35,7 +35,7 @@ def log_decay_schedule(
 
     Example:
       >>> import qjax
-      >>> schedule = qjax.log_decay_schedule(0.01, 1.0, 25.0)
+      >>> schedule = qjax.training.log_decay_schedule(0.01, 1.0, 25.0)
       >>> [round(float(schedule(e)), 4) for e in (0, 24, 99, 1000)]
       [1.0, 1.0, 0.3979, 0.01]
     """

@@ -31,7 +31,9 @@ def test_td_error_matches_rlax(num_actions):
     discount_t = jnp.clip(jax.random.uniform(keys[4], (batch,), maxval=1.4), 0, 1)
     discount_t = discount_t.at[:10].set(0.0)
 
-    got = jax.jit(jax.vmap(qjax.td_error))(q_tm1, a_tm1, r_t, discount_t, q_t)
+    got = jax.jit(jax.vmap(qjax.algorithms.td_error))(
+        q_tm1, a_tm1, r_t, discount_t, q_t
+    )
     want = jax.vmap(rlax.q_learning)(q_tm1, a_tm1, r_t, discount_t, q_t)
 
     assert got.shape == (batch,)
@@ -46,7 +48,7 @@ def test_td_error_matches_rlax(num_actions):
 
 def test_td_error_hand_computed():
     # 1 + 0.9 * max(2, -1) - q_tm1[1] = 1 + 1.8 - 0.5
-    got = qjax.td_error(
+    got = qjax.algorithms.td_error(
         jnp.array([3.0, 0.5]), jnp.int32(1), 1.0, 0.9, jnp.array([2.0, -1.0])
     )
     assert float(got) == pytest.approx(2.3, abs=1e-6)
@@ -58,7 +60,7 @@ def _q_table():
 
 def test_q_update_hand_computed():
     # Q[0, 1] += 0.5 * (1 + 0.99 * max(0.5, 2.0) - 1.0) = 1 + 0.5 * 1.98 = 1.99
-    got = qjax.q_update(_q_table(), 0, 1, 1.0, 0.99, 2, 0.5)
+    got = qjax.algorithms.q_update(_q_table(), 0, 1, 1.0, 0.99, 2, 0.5)
     want = np.array(_q_table()).copy()
     want[0, 1] = 1.99
     np.testing.assert_allclose(got, want, rtol=1e-6)
@@ -69,7 +71,7 @@ def test_q_update_bootstraps_from_a_terminal_state_like_the_article():
     # The article's update on the step that ends the episode still adds
     # discount * max Q[s'], s' being the terminal state's bucket (here row 1):
     # Q[2, 0] += 0.1 * (1 + 0.99 * 4 - 0.5) = 0.5 + 0.1 * 4.46 = 0.946.
-    got = qjax.q_update(_q_table(), 2, 0, 1.0, 0.99, 1, 0.1)
+    got = qjax.algorithms.q_update(_q_table(), 2, 0, 1.0, 0.99, 1, 0.1)
     assert float(got[2, 0]) == pytest.approx(0.946, abs=1e-6)
     # Every other entry is left alone.
     mask = np.ones((3, 2), bool)
@@ -80,7 +82,7 @@ def test_q_update_bootstraps_from_a_terminal_state_like_the_article():
 @pytest.mark.parametrize("learning_rate", [1.0, 0.25])
 def test_q_update_with_discount_zero_moves_towards_the_reward(learning_rate):
     # discount 0: the TD error is r - Q[s, a] = 3 - 4 = -1.
-    got = qjax.q_update(_q_table(), 1, 0, 3.0, 0.0, 2, learning_rate)
+    got = qjax.algorithms.q_update(_q_table(), 1, 0, 3.0, 0.0, 2, learning_rate)
     assert float(got[1, 0]) == pytest.approx(4.0 - learning_rate, abs=1e-6)
     if learning_rate == 1.0:
         assert float(got[1, 0]) == 3.0
@@ -88,7 +90,7 @@ def test_q_update_with_discount_zero_moves_towards_the_reward(learning_rate):
 
 def test_q_update_self_transition_uses_the_old_row():
     # s' = s: target 2 + 0.5 * max(4, -2) = 4 uses Q[1] before the update.
-    got = qjax.q_update(_q_table(), 1, 1, 2.0, 0.5, 1, 1.0)
+    got = qjax.algorithms.q_update(_q_table(), 1, 1, 2.0, 0.5, 1, 1.0)
     np.testing.assert_allclose(got[1], [4.0, 4.0])
 
 
@@ -101,11 +103,11 @@ def test_q_update_jit_and_vmap_agree():
     r_t = rng.normal(size=n).astype(np.float32)
     discount = rng.uniform(size=n).astype(np.float32)
     lr = rng.uniform(size=n).astype(np.float32)
-    batched = jax.jit(jax.vmap(qjax.q_update))(
+    batched = jax.jit(jax.vmap(qjax.algorithms.q_update))(
         tables, s_tm1, a_tm1, r_t, discount, s_t, lr
     )
     for i in range(0, n, 8):
-        one = qjax.q_update(
+        one = qjax.algorithms.q_update(
             tables[i], s_tm1[i], a_tm1[i], r_t[i], discount[i], s_t[i], lr[i]
         )
         np.testing.assert_allclose(batched[i], one, rtol=1e-6)
@@ -129,13 +131,13 @@ def test_q_update_jit_and_vmap_agree():
     ],
 )
 def test_greedy(q_values, action):
-    got = qjax.greedy(jnp.array(q_values))
+    got = qjax.algorithms.greedy(jnp.array(q_values))
     assert got.dtype == jnp.int32
     assert int(got) == action == int(np.argmax(q_values))
 
 
 _epsilon_greedy_over_keys = jax.jit(
-    jax.vmap(qjax.epsilon_greedy, in_axes=(0, None, None))
+    jax.vmap(qjax.algorithms.epsilon_greedy, in_axes=(0, None, None))
 )
 
 
@@ -203,9 +205,11 @@ def test_epsilon_greedy_is_a_function_of_the_key():
     )
     # Eager, one key at a time, gives the same actions.
     for i in range(0, NUM_KEYS, 4000):
-        assert int(qjax.epsilon_greedy(keys[i], jnp.zeros(2), 0.5)) == int(first[i])
+        assert int(qjax.algorithms.epsilon_greedy(keys[i], jnp.zeros(2), 0.5)) == int(
+            first[i]
+        )
     # Different keys give different actions: half explore, half of those pick 1.
     assert float(jnp.mean(first)) == pytest.approx(0.25, abs=FREQ_TOL)
     # Legacy uint32 keys work as well.
-    legacy = qjax.epsilon_greedy(jax.random.PRNGKey(0), jnp.zeros(2), 1.0)
+    legacy = qjax.algorithms.epsilon_greedy(jax.random.PRNGKey(0), jnp.zeros(2), 1.0)
     assert int(legacy) in (0, 1)

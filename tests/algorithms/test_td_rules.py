@@ -31,7 +31,7 @@ def _batch(num_actions: int, seed: int = 0):
 @pytest.mark.parametrize("num_actions", [2, 3, 5])
 def test_sarsa_matches_rlax(num_actions):
     q_tm1, a_tm1, r_t, discount_t, q_t, _, a_t = _batch(num_actions)
-    got = jax.jit(jax.vmap(qjax.sarsa_td_error))(
+    got = jax.jit(jax.vmap(qjax.algorithms.sarsa_td_error))(
         q_tm1, a_tm1, r_t, discount_t, q_t, a_t
     )
     want = jax.vmap(rlax.sarsa)(q_tm1, a_tm1, r_t, discount_t, q_t, a_t)
@@ -45,11 +45,11 @@ def test_expected_sarsa_matches_rlax(num_actions, tie_break):
     if tie_break == "random":  # ties matter only when there are some
         q_t = jnp.round(q_t)
     epsilon = jnp.linspace(0.0, 1.0, BATCH)
-    probs = jax.vmap(lambda q, e: qjax.epsilon_greedy_probs(q, e, tie_break=tie_break))(
-        q_t, epsilon
-    )
+    probs = jax.vmap(
+        lambda q, e: qjax.algorithms.epsilon_greedy_probs(q, e, tie_break=tie_break)
+    )(q_t, epsilon)
     np.testing.assert_allclose(probs.sum(-1), 1.0, rtol=1e-6)
-    got = jax.jit(jax.vmap(qjax.expected_sarsa_td_error))(
+    got = jax.jit(jax.vmap(qjax.algorithms.expected_sarsa_td_error))(
         q_tm1, a_tm1, r_t, discount_t, q_t, probs
     )
     want = jax.vmap(rlax.expected_sarsa)(q_tm1, a_tm1, r_t, discount_t, q_t, probs)
@@ -59,7 +59,7 @@ def test_expected_sarsa_matches_rlax(num_actions, tie_break):
 @pytest.mark.parametrize("num_actions", [2, 3, 5])
 def test_double_q_matches_rlax(num_actions):
     q_tm1, a_tm1, r_t, discount_t, q_t_value, q_t_selector, _ = _batch(num_actions)
-    got = jax.jit(jax.vmap(qjax.double_q_td_error))(
+    got = jax.jit(jax.vmap(qjax.algorithms.double_q_td_error))(
         q_tm1, a_tm1, r_t, discount_t, q_t_value, q_t_selector
     )
     want = jax.vmap(rlax.double_q_learning)(
@@ -71,16 +71,18 @@ def test_double_q_matches_rlax(num_actions):
 def test_epsilon_greedy_probs_by_hand():
     q = jnp.array([1.0, 3.0, 3.0, 0.0])
     np.testing.assert_allclose(
-        qjax.epsilon_greedy_probs(q, 0.2), [0.05, 0.85, 0.05, 0.05], rtol=1e-6
+        qjax.algorithms.epsilon_greedy_probs(q, 0.2),
+        [0.05, 0.85, 0.05, 0.05],
+        rtol=1e-6,
     )
     np.testing.assert_allclose(
-        qjax.epsilon_greedy_probs(q, 0.2, tie_break="random"),
+        qjax.algorithms.epsilon_greedy_probs(q, 0.2, tie_break="random"),
         [0.05, 0.45, 0.45, 0.05],
         rtol=1e-6,
     )
     legal = jnp.array([True, False, True, True])
     np.testing.assert_allclose(
-        qjax.epsilon_greedy_probs(q, 0.3, legal),
+        qjax.algorithms.epsilon_greedy_probs(q, 0.3, legal),
         [0.1, 0.0, 0.8, 0.1],
         rtol=1e-6,
     )
@@ -105,10 +107,12 @@ def test_epsilon_greedy_frequencies_match_probs(legal, epsilon, tie_break):
     keys = jax.random.split(jax.random.key(1), 40_000)
     actions = jax.jit(
         jax.vmap(
-            lambda k: qjax.epsilon_greedy(k, q, epsilon, legal, tie_break=tie_break)
+            lambda k: qjax.algorithms.epsilon_greedy(
+                k, q, epsilon, legal, tie_break=tie_break
+            )
         )
     )(keys)
-    want = qjax.epsilon_greedy_probs(q, epsilon, legal, tie_break=tie_break)
+    want = qjax.algorithms.epsilon_greedy_probs(q, epsilon, legal, tie_break=tie_break)
     # Binomial standard errors are at most 0.0025; 0.015 is six of them.
     np.testing.assert_allclose(_frequencies(actions, 4), want, atol=0.015)
     if legal is not None:
@@ -117,17 +121,17 @@ def test_epsilon_greedy_frequencies_match_probs(legal, epsilon, tie_break):
 
 def test_greedy_tie_breaks_and_masks():
     q = jnp.array([2.0, 5.0, 5.0, 5.0])
-    assert int(qjax.greedy(q)) == 1
-    picks = jax.vmap(lambda b: qjax.greedy(q, tie_break="random", tie_bits=b))(
-        jnp.arange(3000, dtype=jnp.uint32) * jnp.uint32(2654435761)
-    )
+    assert int(qjax.algorithms.greedy(q)) == 1
+    picks = jax.vmap(
+        lambda b: qjax.algorithms.greedy(q, tie_break="random", tie_bits=b)
+    )(jnp.arange(3000, dtype=jnp.uint32) * jnp.uint32(2654435761))
     freq = _frequencies(picks, 4)
     assert freq[0] == 0 and np.all(np.abs(freq[1:] - 1 / 3) < 0.03)
-    assert int(qjax.greedy(q, jnp.array([True, False, False, True]))) == 3
+    assert int(qjax.algorithms.greedy(q, jnp.array([True, False, False, True]))) == 3
     with pytest.raises(ValueError, match="tie_bits"):
-        qjax.greedy(q, tie_break="random")
+        qjax.algorithms.greedy(q, tie_break="random")
     with pytest.raises(ValueError, match="tie_break"):
-        qjax.greedy(q, tie_break="last")
+        qjax.algorithms.greedy(q, tie_break="last")
 
 
 def _td(rule, state, **kw):

@@ -336,7 +336,7 @@ def test_render_random_policy(tmp_path, env, in_process):
     with Image.open(tmp_path / "random.gif") as gif:
         assert gif.n_frames == int(trajectory.length) + 1
     if bool(trajectory.terminated):
-        assert qjax.env_adapter("CartPole-v0").terminated in completed.stdout
+        assert qjax.envs.env_adapter("CartPole-v0").terminated in completed.stdout
     short = in_process(["render", "--out", "short.gif", "--steps", "5"])
     assert short.returncode == 0, short.stderr
     with Image.open("short.gif") as gif:
@@ -682,4 +682,4 @@ def test_a_task_without_drawing_skips_policy_gif(in_process, tmp_path):
         drawn = in_process(["render", "lake", "--out", "lake.gif"])
         assert_one_line_error(drawn, 2, "cannot draw")
     finally:
-        qjax.unregister_env(blind)
+        qjax.envs.unregister_env(blind)

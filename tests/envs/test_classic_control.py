@@ -91,7 +91,7 @@ def _random_transitions(env_id: str, seed: int, n: int, num_actions: int):
 
 def _env_states(env_id: str, states: np.ndarray, time: int = 0):
     """A batch of gymnax EnvStates holding ``states`` (n, state_dim) at ``time``."""
-    spec = qjax.env_adapter(env_id)
+    spec = qjax.envs.env_adapter(env_id)
     _, template = spec.env.reset_env(jax.random.key(0), spec.params)
     n = len(states)
     batch = jax.tree.map(lambda x: jnp.broadcast_to(jnp.asarray(x), (n,)), template)
@@ -104,7 +104,7 @@ def _env_states(env_id: str, states: np.ndarray, time: int = 0):
 @functools.cache
 def _qjax_step(env_id: str, num_actions: int):
     """Jitted, vmapped ``EnvSpec.step``: (env states, actions) -> its five outputs."""
-    spec = qjax.env_adapter(env_id)
+    spec = qjax.envs.env_adapter(env_id)
 
     def step(env_state, action):
         return spec.step(jax.random.key(0), env_state, action, num_actions)
@@ -120,7 +120,7 @@ def _raw_state(env_id: str, env_state) -> np.ndarray:
 
 
 def _gym_action(env_id: str, action: int, num_actions: int):
-    spec = qjax.env_adapter(env_id)
+    spec = qjax.envs.env_adapter(env_id)
     if spec.continuous_action is None:
         return int(action)
     torque = spec.env_action(jnp.int32(action), num_actions)
@@ -167,7 +167,7 @@ def _wrapped(angle_difference: np.ndarray) -> np.ndarray:
 
 @pytest.mark.parametrize("env_id", ENV_IDS)
 def test_time_limits_and_thresholds_match_gymnasium(env_id):
-    spec = qjax.env_adapter(env_id)
+    spec = qjax.envs.env_adapter(env_id)
     gym_env = _gym_env(env_id)
     max_steps, threshold = GYM_LIMITS[env_id]
 
@@ -188,7 +188,7 @@ def test_time_limits_and_thresholds_match_gymnasium(env_id):
 
 
 def test_pendulum_torques_spread_over_the_action_space():
-    spec = qjax.env_adapter("Pendulum-v1")
+    spec = qjax.envs.env_adapter("Pendulum-v1")
     for num_actions in (2, 3, 5, 9):
         torques = jax.vmap(lambda a, n=num_actions: spec.env_action(a, n))(
             jnp.arange(num_actions)
@@ -198,7 +198,7 @@ def test_pendulum_torques_spread_over_the_action_space():
         )
     # The discrete tasks pass the action through unchanged.
     for env_id in ("MountainCar-v0", "Acrobot-v1"):
-        assert int(qjax.env_adapter(env_id).env_action(jnp.int32(2), 3)) == 2
+        assert int(qjax.envs.env_adapter(env_id).env_action(jnp.int32(2), 3)) == 2
 
 
 # --- transitions -------------------------------------------------------------------
@@ -267,7 +267,7 @@ def test_step_matches_gymnasium(env_id, num_actions):
         cos, sin, omega = gym_obs.T
         gym_features = np.stack([np.arctan2(sin, cos), omega], 1)
     assert features.dtype == np.float32
-    assert features.shape == (NUM_TRANSITIONS, qjax.env_adapter(env_id).obs_dim)
+    assert features.shape == (NUM_TRANSITIONS, qjax.envs.env_adapter(env_id).obs_dim)
     if env_id == "Acrobot-v1":
         np.testing.assert_allclose(
             _wrapped(features[:, :2] - gym_features[:, :2]),
@@ -289,7 +289,7 @@ def test_step_matches_gymnasium(env_id, num_actions):
 def test_acrobot_in_float64_is_gymnasiums():
     """In float64, gymnax's Acrobot step is Gymnasium's to rounding (see above)."""
     env_id = "Acrobot-v1"
-    spec = qjax.env_adapter(env_id)
+    spec = qjax.envs.env_adapter(env_id)
     states, actions = _random_transitions(env_id, 2, NUM_TRANSITIONS, 3)
     gym_next, _, gym_reward, gym_terminated = _gym_steps(env_id, states, actions, 3)
     with jax.enable_x64(True):
@@ -310,7 +310,7 @@ def test_acrobot_in_float64_is_gymnasiums():
 
 @pytest.mark.parametrize("env_id", ENV_IDS)
 def test_time_limit_truncates(env_id):
-    spec = qjax.env_adapter(env_id)
+    spec = qjax.envs.env_adapter(env_id)
     states, actions = _random_transitions(env_id, 3, 4, spec.num_actions)
     step = _qjax_step(env_id, spec.num_actions)
     last = step(_env_states(env_id, states, spec.max_steps - 1), actions)
@@ -355,7 +355,7 @@ def test_pendulum_hand_computed_step():
 
 @pytest.mark.parametrize("env_id", ENV_IDS)
 def test_reset_features_follow_gymnasiums_start_distribution(env_id):
-    spec = qjax.env_adapter(env_id)
+    spec = qjax.envs.env_adapter(env_id)
     keys = jax.random.split(jax.random.key(0), 1000)
     features, env_state = jax.vmap(spec.reset)(keys)
     features = np.asarray(features)
@@ -381,7 +381,7 @@ def test_reset_features_follow_gymnasiums_start_distribution(env_id):
 @pytest.mark.parametrize("name", PRESETS)
 def test_preset_is_registered_for_its_task(name):
     config = qjax.preset(name)
-    spec = qjax.env_adapter(PRESETS[name])
+    spec = qjax.envs.env_adapter(PRESETS[name])
     assert name in qjax.preset_names()
     assert config.env_id == PRESETS[name]
     assert config.max_time_steps == spec.max_steps == config.horizon
@@ -469,7 +469,11 @@ def test_rollout_and_evaluate(name):
         np.testing.assert_array_equal(trajectory.reward[i, length:], 0.0)
         obs = trajectory.obs[i]
         # The greedy action of each row's bucket.
-        index = jax.vmap(lambda o: qjax.state_index(qjax.discretize(o, config), config))
+        index = jax.vmap(
+            lambda o: qjax.training.state_index(
+                qjax.training.discretize(o, config), config
+            )
+        )
         rows = np.asarray(index(obs[:length]))
         np.testing.assert_array_equal(
             trajectory.action[i, :length],

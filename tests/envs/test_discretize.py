@@ -1,4 +1,5 @@
-"""qjax.discretize / qjax.state_index against the article's bucketize_state_value."""
+"""qjax.training.discretize and state_index against the article's
+bucketize_state_value."""
 
 from __future__ import annotations
 
@@ -51,7 +52,7 @@ def _reference(obs: np.ndarray, config: qjax.Config) -> np.ndarray:
 
 @functools.cache
 def _batched_discretize():
-    return jax.jit(jax.vmap(qjax.discretize, in_axes=(0, None)))
+    return jax.jit(jax.vmap(qjax.training.discretize, in_axes=(0, None)))
 
 
 def _discretize(obs: np.ndarray, config: qjax.Config) -> np.ndarray:
@@ -184,7 +185,7 @@ def test_matches_article_next_to_bucket_midpoints(buckets):
 )
 def test_hand_computed(buckets, obs, expected):
     config = qjax.Config(buckets=buckets)
-    got = qjax.discretize(jnp.array(obs, jnp.float32), config)
+    got = qjax.training.discretize(jnp.array(obs, jnp.float32), config)
     assert got.dtype == jnp.int32
     assert got.tolist() == list(expected)
     assert bucketize(np.float32(obs), _reference_bounds(config), buckets) == expected
@@ -193,8 +194,10 @@ def test_hand_computed(buckets, obs, expected):
 def test_jit_vmap_and_eager_agree():
     config = qjax.Config(buckets=(3, 3, 6, 5))
     obs = _observations(config, 64, seed=7)
-    eager = np.stack([np.asarray(qjax.discretize(o, config)) for o in obs])
-    jitted = np.stack([np.asarray(jax.jit(qjax.discretize)(o, config)) for o in obs])
+    eager = np.stack([np.asarray(qjax.training.discretize(o, config)) for o in obs])
+    jitted = np.stack(
+        [np.asarray(jax.jit(qjax.training.discretize)(o, config)) for o in obs]
+    )
     np.testing.assert_array_equal(eager, jitted)
     np.testing.assert_array_equal(eager, _discretize(obs, config))
 
@@ -205,7 +208,7 @@ def test_bounds_are_sweepable_leaves():
     )
     configs = qjax.stack_configs([qjax.Config(), narrow])
     obs = jnp.array([0.0, 0.0, 0.06, 0.0], jnp.float32)
-    got = jax.vmap(qjax.discretize, in_axes=(None, 0))(obs, configs)
+    got = jax.vmap(qjax.training.discretize, in_axes=(None, 0))(obs, configs)
     # theta 0.06: 5 * 0.4789 / 0.8378 = 2.86 -> 3 with the article's bounds,
     # 5 * 0.16 / 0.2 = 4 with +-0.1.
     assert got.tolist() == [[0, 0, 3, 1], [0, 0, 4, 1]]
@@ -236,12 +239,12 @@ _special_float32 = st.sampled_from(
     config=st.sampled_from(_PROPERTY_CONFIGS),
 )
 def test_any_input_gives_valid_int32_buckets(obs, config):
-    got = jax.jit(qjax.discretize)(np.array(obs, np.float32), config)
+    got = jax.jit(qjax.training.discretize)(np.array(obs, np.float32), config)
     assert got.dtype == jnp.int32
     assert got.shape == (4,)
     assert np.all(np.asarray(got) >= 0)
     assert np.all(np.asarray(got) <= np.array(config.buckets) - 1)
-    row = jax.jit(qjax.state_index)(got, config)
+    row = jax.jit(qjax.training.state_index)(got, config)
     assert 0 <= int(row) < config.num_states
 
 
@@ -252,7 +255,7 @@ def test_any_input_gives_valid_int32_buckets(obs, config):
 def test_state_index_is_ravel_multi_index(buckets):
     config = qjax.Config(buckets=buckets)
     index = np.array(list(itertools.product(*(range(b) for b in buckets))), np.int32)
-    got = jax.jit(jax.vmap(qjax.state_index, in_axes=(0, None)))(index, config)
+    got = jax.jit(jax.vmap(qjax.training.state_index, in_axes=(0, None)))(index, config)
     assert got.dtype == jnp.int32
     np.testing.assert_array_equal(got, np.ravel_multi_index(index.T, buckets))
     # So a flat Q-table row is the bucketed table's cell.
@@ -260,5 +263,5 @@ def test_state_index_is_ravel_multi_index(buckets):
     flat = q_table.reshape(-1, 2)
     for b in index[:: max(1, len(index) // 50)]:
         np.testing.assert_array_equal(
-            flat[int(qjax.state_index(b, config))], q_table[tuple(b)]
+            flat[int(qjax.training.state_index(b, config))], q_table[tuple(b)]
         )

@@ -32,7 +32,7 @@ REFUSED = {
 @pytest.mark.parametrize("env_id", sorted(SHAPES))
 def test_adapter_facts(env_id):
     rows, actions, limit = SHAPES[env_id]
-    adapter = qjax.env_adapter(env_id)
+    adapter = qjax.envs.env_adapter(env_id)
     assert adapter.features.n == rows
     assert adapter.num_actions == actions
     assert adapter.time_limit == limit
@@ -43,7 +43,7 @@ def test_adapter_facts(env_id):
 @pytest.mark.parametrize("env_id", sorted(SHAPES))
 def test_rows_stay_in_range(env_id):
     """A random policy's rows stay in [0, n) over a few hundred steps."""
-    adapter = qjax.env_adapter(env_id)
+    adapter = qjax.envs.env_adapter(env_id)
     n, count = adapter.features.n, adapter.num_actions
 
     def body(carry, key):
@@ -73,7 +73,7 @@ def test_rows_stay_in_range(env_id):
 
 
 def test_catch_rows_decode_the_state():
-    adapter = qjax.env_adapter("Catch-bsuite")
+    adapter = qjax.envs.env_adapter("Catch-bsuite")
     row, env_state = adapter.reset(jax.random.key(3))
     assert int(row) == int(env_state.ball_x) * 5 + 2  # ball on row 0, paddle mid
     row, env_state, *_ = adapter.step(jax.random.key(4), env_state, jnp.int32(2), 3)
@@ -82,7 +82,7 @@ def test_catch_rows_decode_the_state():
 
 
 def test_deep_sea_optimal_path():
-    adapter = qjax.env_adapter("DeepSea-bsuite")
+    adapter = qjax.envs.env_adapter("DeepSea-bsuite")
     _, env_state = adapter.reset(jax.random.key(0))
     mapping = np.asarray(env_state.action_mapping)
     total = 0.0
@@ -97,14 +97,14 @@ def test_deep_sea_optimal_path():
 
 
 def test_bandit_rows():
-    adapter = qjax.env_adapter("BernoulliBandit-misc")
+    adapter = qjax.envs.env_adapter("BernoulliBandit-misc")
     row, env_state = adapter.reset(jax.random.key(0))
     assert int(row) == 0
     row, env_state, reward, *_ = adapter.step(
         jax.random.key(1), env_state, jnp.int32(1), 2
     )
     assert int(row) == 1 + 2 + int(reward)
-    adapter = qjax.env_adapter("GaussianBandit-misc")
+    adapter = qjax.envs.env_adapter("GaussianBandit-misc")
     row, env_state = adapter.reset(jax.random.key(0))
     assert int(row) == 0
     row, env_state, *_ = adapter.step(jax.random.key(1), env_state, jnp.int32(0), 2)
@@ -122,7 +122,7 @@ def test_train_jit_vmap_and_study_agree(env_id):
 @pytest.mark.parametrize(("env_id", "why"), sorted(REFUSED.items()))
 def test_refused_ids_say_why(env_id, why):
     with pytest.raises(ValueError, match=why):
-        qjax.env_adapter(env_id)
+        qjax.envs.env_adapter(env_id)
     with pytest.raises(ValueError, match="cannot be tabulated"):
         qjax.Config(env_id=env_id)
 
@@ -132,5 +132,5 @@ def test_four_rooms_frame():
     q_table = jnp.zeros((config.num_states, config.num_actions))
     trajectory = qjax.rollout(jax.random.key(0), q_table, config)
     obs = np.asarray(trajectory.obs[:4])
-    images = qjax.frames(obs, env_id="FourRooms-misc", size=(200, 200))
+    images = qjax.rendering.frames(obs, env_id="FourRooms-misc", size=(200, 200))
     assert images.shape == (4, 200, 200, 3) and images.std() > 0

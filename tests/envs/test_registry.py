@@ -16,7 +16,7 @@ def clean_ids():
     added = []
     yield added
     for env_id in added:
-        qjax.unregister_env(env_id)
+        qjax.envs.unregister_env(env_id)
 
 
 def test_register_a_gymnax_env_and_train_on_it(clean_ids):
@@ -28,8 +28,8 @@ def test_register_a_gymnax_env_and_train_on_it(clean_ids):
     )
     clean_ids.append("test/Lake-v0")
     assert "test/Lake-v0" in qjax.registered_envs()
-    assert qjax.env_adapter("test/Lake-v0") is adapter
-    assert isinstance(adapter.features, qjax.Discrete) and adapter.features.n == 16
+    assert qjax.envs.env_adapter("test/Lake-v0") is adapter
+    assert isinstance(adapter.features, qjax.envs.Discrete) and adapter.features.n == 16
     assert adapter.num_actions == 4 and adapter.time_limit == 100
     config = qjax.Config(env_id="test/Lake-v0")
     assert config.buckets == (16,) and config.max_episodes == 30
@@ -127,9 +127,9 @@ def test_unknown_id_lists_the_registered_ones():
 
 def test_builtins_cannot_be_unregistered():
     with pytest.raises(ValueError, match="built in"):
-        qjax.unregister_env("CartPole-v0")
+        qjax.envs.unregister_env("CartPole-v0")
     with pytest.raises(ValueError, match="not registered"):
-        qjax.unregister_env("test/never")
+        qjax.envs.unregister_env("test/never")
 
 
 def test_replace_env_id_follows_the_new_task_defaults():
@@ -146,4 +146,6 @@ def test_every_default_is_resolved(env_id):
     config = qjax.Config(env_id=env_id)
     for name in ("buckets", "max_episodes", "discount", "algorithm", "obs_low"):
         assert getattr(config, name) is not qjax.TASK_DEFAULT
-    np.testing.assert_array_equal(config.obs_low, qjax.env_adapter(env_id).features.low)
+    np.testing.assert_array_equal(
+        config.obs_low, qjax.envs.env_adapter(env_id).features.low
+    )

@@ -41,7 +41,7 @@ def _gym_step(env, state: np.ndarray, action: int):
 @functools.cache
 def _qjax_step(env_id: str):
     """Jitted, vmapped qjax step: (states (n, 4), actions (n,)) -> obs, reward, done."""
-    spec = qjax.env_adapter(env_id)
+    spec = qjax.envs.env_adapter(env_id)
 
     def step(key, state, action):
         _, env_state = spec.env.reset_env(key, spec.params)
@@ -134,7 +134,7 @@ def test_one_hand_computed_step():
     [("CartPole-v0", 200, 195.0), ("CartPole-v1", 500, 475.0)],
 )
 def test_time_limits_and_thresholds_match_gym(env_id, max_steps, threshold):
-    spec = qjax.env_adapter(env_id)
+    spec = qjax.envs.env_adapter(env_id)
     gym_spec = make_env(env_id).spec
 
     assert spec.max_steps == max_steps == gym_spec.max_episode_steps
@@ -150,7 +150,7 @@ def test_time_limits_and_thresholds_match_gym(env_id, max_steps, threshold):
 def test_registered_envs():
     assert set(ALL_ENV_IDS) <= set(qjax.registered_envs())
     with pytest.raises(ValueError, match="CartPole-v9"):
-        qjax.env_adapter("CartPole-v9")
+        qjax.envs.env_adapter("CartPole-v9")
 
 
 @functools.cache

@@ -67,7 +67,7 @@ def _gym_table(gym_id: str):
 def test_frozen_lake_matches_gymnasium_P(env_id, gym_id):
     prob, reward, done, terminal = _gym_table(gym_id)
     n = prob.shape[0]
-    adapter = qjax.env_adapter(env_id)
+    adapter = qjax.envs.env_adapter(env_id)
     _, start = adapter.reset(jax.random.key(0))
     states = jnp.repeat(jnp.arange(n), 4)
     actions = jnp.tile(jnp.arange(4), n)
@@ -103,7 +103,7 @@ def test_frozen_lake_matches_gymnasium_P(env_id, gym_id):
     ("env_id", "limit"), [("FrozenLake-v1", 100), ("FrozenLake8x8-v1", 200)]
 )
 def test_frozen_lake_time_limit(env_id, limit):
-    adapter = qjax.env_adapter(env_id)
+    adapter = qjax.envs.env_adapter(env_id)
     assert adapter.time_limit == limit
     assert adapter.params.max_steps_in_episode == limit
     _, env_state = adapter.reset(jax.random.key(0))
@@ -130,7 +130,7 @@ def test_frozen_lake_8x8_map_is_gymnasiums():
 def test_cliff_walking_step_for_step():
     gym_env = gymnasium.make("CliffWalking-v1")
     gym_obs, _ = gym_env.reset(seed=0)
-    adapter = qjax.env_adapter("CliffWalking-v1")
+    adapter = qjax.envs.env_adapter("CliffWalking-v1")
     step = jax.jit(adapter.step, static_argnums=3)
     obs, env_state = adapter.reset(jax.random.key(0))
     assert int(obs) == gym_obs == 36
@@ -157,7 +157,7 @@ def test_cliff_walking_step_for_step():
 
 
 def test_cliff_walking_goal_path():
-    adapter = qjax.env_adapter("CliffWalking-v1")
+    adapter = qjax.envs.env_adapter("CliffWalking-v1")
     _, env_state = adapter.reset(jax.random.key(0))
     total = 0.0
     for t, action in enumerate([0] + [1] * 11 + [2]):
@@ -181,7 +181,7 @@ def test_blackjack_matches_functional_env_on_the_same_keys():
 
     func = BlackjackFunctional()
     params = BlackJackParams(natural=False, sutton_and_barto=True)
-    adapter = qjax.env_adapter("Blackjack-v1")
+    adapter = qjax.envs.env_adapter("Blackjack-v1")
 
     def both(key, action):
         k0, k1 = jax.random.split(key)
@@ -251,7 +251,7 @@ def test_blackjack_stick_rewards_match_gymnasium(player, dealer):
     _, gym_reward, gym_term, _, _ = gym_env.step(0)
     gym_env.close()
 
-    adapter = qjax.env_adapter("Blackjack-v1")
+    adapter = qjax.envs.env_adapter("Blackjack-v1")
     _, env_state = adapter.reset(jax.random.key(0))
     inner = env_state.inner
     hand = np.zeros(21, np.float32)
@@ -287,7 +287,7 @@ def test_blackjack_rows_are_distinct():
 @pytest.mark.parametrize("env_id", NEW_IDS)
 def test_adapter_facts(env_id):
     rows, actions, limit = SHAPES[env_id]
-    adapter = qjax.env_adapter(env_id)
+    adapter = qjax.envs.env_adapter(env_id)
     assert adapter.features.n == rows
     assert adapter.num_actions == actions
     assert adapter.time_limit == limit
@@ -312,7 +312,7 @@ def test_grid_frames(env_id, tmp_path):
     q_table = jnp.zeros((config.num_states, config.num_actions))
     trajectory = qjax.rollout(jax.random.key(0), q_table, config)
     obs = np.asarray(trajectory.obs[: int(trajectory.length) + 1])[:6]
-    images = qjax.frames(obs, env_id=env_id, size=(240, 160))
+    images = qjax.rendering.frames(obs, env_id=env_id, size=(240, 160))
     assert images.shape == (len(obs), 160, 240, 3)
     assert images.std() > 0
     path = qjax.save_animation(tmp_path / "episode.gif", obs, env_id=env_id)

@@ -83,7 +83,7 @@ def test_cliff_walking_equals_gymnasium_P():
 @pytest.mark.parametrize("env_id", ["FrozenLake-v1", "FourRooms-misc"])
 def test_slippery_models_match_sampled_steps(env_id):
     """The mixed moves equal the environment's own sampled step frequencies."""
-    adapter = qjax.env_adapter(env_id)
+    adapter = qjax.envs.env_adapter(env_id)
     model = qjax.mdp(env_id)
     _, state = adapter.reset(jax.random.key(0))
     start = int(np.argmax(model.initial))
@@ -105,7 +105,9 @@ def test_slippery_models_match_sampled_steps(env_id):
 
 def test_four_rooms_and_deep_sea_structure():
     rooms = qjax.mdp("FourRooms-misc")
-    open_cells = np.asarray(qjax.env_adapter("FourRooms-misc").env.env_map).reshape(-1)
+    open_cells = np.asarray(
+        qjax.envs.env_adapter("FourRooms-misc").env.env_map
+    ).reshape(-1)
     goal = 8 * 13 + 9
     assert bool(rooms.terminal[goal])
     np.testing.assert_array_equal(
@@ -122,7 +124,9 @@ def test_four_rooms_and_deep_sea_structure():
     np.testing.assert_array_equal(np.asarray(sea.terminal), np.arange(72) >= 64)
     # Always taking the env's "right" action reaches the treasure: 1 - 0.01.
     mapping = np.asarray(
-        qjax.env_adapter("DeepSea-bsuite").reset(jax.random.key(0))[1].action_mapping
+        qjax.envs.env_adapter("DeepSea-bsuite")
+        .reset(jax.random.key(0))[1]
+        .action_mapping
     )
     right = np.zeros(72, np.int32)
     right[:64] = mapping.reshape(-1)
@@ -180,7 +184,7 @@ def test_tabulate_refuses_a_random_step_and_unlisted_rows():
 def test_a_user_env_registers_its_model():
     import gymnax
 
-    adapter = qjax.env_adapter("FrozenLake-misc")
+    adapter = qjax.envs.env_adapter("FrozenLake-misc")
     try:
         qjax.register_env(
             "ModelledLake-v0",
@@ -192,7 +196,7 @@ def test_a_user_env_registers_its_model():
             qjax.mdp("FrozenLake-misc").transitions,
         )
     finally:
-        qjax.unregister_env("ModelledLake-v0")
+        qjax.envs.unregister_env("ModelledLake-v0")
     with pytest.raises(ValueError, match="model=3 must be a function"):
         qjax.register_env(
             "BadModel-v0", lambda: gymnax.make("FrozenLake-misc"), model=3
@@ -201,7 +205,7 @@ def test_a_user_env_registers_its_model():
 
 @pytest.mark.parametrize("env_id", MODELLED)
 def test_every_model_has_one_state_per_table_row(env_id):
-    adapter = qjax.env_adapter(env_id)
+    adapter = qjax.envs.env_adapter(env_id)
     model = qjax.mdp(env_id)
     assert model.num_states == adapter.features.n
     assert model.num_actions == adapter.num_actions

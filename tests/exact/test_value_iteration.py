@@ -150,10 +150,10 @@ def test_greedy_value_equals_sampled_success():
 
 def test_greedy_policy_splits_ties_as_the_config_acts():
     q = jnp.array([[1.0, 3.0, 3.0, 0.0]] * 16)
-    first = qjax.greedy_policy(
+    first = qjax.exact.greedy_policy(
         q, qjax.Config(env_id="FrozenLake-v1", tie_break="first")
     )
-    rand = qjax.greedy_policy(
+    rand = qjax.exact.greedy_policy(
         q, qjax.Config(env_id="FrozenLake-v1", tie_break="random")
     )
     np.testing.assert_allclose(first[0], [0, 1, 0, 0])

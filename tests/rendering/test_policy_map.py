@@ -46,7 +46,7 @@ def blocked_cells(env_id: str) -> set[int]:
         return {i for i, tile in enumerate(flat) if tile in "HG"}
     if env_id == "CliffWalking-v1":
         return {3 * 12 + col for col in range(1, 12)}
-    env = qjax.env_adapter(env_id).env
+    env = qjax.envs.env_adapter(env_id).env
     walls = {int(i) for i in np.flatnonzero(np.asarray(env.env_map) == 0)}
     goal = np.asarray(env.goal_fixed)
     return walls | {int(goal[0]) * 13 + int(goal[1])}
@@ -145,7 +145,7 @@ def _moves_from_dynamics(env_id: str) -> np.ndarray:
             new = env.transition(state, jnp.array([action]), key)
             moves.append(tuple(np.asarray(new.player_position).reshape(2) - (1, 5)))
         return np.array(moves)
-    return np.asarray(qjax.env_adapter(env_id).env.directions)
+    return np.asarray(qjax.envs.env_adapter(env_id).env.directions)
 
 
 @pytest.mark.parametrize("env_id", GRID_TASKS)
@@ -224,7 +224,7 @@ def test_draws_on_given_axes_and_saves_a_png(tmp_path):
     ax = figure.add_subplot()
     q_table = np.random.default_rng(2).normal(size=(48, 4))
     assert plot_policy_map("CliffWalking-v1", q_table=q_table, ax=ax) is ax
-    path = qjax.save_figure(figure, tmp_path / "policy.png")
+    path = qjax.analysis.save_figure(figure, tmp_path / "policy.png")
     with Image.open(path) as png:
         assert png.format == "PNG"
         assert png.size == (500, 400)

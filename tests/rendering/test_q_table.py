@@ -44,7 +44,7 @@ def test_each_cell_is_the_row_state_index_gives():
         assert image.get_extent() == [-0.5, 2.5, -0.5, 5.5]
         for i in range(6):
             for j in range(3):
-                row = int(qjax.state_index(np.array([0, 0, i, j]), CONFIG))
+                row = int(qjax.training.state_index(np.array([0, 0, i, j]), CONFIG))
                 assert data[i, j] == q_table[row, action]
         # The number written at (x=j, y=i) is that entry too.
         written = {
@@ -61,7 +61,9 @@ def test_one_distinct_row_lands_in_its_cell():
     q_table = np.zeros((1, 1, 6, 3, 2))  # TrainResult.q_table's own shape
     q_table[0, 0, 4, 1, 1] = 7.0
     flat = q_table.reshape(18, 2)
-    assert flat[int(qjax.state_index(np.array([0, 0, 4, 1]), CONFIG)), 1] == 7.0
+    assert (
+        flat[int(qjax.training.state_index(np.array([0, 0, 4, 1]), CONFIG)), 1] == 7.0
+    )
     for table in (q_table, flat):
         action_0, action_1 = images(plot_q_table(table, CONFIG), Q_VALUES_GID)
         assert np.all(action_0.get_array() == 0.0)
@@ -92,7 +94,7 @@ def test_axes_are_feature_names_and_discretize_bucket_ranges():
             low, high = _range(label)
             obs = np.zeros(4, np.float32)
             obs[dim] = (low + high) / 2  # inside the labelled range
-            assert int(qjax.discretize(obs, CONFIG)[dim]) == bucket, label
+            assert int(qjax.training.discretize(obs, CONFIG)[dim]) == bucket, label
 
 
 def test_greedy_panel_and_ties():

@@ -379,7 +379,7 @@ def _env_single(env_id: str, obs) -> np.ndarray:
 
 def _to_pixel(env_id: str, xy) -> np.ndarray:
     """World ``(x, y)`` to frame ``(column, row)`` for the default frame size."""
-    drawing = qjax.rendering.drawing_of(qjax.env_adapter(env_id))
+    drawing = qjax.rendering.drawing_of(qjax.envs.env_adapter(env_id))
     (x0, x1), (y0, y1) = drawing.limits(HEIGHT / WIDTH)
     x, y = xy
     return np.array([(x - x0) / (x1 - x0) * WIDTH, (y1 - y) / (y1 - y0) * HEIGHT])
@@ -399,13 +399,13 @@ def _far_end(mask: np.ndarray, origin: np.ndarray) -> np.ndarray:
 
 
 def test_render_tasks_are_qjax_envs():
-    drawn = {e for e in qjax.registered_envs() if qjax.env_adapter(e).drawing}
+    drawn = {e for e in qjax.registered_envs() if qjax.envs.env_adapter(e).drawing}
     assert {"CartPole-v0", "CartPole-v1", *NEW_ENV_IDS} <= drawn
 
 
 @pytest.mark.parametrize("env_id", NEW_ENV_IDS)
 def test_new_env_frames_shape_and_step_text(env_id):
-    dim = qjax.env_adapter(env_id).obs_dim
+    dim = qjax.envs.env_adapter(env_id).obs_dim
     out = frames(np.zeros((3, dim)), env_id=env_id, title=env_id)
     assert out.shape == (3, HEIGHT, WIDTH, 3) and out.dtype == np.uint8
     changed_rows, changed_cols = np.nonzero(np.any(out[0] != out[1], axis=-1))
@@ -504,7 +504,7 @@ def test_pendulum_angle_wraps():
 
 @pytest.mark.parametrize("env_id", NEW_ENV_IDS)
 def test_new_env_blitted_frames_match_full_redraws(env_id):
-    dim = qjax.env_adapter(env_id).obs_dim
+    dim = qjax.envs.env_adapter(env_id).obs_dim
     obs = np.random.default_rng(0).uniform(-1, 1, size=(3, dim))
     out = frames(obs, env_id=env_id)
     for t in range(3):
@@ -519,7 +519,9 @@ def test_new_env_blitted_frames_match_full_redraws(env_id):
 
 @pytest.mark.parametrize("env_id", NEW_ENV_IDS)
 def test_new_env_gif_from_a_rollout(tmp_path, env_id):
-    config = qjax.Config(env_id=env_id, buckets=(1,) * qjax.env_adapter(env_id).obs_dim)
+    config = qjax.Config(
+        env_id=env_id, buckets=(1,) * qjax.envs.env_adapter(env_id).obs_dim
+    )
     q_table = jnp.zeros(config.buckets + (config.num_actions,))
     trajectory = qjax.rollout(jax.random.key(0), q_table, config)
     obs = np.asarray(trajectory.obs[:12])
@@ -569,7 +571,7 @@ def test_unknown_env_id_raises(tmp_path, env_id):
 
 
 def test_a_task_without_drawing_says_which_can_be_drawn(tmp_path):
-    assert qjax.env_adapter("Blackjack-v1").drawing is None
+    assert qjax.envs.env_adapter("Blackjack-v1").drawing is None
     with pytest.raises(ValueError, match="'Blackjack-v1' has no drawing;.*CartPole-v0"):
         frames(np.zeros((2, 1)), env_id="Blackjack-v1")
     with pytest.raises(ValueError, match="has no drawing"):

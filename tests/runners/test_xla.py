@@ -1,4 +1,5 @@
-"""qjax.fuse_small_loops: the XLA:CPU options import qjax sets, and what they keep."""
+"""qjax.internal.fuse_small_loops: the XLA:CPU options import qjax sets, and
+what they keep."""
 
 from __future__ import annotations
 
@@ -80,7 +81,7 @@ def test_import_after_jax_started_leaves_flags_alone():
 )
 def test_fuse_small_loops_edits_xla_flags(before, after):
     returned, flags = _flags_after(
-        "import qjax; print(qjax.fuse_small_loops(4096))",
+        "import qjax; print(qjax.internal.fuse_small_loops(4096))",
         XLA_FLAGS=before,
         QJAX_FUSE_LOOPS="0",
     )
@@ -91,7 +92,7 @@ def test_fuse_small_loops_edits_xla_flags(before, after):
 def test_fuse_small_loops_does_nothing_once_jax_has_started():
     returned, flags = _flags_after(
         "import jax, qjax; jax.numpy.zeros(1).block_until_ready();"
-        " print(qjax.fuse_small_loops())",
+        " print(qjax.internal.fuse_small_loops())",
         QJAX_FUSE_LOOPS="0",
     )
     assert returned == "False"
@@ -101,7 +102,7 @@ def test_fuse_small_loops_does_nothing_once_jax_has_started():
 @pytest.mark.parametrize("bad", [-1, 1.5, "1024", True])
 def test_fuse_small_loops_rejects_bad_thresholds(bad):
     with pytest.raises(ValueError, match="threshold=.*integer >= 0"):
-        qjax.fuse_small_loops(bad)
+        qjax.internal.fuse_small_loops(bad)
 
 
 def test_bad_environment_value_is_a_clear_error():

@@ -30,8 +30,8 @@ def toys():
     _register("test/Forbidden-v0", toy_envs.Forbidden)
 
 
-@pytest.mark.parametrize("algorithm", qjax.ALGORITHMS)
-@pytest.mark.parametrize("tie_break", qjax.TIE_BREAKS)
+@pytest.mark.parametrize("algorithm", qjax.algorithms.ALGORITHMS)
+@pytest.mark.parametrize("tie_break", qjax.algorithms.TIE_BREAKS)
 def test_train_vmap_study_agree(algorithm, tie_break):
     config = SHORT.replace(algorithm=algorithm, tie_break=tie_break)
     batched = assert_train_vmap_study_agree(config, jax.random.key(3), 5, (0, 3))
@@ -44,7 +44,7 @@ def test_train_vmap_study_agree(algorithm, tie_break):
 
 def test_algorithms_learn_cartpole():
     key = jax.random.key(0)
-    for algorithm in qjax.ALGORITHMS:
+    for algorithm in qjax.algorithms.ALGORITHMS:
         result = qjax.study(key, qjax.Config(algorithm=algorithm), 16)
         solved = np.asarray(result.solved_episode) >= 0
         assert solved.mean() >= 0.75, algorithm
@@ -67,7 +67,7 @@ def test_illegal_actions_are_never_taken(toys):
         max_episodes=30,
         explore_schedule=optax.constant_schedule(0.5),
     )
-    for algorithm in qjax.ALGORITHMS:
+    for algorithm in qjax.algorithms.ALGORITHMS:
         result = train_jit(jax.random.key(1), config.replace(algorithm=algorithm))
         # Action 0 would pay +100 per step; only action 1 (-1) was ever taken.
         np.testing.assert_array_equal(result.episode_return, -10.0)

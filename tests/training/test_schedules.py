@@ -30,7 +30,7 @@ MAX_EPISODES = 30
     ],
 )
 def test_log_decay_matches_the_article(lo, hi, decay_constant):
-    schedule = qjax.log_decay_schedule(lo, hi, decay_constant)
+    schedule = qjax.training.log_decay_schedule(lo, hi, decay_constant)
     want = np.array([rate(int(e), lo, hi, decay_constant) for e in EPISODES])
 
     got = jax.jit(schedule)(jnp.asarray(EPISODES, jnp.int32))
@@ -42,7 +42,7 @@ def test_log_decay_matches_the_article(lo, hi, decay_constant):
 
 
 def test_log_decay_hand_computed():
-    schedule = qjax.log_decay_schedule(0.01, 1.0, 25.0)
+    schedule = qjax.training.log_decay_schedule(0.01, 1.0, 25.0)
     # 1 - log10(1 / 25) = 2.40 -> 1; 1 - log10(25 / 25) = 1; 1 - log10(100 / 25)
     # = 0.398; 1 - log10(1000 / 25) = -0.60 -> 0.01.
     np.testing.assert_allclose(
@@ -56,7 +56,7 @@ def test_log_decay_takes_traced_constants():
     @jax.jit
     @functools.partial(jax.vmap, in_axes=(0, None))
     def sweep(decay_constant, episodes):
-        return qjax.log_decay_schedule(0.01, 1.0, decay_constant)(episodes)
+        return qjax.training.log_decay_schedule(0.01, 1.0, decay_constant)(episodes)
 
     constants = np.array([5.0, 25.0, 50.0], np.float32)
     got = sweep(constants, jnp.arange(200))
@@ -68,7 +68,7 @@ def test_log_decay_takes_traced_constants():
 def test_log_decay_is_an_optax_schedule():
     # In an optax optimizer the schedule is called with the update count:
     # plain SGD on a gradient of 1 steps by -schedule(count).
-    schedule = qjax.log_decay_schedule(0.01, 1.0, 2.0)
+    schedule = qjax.training.log_decay_schedule(0.01, 1.0, 2.0)
     optimizer = optax.sgd(learning_rate=schedule)
     params = jnp.zeros(())
     state = optimizer.init(params)

@@ -188,7 +188,9 @@ def test_solved_episode_matches_gyms_rule(batch):
         result = _row(batch, i)
         ours = int(result.solved_episode)
         rule = int(
-            qjax.solved_episode(result.episode_return, result.num_episodes, 195.0)
+            qjax.training.solved_episode(
+                result.episode_return, result.num_episodes, 195.0
+            )
         )
         reference = reference_solved_episode(
             result.episode_return, int(result.num_episodes), 195.0
@@ -350,10 +352,10 @@ def test_textbook_td_target_cuts_the_bootstrap_on_termination():
     q_tm1 = jnp.array([0.5, 2.0], jnp.float32)
     q_t = jnp.array([5.0, 7.0], jnp.float32)
     # Article: r + gamma * max q_t - q_tm1[a] = 1 + 0.99 * 7 - 2.
-    article = qjax.td_error(q_tm1, 1, 1.0, 0.99, q_t)
+    article = qjax.algorithms.td_error(q_tm1, 1, 1.0, 0.99, q_t)
     np.testing.assert_allclose(article, 1 + 0.99 * 7 - 2, rtol=1e-6)
     # Textbook after termination: discount 0, target r = 1, error 1 - 2.
-    textbook = qjax.td_error(q_tm1, 1, 1.0, 0.0, q_t)
+    textbook = qjax.algorithms.td_error(q_tm1, 1, 1.0, 0.0, q_t)
     np.testing.assert_allclose(textbook, -1.0, rtol=1e-6)
 
 
@@ -416,7 +418,7 @@ def _greedy_reference(key, config, q_table, num_episodes):
     return q_table, np.array(lengths)
 
 
-@pytest.mark.parametrize("bootstrap", qjax.BOOTSTRAP_MODES)
+@pytest.mark.parametrize("bootstrap", qjax.internal.BOOTSTRAP_MODES)
 def test_greedy_updates_match_a_numpy_replica(bootstrap):
     """A hand-written Q-learning loop gives the same table, episode by episode."""
     num_episodes = 6
