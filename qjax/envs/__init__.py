@@ -1,7 +1,9 @@
 """Environments: adapters, the registry, the built-in tasks and their models.
 
-* ``_adapter``: :class:`EnvAdapter`, everything qjax knows about one task,
-  and :func:`from_gymnax`, which builds one from a gymnax ``Environment``;
+* ``_adapter``: :class:`EnvAdapter`, everything qjax knows about one task
+  (with :class:`Box`, :class:`Discrete` and :class:`AdapterError`);
+* ``_from_gymnax``: :func:`from_gymnax`, which builds one from a gymnax
+  ``Environment``, step by step;
 * ``_registry``: :func:`register_env`, :func:`registered_envs`,
   :func:`env_adapter`;
 * ``_builtin``: the ids registered out of the box, by family:
@@ -29,8 +31,8 @@ from qjax.envs._adapter import (
     Box,
     Discrete,
     EnvAdapter,
-    from_gymnax,
 )
+from qjax.envs._from_gymnax import from_gymnax
 from qjax.envs._grids import GridMap
 from qjax.envs._mdp import MDP, make_mdp
 from qjax.envs._registry import (

@@ -20,7 +20,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from qjax.envs._adapter import Box, EnvAdapter, from_gymnax
+from qjax.envs._adapter import Box, EnvAdapter
+from qjax.envs._from_gymnax import from_gymnax
 
 
 def cartpole(env_id: str, max_steps: int, threshold: float) -> EnvAdapter:

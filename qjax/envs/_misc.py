@@ -51,7 +51,8 @@ from __future__ import annotations
 import jax
 import jax.numpy as jnp
 
-from qjax.envs._adapter import Discrete, EnvAdapter, from_gymnax
+from qjax.envs._adapter import Discrete, EnvAdapter
+from qjax.envs._from_gymnax import from_gymnax
 from qjax.envs._grids import grid_map
 from qjax.envs._tabulate import tabulate
 

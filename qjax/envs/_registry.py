@@ -17,7 +17,8 @@ from typing import Any
 
 import jax
 
-from qjax.envs._adapter import AdapterError, EnvAdapter, from_gymnax
+from qjax.envs._adapter import AdapterError, EnvAdapter
+from qjax.envs._from_gymnax import from_gymnax
 
 _FACTORIES: dict[str, Callable[[], EnvAdapter]] = {}
 # Known ids that a table cannot hold, with the reason.

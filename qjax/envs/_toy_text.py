@@ -45,7 +45,8 @@ import numpy as np
 from flax import struct
 from gymnax.environments import environment, spaces
 
-from qjax.envs._adapter import Discrete, EnvAdapter, from_gymnax
+from qjax.envs._adapter import Discrete, EnvAdapter
+from qjax.envs._from_gymnax import from_gymnax
 from qjax.envs._grids import grid_map
 from qjax.envs._tabulate import tabulate
 
