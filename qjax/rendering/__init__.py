@@ -1,8 +1,21 @@
-"""Rendering: pictures and animations of episodes (``_render``), drawn with
-matplotlib from feature rows, grid maps (``_grids``), a grid task's policy
-over its map (``_policy_map``) and a Box task's Q-table as heat maps
-(``_q_table``); ``_drawing`` holds what they share (:class:`Drawing`,
-:func:`fit_limits`).
+"""Rendering: pictures and animations of episodes, and maps of learned tables.
+
+One idea a module, drawn with matplotlib on the Agg canvas:
+
+- ``_render``: the public functions on episodes, :func:`render_frame`,
+  :func:`frames` and :func:`save_animation`, and :func:`drawing_of`, which
+  picks a task's :class:`Drawing`;
+- ``_drawing``: what a drawing is (:class:`Drawing`, :func:`fit_limits`, the
+  scenes' moves, the heat maps' ink), the lowest module here;
+- ``_classic_control``: Gym's renderers of CartPole, MountainCar, Acrobot and
+  Pendulum, with their sizes and colours;
+- ``_grids``: the grid worlds' maps (FrozenLake, CliffWalking, FourRooms);
+- ``_animation``: the engine that draws a scene once and blits its moving
+  artists frame by frame;
+- ``_writers``: the GIF and MP4 writers, atomic;
+- ``_policy_map``: a grid task's policy as arrows over its map
+  (:func:`plot_policy_map`);
+- ``_q_table``: a Box task's Q-table as heat maps (:func:`plot_q_table`).
 
 The renderer owns the drawings: an :class:`~qjax.envs.EnvAdapter` carries only
 plain data on how its task is drawn (a drawing's key, or a

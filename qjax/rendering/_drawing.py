@@ -1,8 +1,9 @@
 """What a drawing is: :class:`Drawing`, its limits, its scenes' moves, ink.
 
 The lowest module of :mod:`qjax.rendering`: the classic-control drawings
-(``_render``) and the grid drawings (``_grids``) are built on it, and the
-heat maps (``_policy_map``, ``_q_table``) share :func:`ink`.
+(``_classic_control``) and the grid drawings (``_grids``) are built on it,
+the engine (``_animation``) moves a scene by :data:`MOVES`, and the heat maps
+(``_policy_map``, ``_q_table``) share :func:`ink`.
 """
 
 from __future__ import annotations

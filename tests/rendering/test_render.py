@@ -15,7 +15,7 @@ from matplotlib.figure import Figure
 from PIL import Image
 
 import qjax
-from qjax.rendering import _render
+from qjax.rendering import _animation, _classic_control
 from qjax.rendering._render import frames, render_frame, save_animation
 
 WIDTH, HEIGHT = 400, 300
@@ -76,7 +76,7 @@ def test_frames_accepts_jax_arrays_and_lists(episode_obs):
 
 def test_pole_tip_follows_theta():
     for theta, side in [(-0.2, "left"), (0.2, "right")]:
-        pole = _mask(_single(theta=theta), _render._POLE_COLOR)
+        pole = _mask(_single(theta=theta), _classic_control._POLE_COLOR)
         rows, cols = np.nonzero(pole)
         assert len(rows) > 100, "pole not found"
         tip_col = cols[rows == rows.min()].mean()
@@ -87,7 +87,7 @@ def test_pole_tip_follows_theta():
 
 
 def test_upright_pole_is_vertical_and_one_metre_long():
-    pole = _mask(_single(theta=0.0), _render._POLE_COLOR)
+    pole = _mask(_single(theta=0.0), _classic_control._POLE_COLOR)
     rows, cols = np.nonzero(pole)
     assert abs(cols.mean() - WIDTH / 2) < 1.5
     # The axle circle covers the pole's foot, so the visible pole is a bit shorter.
@@ -96,15 +96,15 @@ def test_upright_pole_is_vertical_and_one_metre_long():
 
 
 def test_mirrored_theta_gives_mirrored_pole():
-    left = _mask(_single(theta=-0.2), _render._POLE_COLOR)
-    right = _mask(_single(theta=0.2), _render._POLE_COLOR)
+    left = _mask(_single(theta=-0.2), _classic_control._POLE_COLOR)
+    right = _mask(_single(theta=0.2), _classic_control._POLE_COLOR)
     overlap = np.sum(left & right[:, ::-1]) / np.sum(left)
     assert overlap > 0.8
 
 
 @pytest.mark.parametrize("x", [-2.0, -0.5, 0.0, 1.0, 2.4])
 def test_cart_centre_follows_x(x):
-    cart = _mask(_single(x=x), _render._CART_COLOR)
+    cart = _mask(_single(x=x), _classic_control._CART_COLOR)
     _, cols = np.nonzero(cart)
     assert len(cols) > 100, "cart not found"
     assert abs(cols.mean() - (WIDTH / 2 + x * PX_PER_METRE)) < 1.5
@@ -115,13 +115,13 @@ def test_track_spans_the_frame():
     frame = _single(x=0.0)
     dark_rows = np.nonzero(np.all(frame < 40, axis=-1).sum(axis=1) > 0.9 * WIDTH)[0]
     assert len(dark_rows) >= 1
-    cart_rows, _ = np.nonzero(_mask(frame, _render._CART_COLOR))
+    cart_rows, _ = np.nonzero(_mask(frame, _classic_control._CART_COLOR))
     # The cart sits on the track.
     assert abs(cart_rows.max() - dark_rows.min()) <= 2
 
 
 def test_track_limits_are_marked():
-    limit = _mask(_single(x=0.0), _render._LIMIT_COLOR, tol=20)
+    limit = _mask(_single(x=0.0), _classic_control._LIMIT_COLOR, tol=20)
     _, cols = np.nonzero(limit)
     for x in (-2.4, 2.4):
         assert np.any(np.abs(cols - (WIDTH / 2 + x * PX_PER_METRE)) < 2)
@@ -147,7 +147,9 @@ def test_title_is_drawn():
 
 def test_frame_iterator_yields_independent_arrays():
     obs = np.array([[-1.0, 0.0, -0.2, 0.0], [1.0, 0.0, 0.2, 0.0]])
-    first, second = _render._iter_frames(obs, None, (WIDTH, HEIGHT))
+    first, second = _animation.iter_frames(
+        _classic_control.CARTPOLE, obs, None, (WIDTH, HEIGHT)
+    )
     assert not np.shares_memory(first, second)
     assert not np.array_equal(first, second)
 
@@ -302,7 +304,7 @@ def test_bad_size_raises(size):
 
 
 def _fail_on_third_frame(monkeypatch):
-    update = _render._update_scene
+    update = _animation.update_scene
     calls = []
 
     def failing(scene, obs, step):
@@ -311,7 +313,7 @@ def _fail_on_third_frame(monkeypatch):
             raise KeyboardInterrupt("simulated interruption")
         update(scene, obs, step)
 
-    monkeypatch.setattr(_render, "_update_scene", failing)
+    monkeypatch.setattr(_animation, "update_scene", failing)
     return calls
 
 
@@ -417,8 +419,10 @@ def test_new_env_frames_shape_and_step_text(env_id):
 @pytest.mark.parametrize("x", [-1.1, -0.5, 0.0, 0.45])
 def test_mountain_car_sits_on_the_hill_at_its_position(x):
     frame = _env_single("MountainCar-v0", [x, 0.0])
-    car = _centroid(_mask(frame, _render._CART_COLOR))
-    ground = _to_pixel("MountainCar-v0", (x, float(_render._mountain_car_height(x))))
+    car = _centroid(_mask(frame, _classic_control._CART_COLOR))
+    ground = _to_pixel(
+        "MountainCar-v0", (x, float(_classic_control._mountain_car_height(x)))
+    )
     # The car body is centred above its ground point: within its own size,
     # along the hill's normal.
     assert np.linalg.norm(car - ground) < 0.12 * WIDTH / 1.96
@@ -433,21 +437,23 @@ def test_mountain_car_draws_the_hill_and_the_flag():
     frame = _env_single("MountainCar-v0", [-0.5, 0.0])
     for x in (-1.2, -np.pi / 6, 0.0, 0.5):
         col, row = _to_pixel(
-            "MountainCar-v0", (x, float(_render._mountain_car_height(x)))
+            "MountainCar-v0", (x, float(_classic_control._mountain_car_height(x)))
         )
         near = frame[int(row) - 3 : int(row) + 4, max(int(col) - 3, 0) : int(col) + 4]
         assert np.any(np.all(near < 60, axis=-1)), f"no hill line at x={x}"
-    flag = _centroid(_mask(frame, _render._FLAG_COLOR))
-    goal = _to_pixel("MountainCar-v0", (0.5, float(_render._mountain_car_height(0.5))))
+    flag = _centroid(_mask(frame, _classic_control._FLAG_COLOR))
+    goal = _to_pixel(
+        "MountainCar-v0", (0.5, float(_classic_control._mountain_car_height(0.5)))
+    )
     assert flag[1] < goal[1] and abs(flag[0] - goal[0]) < 20
 
 
 def test_mountain_car_moves_right_and_up_towards_the_goal():
     valley = _centroid(
-        _mask(_env_single("MountainCar-v0", [-0.5, 0.0]), _render._CART_COLOR)
+        _mask(_env_single("MountainCar-v0", [-0.5, 0.0]), _classic_control._CART_COLOR)
     )
     near_goal = _centroid(
-        _mask(_env_single("MountainCar-v0", [0.4, 0.0]), _render._CART_COLOR)
+        _mask(_env_single("MountainCar-v0", [0.4, 0.0]), _classic_control._CART_COLOR)
     )
     assert near_goal[0] > valley[0] + 100
     assert near_goal[1] < valley[1] - 50
@@ -460,14 +466,14 @@ def test_mountain_car_moves_right_and_up_towards_the_goal():
 def test_acrobot_links_follow_the_angles(theta1, theta2):
     frame = _env_single("Acrobot-v1", [theta1, theta2, 0.0, 0.0])
     pivot = _to_pixel("Acrobot-v1", (0.0, 0.0))
-    joint_world, tip_world = _render._acrobot_points([theta1, theta2])
+    joint_world, tip_world = _classic_control._acrobot_points([theta1, theta2])
     np.testing.assert_allclose(joint_world, [np.sin(theta1), -np.cos(theta1)])
     tip = _to_pixel("Acrobot-v1", tip_world)
-    links = _mask(frame, _render._LINK_COLOR)
+    links = _mask(frame, _classic_control._LINK_COLOR)
     # The farthest link pixel from the pivot is the tip (up to the link's width).
     assert np.linalg.norm(_far_end(links, pivot) - tip) < 6
     # The joint circle sits at the end of the first link.
-    joints = _mask(frame, _render._JOINT_COLOR)
+    joints = _mask(frame, _classic_control._JOINT_COLOR)
     joint = _to_pixel("Acrobot-v1", joint_world)
     rows, cols = np.nonzero(joints)
     near_joint = np.hypot(cols - joint[0], rows - joint[1]) < 10
@@ -486,7 +492,7 @@ def test_acrobot_goal_line_is_one_link_above_the_pivot():
 def test_pendulum_rod_follows_the_angle(theta):
     frame = _env_single("Pendulum-v1", [theta, 0.0])
     pivot = _to_pixel("Pendulum-v1", (0.0, 0.0))
-    rod = _mask(frame, _render._ROD_COLOR)
+    rod = _mask(frame, _classic_control._ROD_COLOR)
     end = _far_end(rod, pivot)
     # The rod's far end: one rod length along (-sin theta, cos theta), plus the
     # rounded end's radius.
