@@ -17,6 +17,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from qjax._atomic import atomic_path
+from qjax._checks import check_array, check_dtype, check_finite, check_suffix
 from qjax.analysis._stats import solved_array
 from qjax.envs import env_adapter
 
@@ -109,7 +110,7 @@ def plot_learning_curve(
       ...                               num_episodes=result.num_episodes)
       >>> qjax.save_figure(ax.figure, "learning_curve.png")  # doctest: +SKIP
     """
-    where = "plot_learning_curve"
+    where, name = "plot_learning_curve", "episode_length"
     if TASK in (threshold, score, window):
         adapter = env_adapter(env_id)
         threshold = adapter.threshold if threshold == TASK else threshold
@@ -127,6 +128,7 @@ def plot_learning_curve(
             num_episodes = result.num_episodes
         if score != "length":
             episode_length = result.episode_return
+            name = "TrainResult.episode_return"
     if score not in _SCORES:
         raise ValueError(
             f"{where}: score={score!r}; allowed: {', '.join(map(repr, _SCORES))}"
@@ -146,7 +148,7 @@ def plot_learning_curve(
             f"{where}: score={score!r} needs num_episodes (a return of 0 can be"
             " an episode that ran)"
         )
-    lengths = _lengths_2d(episode_length, where, signed=score != "length")
+    lengths = _lengths_2d(episode_length, where, signed=score != "length", name=name)
     ran = _ran_mask(lengths, num_episodes, where)
     if score == "success":
         lengths = _success_rate(lengths > 0, ran, int(window))
@@ -358,12 +360,7 @@ def save_figure(
       PosixPath('curve.png')
     """
     path = pathlib.Path(path)
-    suffix = path.suffix.lower()
-    if suffix not in _SUFFIXES:
-        raise ValueError(
-            f"save_figure: path {str(path)!r} has suffix {path.suffix!r}; "
-            f"allowed suffixes are {', '.join(_SUFFIXES)}"
-        )
+    suffix = check_suffix("save_figure", path, _SUFFIXES)
     figure = fig if _is_figure(fig) else fig.figure
     with atomic_path(path) as tmp:
         figure.savefig(tmp, format=suffix[1:], dpi=dpi or "figure")
@@ -448,30 +445,36 @@ def _success_rate(success: np.ndarray, ran: np.ndarray, window: int) -> np.ndarr
 
 
 def _lengths_2d(
-    episode_length: ArrayLike, where: str, *, signed: bool = False
+    episode_length: ArrayLike,
+    where: str,
+    *,
+    signed: bool = False,
+    name: str = "episode_length",
 ) -> np.ndarray:
-    lengths = np.asarray(episode_length)
-    if lengths.ndim == 1:
-        lengths = lengths[None]
-    if lengths.ndim != 2 or lengths.size == 0:
+    """float ``(num_seeds, max_episodes)``, checked; >= 0 unless ``signed``."""
+    expected = "(num_seeds, max_episodes) or (max_episodes,), non-empty"
+    lengths = check_array(
+        where,
+        name,
+        episode_length,
+        shape=[(None, None), (None,)],
+        expected=expected,
+        dtype=None,
+        finite=False,
+    )
+    if lengths.size == 0:
         raise ValueError(
-            f"{where}: episode_length must have shape (num_seeds, max_episodes)"
-            f" or (max_episodes,), non-empty; got {np.shape(episode_length)}"
+            f"{where}: {name} has shape {lengths.shape}, no episode; expected"
+            f" {expected}"
         )
-    if not np.issubdtype(lengths.dtype, np.number):
-        raise ValueError(
-            f"{where}: episode_length must be numeric, got dtype {lengths.dtype}"
-        )
+    check_dtype(where, name, lengths, np.number, "be numeric")
     lengths = lengths.astype(np.float64)
-    if signed:
-        if not np.all(np.isfinite(lengths)):
-            raise ValueError(f"{where}: the episode returns must be finite")
-        return lengths
-    if not np.all(np.isfinite(lengths)) or lengths.min() < 0:
+    check_finite(where, name, lengths)
+    if not signed and lengths.min() < 0:
         raise ValueError(
-            f"{where}: episode_length must hold finite values >= 0 (0: not run)"
+            f"{where}: {name} must hold values >= 0 (0: not run), got {lengths.min():g}"
         )
-    return lengths
+    return lengths[None] if lengths.ndim == 1 else lengths
 
 
 def _ran_mask(
@@ -486,7 +489,9 @@ def _ran_mask(
             nonzero.any(axis=1), max_episodes - np.argmax(nonzero[:, ::-1], axis=1), 0
         )
     else:
-        count = np.asarray(num_episodes)
+        count = check_array(
+            where, "num_episodes", num_episodes, dtype=None, finite=False
+        )
         if count.ndim == 0:
             count = count.reshape(1)
         if count.shape != (num_seeds,):
@@ -494,10 +499,7 @@ def _ran_mask(
                 f"{where}: num_episodes must have shape ({num_seeds},), one per"
                 f" seed of episode_length; got {np.shape(num_episodes)}"
             )
-        if not np.issubdtype(count.dtype, np.integer):
-            raise ValueError(
-                f"{where}: num_episodes must be integers, got dtype {count.dtype}"
-            )
+        check_dtype(where, "num_episodes", count, np.integer, "be integers")
         if count.min() < 0 or count.max() > max_episodes:
             raise ValueError(
                 f"{where}: num_episodes must lie in [0, {max_episodes}] (the"

@@ -18,6 +18,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import ArrayLike
 
+from qjax._checks import check_array, check_dtype, check_finite
 from qjax.envs import env_adapter, registered_envs
 from qjax.rendering._drawing import ink
 from qjax.rendering._grids import Grid, cell_tile
@@ -254,9 +255,16 @@ def _values_and_policy(
         )
     chosen = ~blocked.reshape(-1)
     if q_table is not None:
-        q = _float_array(q_table, "q_table", (num_cells, num_actions), env_id)
-        if not np.all(np.isfinite(q[chosen])):
-            raise ValueError(f"{_WHERE}: q_table has non-finite values (nan or inf)")
+        q = check_array(
+            _WHERE,
+            "q_table",
+            q_table,
+            shape=(num_cells, num_actions),
+            expected=f"{(num_cells, num_actions)}, (num_cells, num_actions)"
+            f" of {env_id}",
+            finite=False,
+        )
+        check_finite(_WHERE, "q_table", q, mask=chosen[:, None])
         tied = np.all(q == q[:, :1], axis=1)
         return q.max(axis=1), q.argmax(axis=1), tied, "max_a Q(s, a)"
     if values is None or policy is None:
@@ -264,20 +272,25 @@ def _values_and_policy(
         raise ValueError(
             f"{_WHERE}: {missing} is None; pass values and policy together"
         )
-    values = _float_array(values, "values", (num_cells,), env_id)
-    if not np.all(np.isfinite(values[chosen])):
-        raise ValueError(f"{_WHERE}: values has non-finite values (nan or inf)")
-    policy_array = np.asarray(policy)
-    if policy_array.shape != (num_cells,):
-        raise ValueError(
-            f"{_WHERE}: policy has shape {policy_array.shape}; expected"
-            f" ({num_cells},), one action per cell of {env_id}"
-        )
-    if not np.issubdtype(policy_array.dtype, np.integer):
-        raise ValueError(
-            f"{_WHERE}: policy must hold integer actions, got dtype"
-            f" {policy_array.dtype}"
-        )
+    values = check_array(
+        _WHERE,
+        "values",
+        values,
+        shape=(num_cells,),
+        expected=f"({num_cells},), (num_cells,) of {env_id}",
+        finite=False,
+    )
+    check_finite(_WHERE, "values", values, mask=chosen)
+    policy_array = check_array(
+        _WHERE,
+        "policy",
+        policy,
+        shape=(num_cells,),
+        expected=f"({num_cells},), one action per cell of {env_id}",
+        dtype=None,
+        finite=False,
+    )
+    check_dtype(_WHERE, "policy", policy_array, np.integer, "hold integer actions")
     bad = chosen & ((policy_array < 0) | (policy_array >= num_actions))
     if bad.any():
         cell = int(np.argmax(bad))
@@ -287,24 +300,6 @@ def _values_and_policy(
         )
     policy_array = np.where(chosen, policy_array, 0)
     return values, policy_array, np.zeros(num_cells, bool), "value"
-
-
-def _float_array(
-    value: ArrayLike, name: str, shape: tuple[int, ...], env_id: str
-) -> np.ndarray:
-    try:
-        array = np.asarray(value, np.float64)
-    except (TypeError, ValueError) as error:
-        raise ValueError(
-            f"{_WHERE}: {name} must be a float array of shape {shape}"
-        ) from error
-    if array.shape != shape:
-        what = "(num_cells, num_actions)" if len(shape) == 2 else "(num_cells,)"
-        raise ValueError(
-            f"{_WHERE}: {name} has shape {array.shape}; expected {shape}, {what}"
-            f" of {env_id}"
-        )
-    return array
 
 
 def _unit(dx: float, dy: float) -> tuple[float, float]:

@@ -19,6 +19,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import ArrayLike
 
+from qjax._checks import check_array
 from qjax._config import Config
 from qjax.rendering._drawing import ink
 
@@ -213,19 +214,16 @@ def _refusal(config: Config) -> str:
 
 def _q_rows(q_table: ArrayLike, config: Config, num_actions: int) -> np.ndarray:
     """``q_table`` as float ``(num_states, num_actions)``, checked."""
-    try:
-        q = np.asarray(q_table, np.float64)
-    except (TypeError, ValueError) as error:
-        raise ValueError(f"{_WHERE}: q_table must be a float array") from error
     rows = (config.num_states, num_actions)
     full = (*config.buckets, num_actions)
-    if q.shape not in (rows, full):
-        raise ValueError(
-            f"{_WHERE}: q_table has shape {q.shape}; expected {rows} (num_states,"
-            f" num_actions) or {full} (buckets + num_actions) for {config.env_id}"
-        )
-    if not np.all(np.isfinite(q)):
-        raise ValueError(f"{_WHERE}: q_table has non-finite values (nan or inf)")
+    q = check_array(
+        _WHERE,
+        "q_table",
+        q_table,
+        shape=[rows, full],
+        expected=f"{rows} (num_states, num_actions) or {full} (buckets +"
+        f" num_actions) for {config.env_id}",
+    )
     return q.reshape(rows)
 
 

@@ -27,6 +27,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import ArrayLike
 
+from qjax._checks import check_array, check_suffix
 from qjax.envs import EnvAdapter, GridMap, env_adapter, registered_envs
 from qjax.rendering._animation import (
     draw_scene,
@@ -94,7 +95,8 @@ def render_frame(
       obs: float ``(obs_dim,)`` feature row of ``env_id`` (a row of
         ``Trajectory.obs``). For CartPole ``(x, x_dot, theta, theta_dot)``, of
         which ``x`` (metres) and ``theta`` (radians, 0 upright, positive leans
-        right) are drawn; see ``_classic_control`` and ``_grids`` for the other tasks.
+        right) are drawn; for the other tasks see ``_classic_control`` and
+        ``_grids``.
       step: the time step shown in the picture's corner.
       env_id: the task, one of :func:`~qjax.registered_envs` that has a
         drawing.
@@ -112,7 +114,7 @@ def render_frame(
       >>> ax.figure.savefig("frame.png")  # doctest: +SKIP
     """
     task = _task(env_id)
-    obs = _check_obs(np.asarray(obs, np.float64), "obs", (task.obs_dim,), task)
+    obs = _check_obs("render_frame", "obs", obs, task, rows=False)
     if ax is None:
         ax = new_figure((400, 300))
     else:
@@ -158,8 +160,8 @@ def frames(
       (1, 300, 400, 3)
     """
     task = _task(env_id)
-    obs_sequence = _check_obs_sequence(obs_sequence, task)
-    width, height = _check_size(size)
+    obs_sequence = _check_obs("frames", "obs_sequence", obs_sequence, task, rows=True)
+    width, height = _check_size("frames", size)
     out = np.empty((len(obs_sequence), height, width, 3), np.uint8)
     frame_iter = iter_frames(task, obs_sequence, title, (width, height))
     for t, frame in enumerate(frame_iter):
@@ -214,16 +216,12 @@ def save_animation(
       >>> qjax.save_animation("episode.gif", traj.obs[: traj.length + 1])
       ... # doctest: +SKIP
     """
+    where = "save_animation"
     path = pathlib.Path(path)
-    suffix = path.suffix.lower()
-    if suffix not in SUFFIXES:
-        raise ValueError(
-            f"save_animation: path {str(path)!r} has suffix {path.suffix!r}; "
-            f"allowed suffixes are {', '.join(SUFFIXES)}"
-        )
+    check_suffix(where, path, SUFFIXES)
     task = _task(env_id)
-    obs_sequence = _check_obs_sequence(obs_sequence, task)
-    size = _check_size(size)
+    obs_sequence = _check_obs(where, "obs_sequence", obs_sequence, task, rows=True)
+    size = _check_size(where, size)
     if fps is None:
         fps = task.fps
     if (
@@ -232,54 +230,33 @@ def save_animation(
         or not np.isfinite(fps)
         or fps <= 0
     ):
-        raise ValueError(f"save_animation: fps={fps!r} must be a positive number")
+        raise ValueError(f"{where}: fps={fps!r} must be a positive number")
     write_animation(path, iter_frames(task, obs_sequence, title, size), fps)
     return path
 
 
 def _check_obs(
-    obs: np.ndarray,
-    name: str,
-    expected: tuple[int | None, ...],
-    task: Drawing | None = None,
+    where: str, name: str, value: ArrayLike, task: Drawing, *, rows: bool
 ) -> np.ndarray:
-    task = CARTPOLE if task is None else task
-    shape_ok = obs.ndim == len(expected) and all(
-        e is None or s == e for s, e in zip(obs.shape, expected, strict=True)
-    )
-    if not shape_ok:
-        dim = task.obs_dim
-        want = f"(T, {dim})" if len(expected) == 2 else f"({dim},)"
-        kind = "observations" if task is CARTPOLE else "feature rows"
-        raise ValueError(
-            f"{name} has shape {obs.shape}; expected {want} {task.name} {kind} "
-            f"{task.obs_names}"
-        )
-    if not np.all(np.isfinite(obs)):
-        raise ValueError(f"{name} contains non-finite values (nan or inf)")
-    return obs
-
-
-def _check_obs_sequence(
-    obs_sequence: ArrayLike, task: Drawing | None = None
-) -> np.ndarray:
-    task = CARTPOLE if task is None else task
+    """``value`` as float ``(T, obs_dim)`` rows (``rows``) or one ``(obs_dim,)`` row."""
     dim = task.obs_dim
-    try:
-        array = np.asarray(obs_sequence, np.float64)
-    except (TypeError, ValueError) as error:
+    kind = "observations" if task is CARTPOLE else "feature rows"
+    want = f"(T, {dim})" if rows else f"({dim},)"
+    array = check_array(
+        where,
+        name,
+        value,
+        shape=(None, dim) if rows else (dim,),
+        expected=f"{want} {task.name} {kind} {task.obs_names}",
+    )
+    if rows and len(array) == 0:
         raise ValueError(
-            f"obs_sequence must be a float array-like of shape (T, {dim})"
-        ) from error
-    array = _check_obs(array, "obs_sequence", (None, dim), task)
-    if len(array) == 0:
-        raise ValueError(
-            f"obs_sequence has shape (0, {dim}); it needs at least one row"
+            f"{where}: {name} has shape (0, {dim}); it needs at least one row"
         )
     return array
 
 
-def _check_size(size: tuple[int, int]) -> tuple[int, int]:
+def _check_size(where: str, size: tuple[int, int]) -> tuple[int, int]:
     ok = (
         isinstance(size, tuple | list)
         and len(size) == 2
@@ -287,6 +264,7 @@ def _check_size(size: tuple[int, int]) -> tuple[int, int]:
     )
     if not ok:
         raise ValueError(
-            f"size={size!r} must be a (width, height) pair of ints >= 16 pixels"
+            f"{where}: size={size!r} must be a (width, height) pair of ints >= 16"
+            " pixels"
         )
     return int(size[0]), int(size[1])
