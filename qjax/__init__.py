@@ -42,6 +42,7 @@ from qjax import analysis as analysis
 from qjax import envs as envs
 from qjax import exact as exact
 from qjax import features as features
+from qjax import internal as internal
 from qjax import rendering as rendering
 from qjax import training as training
 from qjax._config import TASK_DEFAULT, Config, stack_configs
