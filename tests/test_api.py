@@ -82,3 +82,18 @@ def test_a_task_passed_directly_and_its_id_must_agree():
     back = lake.replace(env=task)
     assert back.env is task and back.env_id == "test/Direct-v0"
     np.testing.assert_equal(back.buckets, (16,))
+
+
+def test_the_exact_tools_take_the_task_a_config_holds():
+    lake = qjax.envs.env_adapter("FrozenLake-v1")
+    # The same task, not registered under any id: found by value, not by id.
+    task = lake._replace(env_id="test/UnregisteredLake-v0")
+    # Its id is not in the table of defaults: the tie-break is given.
+    config = qjax.Config(env=task, max_episodes=2, tie_break="random")
+    assert qjax.optimum(task).value == qjax.optimum("FrozenLake-v1").value
+    np.testing.assert_array_equal(
+        qjax.mdp(task).transitions, qjax.mdp("FrozenLake-v1").transitions
+    )
+    table = np.zeros(config.buckets + (config.num_actions,), np.float32)
+    value = qjax.greedy_value(table, config)
+    assert value == qjax.greedy_value(table, qjax.Config(env_id="FrozenLake-v1"))

@@ -36,6 +36,7 @@ from qjax.envs._from_gymnax import from_gymnax
 from qjax.envs._grids import GridMap
 from qjax.envs._mdp import MDP, make_mdp
 from qjax.envs._registry import (
+    as_adapter,
     env_adapter,
     is_registered,
     register_env,
@@ -52,6 +53,7 @@ __all__ = [
     "Discrete",
     "EnvAdapter",
     "GridMap",
+    "as_adapter",
     "env_adapter",
     "from_gymnax",
     "is_registered",

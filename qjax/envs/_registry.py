@@ -132,6 +132,18 @@ def env_adapter(env_id: str) -> EnvAdapter:
     return _ADAPTERS[env_id]
 
 
+def as_adapter(env: Any) -> EnvAdapter:
+    """A task as a value: ``env`` itself if it is an :class:`EnvAdapter`
+    (``config.env``), else the adapter of the registered id ``env``.
+
+    What the public functions that take a task call, once, at the edge.
+
+    Raises:
+      ValueError: for an unknown id, or one that cannot be tabulated (why).
+    """
+    return env if isinstance(env, EnvAdapter) else env_adapter(env)
+
+
 def is_registered(env_id: Any) -> bool:
     registered_envs()
     return isinstance(env_id, str) and env_id in _FACTORIES

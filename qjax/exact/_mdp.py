@@ -1,24 +1,27 @@
-"""The exact finite model of a registered task: :func:`mdp`.
+"""The exact finite model of a task: :func:`mdp`.
 
 The :class:`~qjax.envs.MDP` and the task's ``model`` live with the
-environments (``qjax.envs._mdp``, ``qjax.envs._tabulate``); this asks the
-registry for a task's adapter and checks what its model returns.
+environments (``qjax.envs._mdp``, ``qjax.envs._tabulate``); this builds a
+task's model and checks what it returns. The task is a value (an
+:class:`~qjax.envs.EnvAdapter`, as ``Config.env`` holds) or, at the edge, a
+registered id, looked up once.
 """
 
 from __future__ import annotations
 
-from qjax.envs import MDP, env_adapter, registered_envs
+from qjax.envs import MDP, EnvAdapter, as_adapter, env_adapter, registered_envs
 
 
-def mdp(env_id: str) -> MDP:
-    """The exact finite model of a registered task, built from its definition.
+def mdp(env: str | EnvAdapter) -> MDP:
+    """The exact finite model of a task, built from its definition.
 
     Available for the tasks whose adapter has a ``model``: FrozenLake-v1,
     FrozenLake8x8-v1, FrozenLake-misc, CliffWalking-v1, FourRooms-misc and
-    DeepSea-bsuite, and any environment registered with ``model=``.
+    DeepSea-bsuite, and any environment built with ``model=``.
 
     Args:
-      env_id: a registered id.
+      env: a registered id, or a task's :class:`~qjax.envs.EnvAdapter`
+        (``config.env``).
 
     Returns:
       The :class:`MDP`, whose states are the task's table rows.
@@ -33,7 +36,8 @@ def mdp(env_id: str) -> MDP:
       >>> lake.transitions.shape
       (16, 4, 16)
     """
-    adapter = env_adapter(env_id)
+    adapter = as_adapter(env)
+    env_id = adapter.env_id
     if adapter.model is None:
         known = [i for i in registered_envs() if env_adapter(i).model is not None]
         raise ValueError(

@@ -26,7 +26,7 @@ import numpy as np
 from jax.typing import ArrayLike
 
 from qjax.algorithms import epsilon_greedy_probs
-from qjax.envs import MDP, env_adapter
+from qjax.envs import MDP, EnvAdapter, as_adapter
 from qjax.exact._mdp import mdp
 from qjax.exact._value_iteration import Solution, policy_value, value_iteration
 from qjax.training._rollout import flat_q_table
@@ -57,20 +57,25 @@ class Optimum(NamedTuple):
     score: str
 
 
-def _measure(env_id: str, discount: Any, horizon: Any) -> tuple[float, int | None]:
-    adapter = env_adapter(env_id)
+def _measure(adapter: EnvAdapter, discount: Any, horizon: Any):
+    """The discount and horizon a score is measured with (the task's time
+    limit unless given)."""
     discount = 1.0 if discount is None else float(discount)
     horizon = adapter.time_limit if horizon == TASK else horizon
     return discount, horizon
 
 
 def optimum(
-    env_id: str, *, discount: float | None = None, horizon: int | None | str = TASK
+    env: str | EnvAdapter,
+    *,
+    discount: float | None = None,
+    horizon: int | None | str = TASK,
 ) -> Optimum:
     """The best expected score of a task with a known finite model.
 
     Args:
-      env_id: a registered id with a model (see :func:`qjax.mdp`).
+      env: a registered id with a model (see :func:`qjax.mdp`), or the task's
+        :class:`~qjax.envs.EnvAdapter` (``config.env``).
       discount: None (the default) for the undiscounted score; a value in
         [0, 1] for the discounted return a learner with that discount
         maximizes.
@@ -92,13 +97,12 @@ def optimum(
       >>> qjax.optimum("CliffWalking-v1").value
       -13.0
     """
-    model = mdp(env_id)
-    discount, horizon = _measure(env_id, discount, horizon)
+    task = as_adapter(env)
+    model = mdp(task)
+    discount, horizon = _measure(task, discount, horizon)
     solution = value_iteration(model, discount, horizon)
     value = float(model.start_value(solution.v))
-    return Optimum(
-        env_id, value, discount, horizon, solution, model, env_adapter(env_id).score
-    )
+    return Optimum(task.env_id, value, discount, horizon, solution, model, task.score)
 
 
 def greedy_policy(q_table: ArrayLike, config: Any) -> jax.Array:
@@ -155,8 +159,8 @@ def greedy_value(
       >>> qjax.greedy_value(result.q_table, config).shape
       (4,)
     """
-    model = mdp(config.env_id)
-    discount, horizon = _measure(config.env_id, discount, horizon)
+    model = mdp(config.env)
+    discount, horizon = _measure(config.env, discount, horizon)
     table = jnp.asarray(q_table, jnp.float32)
     one_shape = config.buckets + (config.num_actions,)
     if table.shape == one_shape:
@@ -248,6 +252,6 @@ def exact_scores(q_tables: ArrayLike, config: Any) -> ExactScores:
       >>> scores.fractions.shape, round(scores.optimum.value, 3)
       ((4,), 0.744)
     """
-    best = optimum(config.env_id)
+    best = optimum(config.env)
     values = np.asarray(greedy_value(q_tables, config), np.float64)
     return ExactScores(values, fraction_of_optimum(values, best.value), best)
