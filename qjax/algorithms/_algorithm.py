@@ -12,8 +12,9 @@ built-in ones: ``qjax.Config(algorithm=my_algorithm)``.
 
 Tables go through a :class:`Tables` accessor that the loop hands in: every
 ``(num_states, num_actions)`` leaf of the state is a table, read with
-``tables.row`` and written with ``tables.set`` (the loop may carry a small
-table cell by cell, see ``qjax.training._tables``). :class:`ArrayTables`
+``tables.row``, written with ``tables.set`` and changed whole with
+``tables.map`` (the loop may carry a small table cell by cell, see
+``qjax.training._tables``). :class:`ArrayTables`
 is the same accessor over plain arrays, for calling an algorithm directly.
 
 >>> import jax, qjax
@@ -57,6 +58,11 @@ class Tables(Protocol):
         """:meth:`set` where ``enabled``, the table unchanged elsewhere."""
         ...
 
+    def map(self, fn: Callable[..., jax.Array], *tables: Any) -> Any:
+        """``fn(*tables)`` over whole tables of the same shape, cell by cell
+        (``fn`` elementwise: a trace's decay, ``Q + alpha * delta * e``)."""
+        ...
+
 
 class ArrayTables:
     """:class:`Tables` over plain ``(num_states, num_actions)`` arrays."""
@@ -71,6 +77,9 @@ class ArrayTables:
         return table.at[state, action].set(
             jnp.where(enabled, value, table[state, action])
         )
+
+    def map(self, fn: Callable[..., jax.Array], *tables: jax.Array) -> jax.Array:
+        return fn(*tables)
 
 
 class Decision(NamedTuple):

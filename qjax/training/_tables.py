@@ -84,3 +84,15 @@ class QCells:
             return q.at[state, action].set(jnp.where(enabled, value, old))
         cell = jnp.where(enabled, state * self.num_actions + action, -1)
         return self._applied(q), cell, value
+
+    def map(self, fn: Any, *qs: Any) -> Any:
+        """``fn(*tables)`` over whole tables, cell by cell: ``fn`` must be
+        elementwise (an eligibility trace's decay, ``Q + alpha * delta * e``).
+
+        Returns one table in this layout (no write pending).
+        """
+        if not self.cellwise:
+            return fn(*qs)
+        applied = [self._applied(q) for q in qs]
+        cells = tuple(fn(*cell) for cell in zip(*applied, strict=True))
+        return cells, jnp.zeros_like(cells[0], jnp.int32) - 1, jnp.zeros_like(cells[0])

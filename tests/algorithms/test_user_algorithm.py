@@ -1,4 +1,4 @@
-"""The algorithm protocol, used from outside qjax: an algorithm qjax does not ship.
+"""The algorithm protocol, used from outside qjax: algorithms qjax does not ship.
 
 Q-learning that acts by upper confidence bounds from visit counts (Sutton &
 Barto, 2nd ed., section 2.7, eq. 2.10, applied per state):
@@ -9,6 +9,11 @@ another dtype, update it only on active transitions, and keep it through
 batching, the study's compaction and a checkpoint. It runs on a corridor
 written here and passed to ``Config(env=...)`` without registering it, and
 is checked against a NumPy transcription of the same learner.
+
+A second one carries an eligibility trace, a table the whole of which every
+transition changes (``tables.map``): Sarsa(lambda) with accumulating traces
+(Sutton & Barto, 2nd ed., section 12.7), greedy here so that a NumPy
+transcription follows it step for step.
 """
 
 from __future__ import annotations
@@ -235,3 +240,89 @@ def test_user_algorithm_called_directly_on_arrays():
     assert float(new.q[0, 1]) == 1.0 and int(new.counts[0, 1]) == 1
     frozen = rule.update(ArrayTables(), state, x._replace(active=jnp.bool_(False)))
     assert int(frozen.counts.sum()) == 0
+
+
+# --- a trace, changed whole every transition ------------------------------------------
+
+
+class TraceState(NamedTuple):
+    q: jax.Array  # float32 (num_states, num_actions)
+    e: jax.Array  # float32 (num_states, num_actions): the eligibility trace
+
+
+def sarsa_lambda(trace_decay: float) -> Algorithm:
+    def init(num_states, num_actions):
+        shape = (num_states, num_actions)
+        return TraceState(jnp.zeros(shape, jnp.float32), jnp.zeros(shape, jnp.float32))
+
+    def update(tables, state, x):
+        q_tm1, q_t = tables.row(state.q, x.s_tm1), tables.row(state.q, x.s_t)
+        delta = x.r_t + x.discount_t * q_t[x.a_t] - q_tm1[x.a_tm1]
+        e_sa = tables.row(state.e, x.s_tm1)[x.a_tm1]
+        e = tables.set(state.e, x.s_tm1, x.a_tm1, e_sa + 1.0)
+        q = tables.map(lambda q, e: q + x.learning_rate * delta * e, state.q, e)
+        keep = x.discount_t * trace_decay * (1.0 - x.done.astype(jnp.float32))
+
+        def decayed(old, new):  # a stopped seed's trace stays as it was
+            return jnp.where(x.active, new * keep, old)
+
+        e = tables.map(decayed, state.e, e)
+        return TraceState(q, e)
+
+    return Algorithm(
+        name="sarsa_lambda",
+        init=init,
+        act=qjax.algorithms.epsilon_greedy_act(lambda t, s, row: t.row(s.q, row)),
+        update=update,
+        greedy_table=lambda state: state.q,
+        needs_next_action=True,
+    )
+
+
+SARSA_LAMBDA = sarsa_lambda(0.8)
+
+
+def numpy_sarsa_lambda(n: int, config: qjax.Config, trace_decay: float = 0.8):
+    """Sarsa(lambda) with accumulating traces, greedy (ties to the first
+    action), over the corridor's rules, in float32 (the textbook's target)."""
+    f32 = np.float32
+    q = np.zeros((n, 2), f32)
+    gamma, lam = f32(config.discount), f32(trace_decay)
+    lengths = []
+    for episode in range(config.max_episodes):
+        alpha = f32(config.learning_rates[episode])
+        e = np.zeros((n, 2), f32)
+        s, steps = 0, 0
+        a = int(np.argmax(q[s]))
+        while True:
+            s_next = min(max(s + 2 * a - 1, 0), n - 1)
+            terminated = s_next == n - 1
+            r = f32(1.0) if terminated else f32(-0.01)
+            a_next = int(np.argmax(q[s_next]))
+            discount = f32(0.0) if terminated else gamma
+            delta = r + discount * q[s_next, a_next] - q[s, a]
+            e[s, a] += f32(1.0)
+            q = q + alpha * delta * e
+            steps += 1
+            done = terminated or steps >= config.max_time_steps
+            e = e * (discount * lam * f32(0.0 if done else 1.0))
+            s, a = s_next, a_next
+            if done:
+                break
+        lengths.append(steps)
+    return q, np.asarray(lengths)
+
+
+@pytest.mark.parametrize("n", SIZES)
+def test_a_trace_algorithm_matches_its_numpy_transcription(n):
+    fields = dict(
+        max_episodes=12, max_time_steps=30, streak_to_end=None, bootstrap="textbook",
+        discount=0.95, min_explore_rate=0.0, max_explore_rate=0.0,
+    )  # fmt: skip
+    config = qjax.Config(env=TASKS[n], algorithm=SARSA_LAMBDA, **fields)
+    result = jax.jit(qjax.train)(jax.random.key(0), config)
+    q, lengths = numpy_sarsa_lambda(n, config)
+    np.testing.assert_array_equal(result.episode_length, lengths)
+    np.testing.assert_allclose(result.q_table, q, rtol=1e-5, atol=1e-6)
+    if n == 5:  # learned: the greedy policy walks straight to the end
+        assert lengths[-1] == n - 1
