@@ -14,6 +14,7 @@ from collections.abc import Callable, Sequence
 from typing import Any
 
 import jax
+import jax.numpy as jnp
 import numpy as np
 
 from qjax._checks import is_int as _is_int
@@ -241,6 +242,7 @@ class Config:
                 bounds = _as_bounds(name, getattr(self, name), adapter)
                 object.__setattr__(self, name, bounds)
         _validate_leaves(self)
+        _validate_schedules(self)
         object.__setattr__(self, "bucket_edges", _edges(self))
         if self.explore_schedule is None:
             rates = _rates(self, self.min_explore_rate, self.max_explore_rate)
@@ -539,7 +541,88 @@ def _as_bounds(name: str, value: Any, spec: EnvAdapter) -> Any:
     return tuple(value[..., i] for i in range(spec.obs_dim))
 
 
+def _float_fields(config: Config) -> list[tuple[str, Any]]:
+    """The float fields a user gives, by name (a bound per dimension)."""
+    named = [
+        (name, getattr(config, name))
+        for name in (
+            "discount",
+            "min_explore_rate",
+            "max_explore_rate",
+            "min_learning_rate",
+            "max_learning_rate",
+            "decay_constant",
+        )
+    ]
+    for side in ("obs_low", "obs_high"):
+        named += [(f"{side}[{i}]", v) for i, v in enumerate(getattr(config, side))]
+    return named
+
+
+def _validate_shapes(config: Config) -> None:
+    """Float fields are scalars, or all arrays of one shape (a stacked config)."""
+    shapes = {
+        name: tuple(np.shape(array))
+        for name, value in _float_fields(config)
+        if (array := _concrete(value)) is not None
+    }
+    if len(set(shapes.values())) <= 1:
+        return
+    odd = next(name for name, shape in shapes.items() if shape != ())
+    others = sorted({shape for shape in shapes.values() if shape != shapes[odd]})
+    raise ValueError(
+        f"Config.{odd} has shape {shapes[odd]} while other float fields have"
+        f" shape {others[0]}; a config's float fields are scalars (to train"
+        " several values at once, stack configs with qjax.stack_configs and"
+        " vmap over them)"
+    )
+
+
+def _validate_schedules(config: Config) -> None:
+    """Calls each custom schedule at a few episodes: one finite rate in range."""
+    last = config.max_episodes - 1
+    episodes = sorted({0, 1, last // 2, last} & set(range(config.max_episodes)))
+    allowed = {
+        "explore_schedule": ("in [0, 1]", lambda v: 0.0 <= v <= 1.0),
+        "learning_schedule": ("in (0, 1]", lambda v: 0.0 < v <= 1.0),
+    }
+    for name, (what, ok) in allowed.items():
+        schedule = getattr(config, name)
+        if schedule is None:
+            continue
+        for episode in episodes:
+            try:
+                value = schedule(jnp.int32(episode))
+            except Exception as error:  # noqa: BLE001 - reported with the field
+                raise ValueError(
+                    f"Config.{name} failed at episode {episode}:"
+                    f" {type(error).__name__}: {error}"
+                ) from None
+            if isinstance(value, jax.core.Tracer):
+                return  # built under a trace: checked when it runs
+            array = np.asarray(value)
+            if array.shape != ():
+                raise ValueError(
+                    f"Config.{name} returned shape {array.shape} at episode"
+                    f" {episode}; a schedule returns one rate (a scalar) per"
+                    " episode"
+                )
+            if array.dtype == bool or not np.issubdtype(array.dtype, np.number):
+                raise ValueError(
+                    f"Config.{name} returned dtype {array.dtype} at episode"
+                    f" {episode}; a schedule returns a float rate"
+                )
+            rate = float(array)
+            if not (math.isfinite(rate) and ok(rate)):
+                raise ValueError(
+                    f"Config.{name} returned {rate!r} at episode {episode}; the"
+                    f" rate must be finite and {what}"
+                )
+
+
 def _validate_leaves(config: Config) -> None:
+    _validate_shapes(config)
+
     def check(name: str, value: Any, ok: Callable[[np.ndarray], np.ndarray], what):
         array = _concrete(value)
         if array is None:

@@ -352,3 +352,38 @@ def test_every_built_in_task_has_its_learners_settings_in_one_table():
         for name, value in TASK_DEFAULTS[env_id].items():
             assert getattr(config, name) == value, (env_id, name)
     assert set(TASK_DEFAULTS) == set(usable)
+
+
+@pytest.mark.parametrize(
+    ("changes", "match"),
+    [
+        (
+            {"explore_schedule": lambda e: jnp.full((3,), 0.1)},
+            r"explore_schedule.*\(3,\)",
+        ),
+        ({"learning_schedule": lambda e: jnp.ones(2)}, r"learning_schedule.*\(2,\)"),
+        (
+            {"explore_schedule": lambda e: 5.0},
+            r"explore_schedule returned 5.0.*\[0, 1\]",
+        ),
+        ({"learning_schedule": lambda e: -1.0}, r"learning_schedule returned -1.0"),
+        ({"learning_schedule": lambda e: jnp.nan}, r"learning_schedule returned nan"),
+        ({"learning_schedule": lambda e: 0.0}, r"learning_schedule.*\(0, 1\]"),
+        ({"explore_schedule": lambda e: e > 3}, r"explore_schedule.*dtype bool"),
+        ({"learning_schedule": lambda e: 1 / 0}, r"learning_schedule failed.*Zero"),
+        # A schedule that goes wrong late is caught at the last episode too.
+        ({"learning_schedule": lambda e: 0.5 - e / 1500.0}, r"at episode 999"),
+    ],
+)
+def test_schedules_are_checked_at_construction(changes, match):
+    with pytest.raises(ValueError, match=match):
+        qjax.Config(**changes)
+
+
+@pytest.mark.parametrize("field", ["discount", "min_learning_rate", "decay_constant"])
+def test_an_array_float_field_is_refused_unless_the_config_is_stacked(field):
+    with pytest.raises(ValueError, match=rf"Config.{field} has shape \(2,\)"):
+        qjax.Config(**{field: np.full(2, 0.3)})
+    stacked = qjax.stack_configs([qjax.Config(discount=d) for d in (0.9, 0.99)])
+    again = stacked.replace(discount=np.asarray([0.5, 0.6], np.float32))
+    np.testing.assert_allclose(again.discount, [0.5, 0.6])
