@@ -47,9 +47,10 @@ from qjax import rendering as rendering
 from qjax import training as training
 from qjax._config import TASK_DEFAULT, Config, stack_configs
 from qjax._presets import preset, preset_names
+from qjax._registration import register_env
 from qjax._version import __version__ as __version__
 from qjax.analysis import bootstrap_ci, iqm, plot_learning_curve, summarize
-from qjax.envs import register_env, registered_envs
+from qjax.envs import registered_envs
 from qjax.exact import greedy_value, mdp, optimum, policy_value, value_iteration
 from qjax.rendering import plot_policy_map, plot_q_table, save_animation
 from qjax.runners._study import Study, StudyProgress, study, use_cpu_cores

@@ -358,7 +358,8 @@ def _resolve_defaults(config: Config) -> EnvAdapter:
     for name in INIT_FIELDS:
         if getattr(config, name) is TASK_DEFAULT:
             value = defaults.get(name, ARTICLE[name])
-            if name == "buckets" and isinstance(adapter.features, Discrete):
+            discrete = isinstance(adapter.features, Discrete)
+            if name == "buckets" and discrete and name not in defaults:
                 value = (adapter.features.n,)
             object.__setattr__(config, name, value)
     try:

@@ -4,7 +4,8 @@
   (with :class:`Box`, :class:`Discrete` and :class:`AdapterError`);
 * ``_from_gymnax``: :func:`from_gymnax`, which builds one from a gymnax
   ``Environment``, step by step;
-* ``_registry``: :func:`register_env`, :func:`registered_envs`,
+* ``_registry``: :func:`prepare_env` and :func:`add_env` (``qjax.register_env``
+  checks a task with these), :func:`registered_envs`,
   :func:`env_adapter`;
 * ``_builtin``: the ids registered out of the box, by family:
   ``_classic_control`` (CartPole, MountainCar, Acrobot, Pendulum);
@@ -36,10 +37,11 @@ from qjax.envs._from_gymnax import from_gymnax
 from qjax.envs._grids import GridMap
 from qjax.envs._mdp import MDP, make_mdp
 from qjax.envs._registry import (
+    add_env,
     as_adapter,
     env_adapter,
     is_registered,
-    register_env,
+    prepare_env,
     registered_envs,
     unregister_env,
 )
@@ -58,7 +60,8 @@ __all__ = [
     "from_gymnax",
     "is_registered",
     "make_mdp",
-    "register_env",
+    "add_env",
+    "prepare_env",
     "registered_envs",
     "tabulate",
     "unregister_env",

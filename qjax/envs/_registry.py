@@ -2,10 +2,12 @@
 
 Built-in tasks are registered by name with a factory that runs on first use
 (importing gymnax or Gymnasium starts JAX's backend, which ``import qjax``
-must not do; see :func:`qjax.use_cpu_cores`). :func:`register_env` adds a
-user's gymnax environment and checks it at once: an environment qjax cannot
-use is refused at registration, with the reason. Ids that are known but
-cannot be tabulated (MinAtar's images) are refused with the reason too.
+must not do; see :func:`qjax.use_cpu_cores`). :func:`qjax.register_env`
+adds a user's gymnax environment and checks it at once (:func:`prepare_env`
+here, then its defaults against the Config, then :func:`add_env`): an
+environment qjax cannot use is refused at registration, with the reason.
+Ids that are known but cannot be tabulated (MinAtar's images) are refused
+with the reason too.
 
 Reference: gymnax ``registration.py`` (``make`` and ``registered_envs``).
 """
@@ -19,55 +21,29 @@ import jax
 
 from qjax.envs._adapter import AdapterError, EnvAdapter
 from qjax.envs._from_gymnax import from_gymnax
+from qjax.envs._probe import check_random_walk
 
 _FACTORIES: dict[str, Callable[[], EnvAdapter]] = {}
 # Known ids that a table cannot hold, with the reason.
 _REFUSED: dict[str, str] = {}
 
 
-def register_env(
+def prepare_env(
     env_id: str, make: Callable[[], tuple[Any, Any]], **options: Any
 ) -> EnvAdapter:
-    """Registers a gymnax environment under ``env_id``.
-
-    ``make()`` returns ``(env, env_params)`` of a gymnax ``Environment``
-    whose observation space is ``spaces.Discrete`` or a ``spaces.Box`` of at
-    most six finite dimensions (or that ``options`` map to such features with
-    ``observe=``). If its state has a ``legal_action_mask`` field (bool per
-    action), exploration draws only legal actions and max/argmax range only
-    over legal ones. The environment is checked now, by building its adapter.
-
-    Args:
-      env_id: a new id (a duplicate is refused).
-      make: ``() -> (env, env_params)``.
-      **options: keyword arguments of :func:`qjax.envs.from_gymnax`
-        (``threshold``, ``defaults``, ``observe``/``features``, ``obs_low``/
-        ``obs_high``, ``time_limit``, ``score``, ``drawing``, ...).
-
-    Returns:
-      The :class:`~qjax.envs.EnvAdapter`, as ``qjax.envs.env_adapter(env_id)``
-      will return it.
+    """The checked adapter of a new task, not yet stored (see
+    :func:`qjax.register_env`, which also checks its ``defaults`` against
+    :class:`~qjax.Config` and then calls :func:`add_env`).
 
     Raises:
       ValueError: for a duplicate id, a ``make`` that is not callable or does
         not return ``(env, env_params)``, or an environment qjax cannot use
-        (the message says why).
-
-    Example:
-      >>> import gymnax, qjax
-      >>> adapter = qjax.register_env(
-      ...     "MyLake-v0", lambda: gymnax.make("FrozenLake-misc")
-      ... )
-      >>> adapter.features.n, adapter.num_actions
-      (16, 4)
+        (the message says why), including one whose random walk leaves its
+        declared space or pays a non-finite reward.
     """
     if not isinstance(env_id, str) or not env_id:
         raise ValueError(f"register_env: env_id={env_id!r} must be a non-empty string")
-    registered_envs()  # the built-in ids first, so that none is taken
-    if env_id in _FACTORIES or env_id in _REFUSED:
-        raise ValueError(
-            f"register_env: env_id={env_id!r} is already registered; pick another id"
-        )
+    _check_new(env_id)
     if not callable(make):
         raise ValueError(f"register_env: make={make!r} must be a callable")
     with jax.ensure_compile_time_eval():
@@ -80,10 +56,25 @@ def register_env(
     try:
         with jax.ensure_compile_time_eval():
             adapter = from_gymnax(env_id, *made, **options)
+        check_random_walk(adapter)
     except TypeError as error:  # an unknown option
         raise ValueError(f"register_env({env_id!r}): {error}") from None
     except AdapterError as error:
         raise ValueError(f"register_env refused {env_id!r}: {error}") from None
+    return adapter
+
+
+def _check_new(env_id: str) -> None:
+    registered_envs()  # the built-in ids first, so that none is taken
+    if env_id in _FACTORIES or env_id in _REFUSED:
+        raise ValueError(
+            f"register_env: env_id={env_id!r} is already registered; pick another id"
+        )
+
+
+def add_env(env_id: str, adapter: EnvAdapter) -> EnvAdapter:
+    """Stores a prepared adapter under ``env_id`` (a new id)."""
+    _check_new(env_id)
     _FACTORIES[env_id] = lambda: adapter
     _ADAPTERS[env_id] = adapter
     return adapter

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import gymnax
 import jax
+import jax.numpy as jnp
 import numpy as np
 import pytest
 
@@ -99,13 +100,65 @@ def test_bad_options_are_refused():
         qjax.register_env("", lambda: gymnax.make("FrozenLake-misc"))
 
 
-def test_defaults_naming_unknown_fields_are_reported(clean_ids):
-    qjax.register_env(
-        "test/Typo-v0", lambda: gymnax.make("FrozenLake-misc"), defaults={"gamma": 1}
-    )
-    clean_ids.append("test/Typo-v0")
-    with pytest.raises(ValueError, match=r"unknown fields \['gamma'\]"):
-        qjax.Config(env_id="test/Typo-v0")
+@pytest.mark.parametrize(
+    ("defaults", "reason"),
+    [
+        ({"gamma": 1}, r"unknown fields \['gamma'\]"),
+        ({"discount": 1.5}, r"Config.discount=1.5 must be in \[0, 1\]"),
+        ({"buckets": (4,)}, r"Config.buckets=\(4,\)"),
+        ({"learning_schedule": lambda e: 2.0}, r"learning_schedule returned 2.0"),
+    ],
+)
+def test_defaults_are_checked_against_config_at_registration(defaults, reason):
+    make = lambda: gymnax.make("FrozenLake-misc")  # noqa: E731
+    with pytest.raises(ValueError, match=f"register_env refused 'test/D-v0'.*{reason}"):
+        qjax.register_env("test/D-v0", make, defaults=defaults)
+    assert "test/D-v0" not in qjax.registered_envs()  # nothing stored
+
+
+class _Liar(gymnax.environments.environment.Environment):
+    """Declares Discrete(5) but walks states 0 to 9; or pays a NaN reward."""
+
+    def __init__(self, nan_reward: bool = False):
+        super().__init__()
+        self.nan_reward = nan_reward
+
+    @property
+    def default_params(self):
+        return gymnax.environments.environment.EnvParams(max_steps_in_episode=50)
+
+    def step_env(self, key, state, action, params):
+        position = (state.time + 1) % 10
+        reward = jnp.where(self.nan_reward & (position == 3), jnp.nan, 0.0)
+        new = state.replace(time=state.time + 1)
+        return jnp.int32(0 if self.nan_reward else position), new, reward, False, {}
+
+    def reset_env(self, key, params):
+        state = gymnax.environments.environment.EnvState(time=0)
+        return jnp.int32(0), state
+
+    def observation_space(self, params):
+        return gymnax.environments.spaces.Discrete(5)
+
+    def action_space(self, params):
+        return gymnax.environments.spaces.Discrete(2)
+
+
+@pytest.mark.parametrize(
+    ("nan_reward", "reason"),
+    [
+        (False, r"at step 5 of a random walk its state \(a table row\) is 5, outside"
+         r" its declared Discrete\(5\)"),
+        (True, r"at step 3 of a random walk its reward is nan"),
+    ],
+)  # fmt: skip
+def test_a_task_leaving_its_space_or_paying_nan_is_refused(nan_reward, reason):
+    env = _Liar(nan_reward)
+    with pytest.raises(
+        ValueError, match=f"register_env refused 'test/Liar-v0'.*{reason}"
+    ):
+        qjax.register_env("test/Liar-v0", lambda: (env, env.default_params))
+    assert "test/Liar-v0" not in qjax.registered_envs()
 
 
 @pytest.mark.parametrize(
