@@ -51,6 +51,7 @@ from qjax.training import (
     init_state,
     num_episodes_done,
     run_chunk_lanes,
+    warn_if_not_finite,
 )
 
 COMPILER_OPTIONS = {"xla_backend_optimization_level": 1}
@@ -379,7 +380,9 @@ class Study:
         if self.mesh.is_multi_process:
             # Every process gets the whole result (np.asarray works on it).
             out = _replicate(self.mesh)(out)
-        return jax.tree.map(lambda x: x[: self.num_seeds], out)
+        out = jax.tree.map(lambda x: x[: self.num_seeds], out)
+        warn_if_not_finite(out, "study")
+        return out
 
     # --- checkpoints -------------------------------------------------------------
     def state_arrays(self) -> dict[str, np.ndarray]:

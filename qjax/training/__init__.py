@@ -38,7 +38,13 @@ from qjax.training._state import (
     init_state,
 )
 from qjax.training._tables import QCells
-from qjax.training._train import finalize, num_episodes_done, run_until_stopped, train
+from qjax.training._train import (
+    finalize,
+    num_episodes_done,
+    run_until_stopped,
+    train,
+    warn_if_not_finite,
+)
 
 __all__ = [
     "CHUNK_STEPS",
@@ -66,4 +72,5 @@ __all__ = [
     "state_index",
     "table_row",
     "train",
+    "warn_if_not_finite",
 ]

@@ -18,8 +18,11 @@ checkpoints the :class:`~qjax.internal.TrainState`.
 
 from __future__ import annotations
 
+import warnings
+
 import jax
 import jax.numpy as jnp
+import numpy as np
 from jax.typing import ArrayLike
 
 from qjax._config import Config, check_config
@@ -110,4 +113,42 @@ def train(key: ArrayLike, config: Config) -> TrainResult:
     """
     check_config(config, "train")
     ts = run_until_stopped(init_state(key, config), config)
-    return finalize(ts, config)
+    result = finalize(ts, config)
+    warn_if_not_finite(result, "train")  # called eagerly; nothing under a trace
+    return result
+
+
+def warn_if_not_finite(result: TrainResult, where: str) -> bool:
+    """Warns (``RuntimeWarning``) if a seed's learned table is not finite.
+
+    The warning names the first such seed and, where per-episode returns are
+    recorded, the first episode whose return is not finite (a non-finite
+    reward); a learning rate or a discount that makes the values diverge
+    leaves the returns finite. ``result`` may have a leading seed axis.
+    Concrete values only (under a trace nothing is checked).
+
+    Returns:
+      Whether the tables are all finite.
+    """
+    if isinstance(result.q_table, jax.core.Tracer):
+        return True
+    num_seeds = int(np.size(result.num_episodes))
+    per_seed = np.asarray(result.q_table, np.float32).reshape(num_seeds, -1)
+    finite = np.all(np.isfinite(per_seed), axis=1)
+    if finite.all():
+        return True
+    seed = int(np.flatnonzero(~finite)[0])
+    detail = ""
+    if result.episode_return is not None:
+        returns = np.asarray(result.episode_return).reshape(len(per_seed), -1)[seed]
+        bad = np.flatnonzero(~np.isfinite(returns))
+        if bad.size:
+            detail = f"; its return is first non-finite in episode {int(bad[0])}"
+    warnings.warn(
+        f"{where}: the Q-table of seed {seed} ({int((~finite).sum())} of"
+        f" {len(finite)} seeds) is not finite{detail}; check the task's rewards,"
+        " the learning rate and the discount",
+        RuntimeWarning,
+        stacklevel=3,
+    )
+    return False
