@@ -13,6 +13,11 @@ definition (see :mod:`qjax.envs._tabulate`). :func:`qjax.mdp` calls it.
 The MDP is a fact of the task, so it lives with the environments, below
 the exact solvers of :mod:`qjax.exact`.
 
+The arrays are NumPy float64: an exact model keeps FrozenLake's 1/3 slips
+to the last bit, whatever the user's ``jax_enable_x64`` (see
+:mod:`qjax._float64`). Under ``jit`` with x64 off, JAX casts float
+*arguments* to float32: close over an MDP, or vmap it, to keep float64.
+
 Conventions: a terminal state is worth 0 (its outgoing transitions are
 self-loops with no reward, and value iteration keeps it at 0). A state that
 can never be reached (a wall) is marked terminal too.
@@ -30,7 +35,10 @@ import jax.numpy as jnp
 import numpy as np
 from jax.typing import ArrayLike
 
-# How far a probability row may be from summing to 1 (float32 arithmetic).
+from qjax._float64 import exact
+
+# How far a probability row may be from summing to 1 (a model written by hand
+# or computed in float32 may be a few ulps off; the sums are float64).
 _SUM_TOLERANCE = 1e-5
 
 
@@ -38,18 +46,21 @@ class MDP(NamedTuple):
     """A finite MDP (a pytree of arrays; vmap and jit take it as it is).
 
     Attributes:
-      transitions: float32 ``(S, A, S)``: ``P(s' | s, a)``; each ``[s, a]``
+      transitions: float64 ``(S, A, S)``: ``P(s' | s, a)``; each ``[s, a]``
         row sums to 1.
-      rewards: float32 ``(S, A, S)``: the expected reward of the step from
+      rewards: float64 ``(S, A, S)``: the expected reward of the step from
         ``s`` to ``s'`` under ``a`` (0 where that step cannot happen).
       terminal: bool ``(S,)``: the states that end an episode (worth 0).
-      initial: float32 ``(S,)``: the start distribution; sums to 1.
+      initial: float64 ``(S,)``: the start distribution; sums to 1.
+
+    :func:`make_mdp` holds them as NumPy arrays; under ``vmap`` they may be
+    traced.
     """
 
-    transitions: jax.Array
-    rewards: jax.Array
-    terminal: jax.Array
-    initial: jax.Array
+    transitions: np.ndarray | jax.Array
+    rewards: np.ndarray | jax.Array
+    terminal: np.ndarray | jax.Array
+    initial: np.ndarray | jax.Array
 
     @property
     def num_states(self) -> int:
@@ -59,18 +70,24 @@ class MDP(NamedTuple):
     def num_actions(self) -> int:
         return int(self.transitions.shape[1])
 
-    def start_value(self, v: ArrayLike) -> jax.Array:
+    @exact
+    def start_value(self, v: ArrayLike) -> np.ndarray | jax.Array:
         """The expected value at the start of an episode: ``sum initial * v``.
 
         States the start cannot be in are left out, so that an unreachable
-        state worth ``-inf`` does not turn the sum into NaN.
+        state worth ``-inf`` does not turn the sum into NaN. Float64 (NumPy
+        when called eagerly, see :mod:`qjax._float64`).
         """
-        v = jnp.asarray(v)
-        return jnp.sum(jnp.where(self.initial > 0, self.initial * v, 0.0), axis=-1)
+        initial = jnp.asarray(self.initial, jnp.float64)
+        v = jnp.asarray(v, jnp.float64)
+        return jnp.sum(jnp.where(initial > 0, initial * v, 0.0), axis=-1)
 
-    def expected_rewards(self) -> jax.Array:
-        """``r(s, a)``: the expected reward of action ``a`` in ``s``, ``(S, A)``."""
-        return jnp.sum(self.transitions * self.rewards, axis=-1)
+    @exact
+    def expected_rewards(self) -> np.ndarray | jax.Array:
+        """``r(s, a)``: the expected reward of action ``a`` in ``s``, float64
+        ``(S, A)``."""
+        p = jnp.asarray(self.transitions, jnp.float64)
+        return jnp.sum(p * jnp.asarray(self.rewards, jnp.float64), axis=-1)
 
 
 def make_mdp(
@@ -97,7 +114,7 @@ def make_mdp(
       where: the caller's name, for error messages.
 
     Returns:
-      The :class:`MDP`, float32 (bool ``terminal``).
+      The :class:`MDP`: NumPy float64 arrays (bool ``terminal``).
 
     Raises:
       ValueError: naming the argument, for wrong shapes, negative or
@@ -159,9 +176,4 @@ def make_mdp(
     loop = np.eye(num_states)[:, None, :].repeat(num_actions, axis=1)
     p = np.where(done[:, None, None], loop, p)
     r = np.where(done[:, None, None], 0.0, r)
-    return MDP(
-        transitions=jnp.asarray(p, jnp.float32),
-        rewards=jnp.asarray(r, jnp.float32),
-        terminal=jnp.asarray(done),
-        initial=jnp.asarray(start, jnp.float32),
-    )
+    return MDP(transitions=p, rewards=r, terminal=done.copy(), initial=start.copy())

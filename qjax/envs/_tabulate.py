@@ -10,6 +10,12 @@ deterministic by stepping twice with different keys, and mixes the moves by
 built-in model; a task whose randomness is not a mix of its actions needs a
 model written for it.
 
+The step itself runs as the environment does, in float32: a deterministic
+step's next row is exact there, and its reward is what the environment pays
+(FrozenLake's 0 or 1 and CliffWalking's -1 or -100 exactly; DeepSea's move
+cost 0.01 / size as the nearest float32). The mix is computed in float64
+NumPy, so a 1/3 slip stays 1/3 to the last bit.
+
 Reference: Sutton & Barto (2018), section 3.1.
 """
 
@@ -56,7 +62,7 @@ def tabulate(
       where: the caller's name, for error messages.
 
     Returns:
-      The :class:`~qjax.exact.MDP`.
+      The :class:`~qjax.exact.MDP`, float64.
 
     Raises:
       ValueError: if the step depends on its key, reaches a row out of range,
@@ -120,7 +126,11 @@ def tabulate(
     moved[rows[:, None], np.arange(num_actions)[None, :], next_rows] = 1.0
     paid = np.zeros((num_states, num_actions))
     paid[rows] = rewards
-    mix = np.eye(num_actions) if action_mix is None else np.asarray(action_mix)
+    mix = (
+        np.eye(num_actions)
+        if action_mix is None
+        else np.asarray(action_mix, np.float64)
+    )
     if mix.shape != (num_actions, num_actions):
         raise ValueError(
             f"{where}: action_mix has shape {mix.shape}; expected"

@@ -1,9 +1,10 @@
 """Exact references for finite tasks: the :class:`MDP` of a registered task
-(``_mdp``: :func:`mdp`); value iteration and policy evaluation in JAX
-(``_value_iteration``); a task's optimum and the exact score of a learned
-greedy policy (``_optimum``). :class:`MDP`, :func:`make_mdp` and
-:func:`tabulate` are facts of a task and live in :mod:`qjax.envs`
-(``_mdp``, ``_tabulate``); they are re-exported here."""
+(``_mdp``: :func:`mdp`); value iteration and policy evaluation in JAX,
+float64 whatever the user's x64 flag (``_value_iteration``); a task's
+optimum and the exact score of a learned greedy policy (``_optimum``).
+:class:`MDP`, :func:`make_mdp` and :func:`tabulate` are facts of a task
+and live in :mod:`qjax.envs` (``_mdp``, ``_tabulate``); they are
+re-exported here."""
 
 from qjax.envs import MDP, make_mdp, tabulate
 from qjax.exact._mdp import mdp

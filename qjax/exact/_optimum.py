@@ -8,6 +8,10 @@ is the exact expected score of a learned Q-table's greedy policy, by policy
 evaluation, with no sampling noise; :func:`fraction_of_optimum` puts the two
 together, and :func:`exact_scores` does all three for a study's seeds.
 
+All of them compute in float64 (a learned float32 Q-table's greedy policy
+too), under JAX's local ``enable_x64`` context: the user's
+``jax_enable_x64`` is left as it was (see :mod:`qjax._float64`).
+
 The learner's policy is stationary while the finite-horizon optimum may
 depend on the time left, so a fraction of 1 is an upper bound that a table
 of cells can approach but not always reach.
@@ -25,6 +29,7 @@ import jax.numpy as jnp
 import numpy as np
 from jax.typing import ArrayLike
 
+from qjax._float64 import exact
 from qjax.algorithms import epsilon_greedy_probs
 from qjax.envs import MDP, EnvAdapter, as_adapter
 from qjax.exact._mdp import mdp
@@ -105,7 +110,8 @@ def optimum(
     return Optimum(task.env_id, value, discount, horizon, solution, model, task.score)
 
 
-def greedy_policy(q_table: ArrayLike, config: Any) -> jax.Array:
+@exact
+def greedy_policy(q_table: ArrayLike, config: Any) -> np.ndarray | jax.Array:
     """The greedy policy of a learned Q-table, as action probabilities.
 
     Ties are split as the config's ``tie_break`` breaks them when the policy
@@ -119,11 +125,16 @@ def greedy_policy(q_table: ArrayLike, config: Any) -> jax.Array:
       config: the :class:`~qjax.Config` it was trained with.
 
     Returns:
-      float32 ``(num_states, num_actions)`` probabilities.
+      float64 ``(num_states, num_actions)`` probabilities (NumPy when called
+      eagerly, a JAX value under ``jit``/``vmap``).
     """
     table = flat_q_table(q_table, config)
     probs = jax.vmap(lambda q: epsilon_greedy_probs(q, 0.0, tie_break=config.tie_break))
-    return probs(table)
+    # Without exploration the policy is uniform over its support (the first
+    # maximizer, or all the tied ones): spread in float64, a three-way tie is
+    # exactly 1/3, not float32's 0.33333334.
+    support = (probs(table) > 0).astype(jnp.float64)
+    return support / jnp.sum(support, axis=1, keepdims=True)
 
 
 def greedy_value(
@@ -132,12 +143,12 @@ def greedy_value(
     *,
     discount: float | None = None,
     horizon: int | None | str = TASK,
-) -> jax.Array:
+) -> np.ndarray:
     """The exact expected score of a Q-table's greedy policy, from the start.
 
     No episodes are sampled: the greedy policy (:func:`greedy_policy`) is
-    evaluated on the task's :func:`qjax.mdp`, so the number is the one a
-    million evaluation episodes would estimate.
+    evaluated on the task's :func:`qjax.mdp`, in float64, so the number is
+    the one a million evaluation episodes would estimate.
 
     Args:
       q_table: one seed's table (``config.buckets + (num_actions,)``) or a
@@ -147,7 +158,7 @@ def greedy_value(
       horizon: the steps an episode may last; default: the task's time limit.
 
     Returns:
-      float32: a scalar, or one value per seed.
+      float64 NumPy: a scalar, or one value per seed.
 
     Raises:
       ValueError: for a task with no model or a table of the wrong shape.
@@ -173,10 +184,12 @@ def greedy_value(
     )
 
 
+@exact
 @functools.partial(jax.jit, static_argnames="horizon")
 def _greedy_values(model, tables, config, discount, horizon):
     # One compiled program per task, table shape and horizon: the MDP, the
-    # config's leaves and the discount are arguments, not constants.
+    # config's leaves and the discount are arguments, not constants; traced
+    # under exact's x64 context, so the float64 MDP and discount stay float64.
     def value(q):
         probs = greedy_policy(q, config)
         return model.start_value(policy_value(model, probs, discount, horizon))

@@ -1,4 +1,5 @@
-"""Exact values of a finite MDP: value iteration and policy evaluation, in JAX.
+"""Exact values of a finite MDP: value iteration and policy evaluation, in JAX
+float64.
 
 Both functions cover the two settings a tabular learner meets:
 
@@ -18,6 +19,13 @@ Both functions cover the two settings a tabular learner meets:
 A terminal state is worth 0. Everything is jittable and vmappable (over
 MDPs, policies and discounts); shapes and ``horizon`` are static.
 
+Exact means float64: both functions compute under JAX's local ``enable_x64``
+context, whatever the user's ``jax_enable_x64`` (which they leave as it
+was; see :mod:`qjax._float64`). Called eagerly they return NumPy float64
+arrays; under the user's ``jit`` or ``vmap`` their values are float64 in the
+trace (close over the :class:`~qjax.envs.MDP` rather than pass it to a
+``jit`` with x64 off, which would cast it to float32).
+
 Reference: Sutton & Barto (2018), sections 4.1 (policy evaluation) and 4.4
 (value iteration); Puterman (1994), *Markov Decision Processes*, chapter 4
 (finite-horizon backward induction).
@@ -33,11 +41,13 @@ import numpy as np
 from jax.typing import ArrayLike
 
 from qjax._checks import is_int
+from qjax._float64 import exact
 from qjax.envs import MDP
 
-# A change below this (times max(1, |v|)) counts as converged: float32 sweeps
-# stall a few ulps from the fixed point.
-DEFAULT_TOL = 1e-6
+# A change below this (times max(1, |v|)) counts as converged: far above the
+# few float64 ulps where sweeps stall, and small enough that a discount of
+# 0.99 ends within 1e-10 of the fixed point.
+DEFAULT_TOL = 1e-12
 DEFAULT_MAX_ITERATIONS = 100_000
 
 
@@ -45,9 +55,9 @@ class Solution(NamedTuple):
     """What :func:`value_iteration` returns.
 
     Attributes:
-      v: float32 ``(S,)``: the optimal value of each state at the start of an
+      v: float64 ``(S,)``: the optimal value of each state at the start of an
         episode (with ``H`` steps to go in the finite-horizon case).
-      q: float32 ``(S, A)``: the optimal action values at the start.
+      q: float64 ``(S, A)``: the optimal action values at the start.
       policy: int32 ``(S,)`` (infinite horizon) or ``(H, S)``: an optimal
         action, ``policy[t, s]`` at step ``t`` of an episode (the lowest
         maximizer where several tie).
@@ -86,9 +96,24 @@ def _check_args(where: str, mdp: MDP, discount, horizon, tol, max_iterations):
         raise ValueError(f"{where}: max_iterations={max_iterations!r} must be >= 1")
 
 
+def _float64(mdp: MDP) -> MDP:
+    """The MDP as float64 JAX arrays (a jit argument may have come in float32)."""
+    return MDP(
+        jnp.asarray(mdp.transitions, jnp.float64),
+        jnp.asarray(mdp.rewards, jnp.float64),
+        jnp.asarray(mdp.terminal, jnp.bool_),
+        jnp.asarray(mdp.initial, jnp.float64),
+    )
+
+
+def _expected_rewards(mdp: MDP) -> jax.Array:
+    """``r(s, a)`` in the trace (``MDP.expected_rewards`` returns host values)."""
+    return jnp.sum(mdp.transitions * mdp.rewards, axis=-1)
+
+
 def _backup(mdp: MDP, v: jax.Array, discount: jax.Array) -> jax.Array:
     """``q(s, a) = r(s, a) + discount sum_s' P(s'|s,a) v(s')``, 0 at the end."""
-    q = mdp.expected_rewards() + discount * jnp.einsum("sat,t->sa", mdp.transitions, v)
+    q = _expected_rewards(mdp) + discount * jnp.einsum("sat,t->sa", mdp.transitions, v)
     return jnp.where(mdp.terminal[:, None], 0.0, q)
 
 
@@ -99,7 +124,7 @@ def _chain(mdp: MDP, probs: jax.Array) -> tuple[jax.Array, jax.Array]:
     instead of the ``S x A x S`` of a Bellman backup.
     """
     live = ~mdp.terminal
-    r_pi = jnp.where(live, jnp.sum(probs * mdp.expected_rewards(), axis=1), 0.0)
+    r_pi = jnp.where(live, jnp.sum(probs * _expected_rewards(mdp), axis=1), 0.0)
     p_pi = jnp.einsum("sa,sat->st", probs, mdp.transitions) * live[:, None]
     return r_pi, p_pi
 
@@ -126,6 +151,7 @@ def _fixed_point(sweep, v0: jax.Array, tol: float, max_iterations: int):
     return v, ~still
 
 
+@exact
 def value_iteration(
     mdp: MDP,
     discount: ArrayLike,
@@ -148,7 +174,8 @@ def value_iteration(
 
     Returns:
       A :class:`Solution`: ``v``, ``q``, ``policy`` (``(S,)``, or ``(H, S)``
-      for a finite horizon) and ``converged``.
+      for a finite horizon) and ``converged``; float64 NumPy arrays when
+      called eagerly (JAX values under ``jit``/``vmap``).
 
     Raises:
       ValueError: naming the argument, for a discount outside [0, 1], a bad
@@ -162,8 +189,9 @@ def value_iteration(
       0.744
     """
     _check_args("value_iteration", mdp, discount, horizon, tol, max_iterations)
-    discount = jnp.asarray(discount, jnp.float32)
-    v0 = jnp.zeros((mdp.num_states,), jnp.float32)
+    mdp = _float64(mdp)
+    discount = jnp.asarray(discount, jnp.float64)
+    v0 = jnp.zeros((mdp.num_states,), jnp.float64)
     if horizon is None:
         v, converged = _fixed_point(
             lambda v: jnp.max(_backup(mdp, v, discount), axis=1),
@@ -189,13 +217,13 @@ def _policy_probs(where: str, policy: jax.Array, mdp: MDP, horizon) -> jax.Array
     shape = tuple(policy.shape)
     integer = jnp.issubdtype(policy.dtype, jnp.integer)
     if integer and shape == (s,):
-        return jax.nn.one_hot(policy, a)
+        return jax.nn.one_hot(policy, a, dtype=jnp.float64)
     if not integer and shape == (s, a):
-        return policy.astype(jnp.float32)
+        return policy.astype(jnp.float64)
     if horizon is not None and integer and shape == (horizon, s):
-        return jax.nn.one_hot(policy, a)
+        return jax.nn.one_hot(policy, a, dtype=jnp.float64)
     if horizon is not None and not integer and shape == (horizon, s, a):
-        return policy.astype(jnp.float32)
+        return policy.astype(jnp.float64)
     allowed = f"int ({s},) actions or float ({s}, {a}) probabilities"
     if horizon is not None:
         allowed += (
@@ -207,6 +235,7 @@ def _policy_probs(where: str, policy: jax.Array, mdp: MDP, horizon) -> jax.Array
     )
 
 
+@exact
 def policy_value(
     mdp: MDP,
     policy: ArrayLike,
@@ -215,7 +244,7 @@ def policy_value(
     *,
     tol: float = DEFAULT_TOL,
     max_iterations: int = DEFAULT_MAX_ITERATIONS,
-) -> jax.Array:
+) -> np.ndarray | jax.Array:
     """The exact value of each state under a given policy.
 
     Args:
@@ -230,9 +259,11 @@ def policy_value(
       tol, max_iterations: as in :func:`value_iteration`.
 
     Returns:
-      float32 ``(S,)``: the value of each state at the start of an episode
+      float64 ``(S,)``: the value of each state at the start of an episode
       (``-inf``/``+inf`` where an undiscounted infinite-horizon value
-      diverges). ``mdp.initial @ v`` is the expected return of an episode.
+      diverges); NumPy when called eagerly (a JAX value under
+      ``jit``/``vmap``). ``mdp.initial @ v`` is the expected return of an
+      episode.
 
     Raises:
       ValueError: naming the argument, for a policy of the wrong shape or
@@ -246,10 +277,11 @@ def policy_value(
       0.0
     """
     _check_args("policy_value", mdp, discount, horizon, tol, max_iterations)
+    mdp = _float64(mdp)
     probs = _policy_probs("policy_value", jnp.asarray(policy), mdp, horizon)
-    discount = jnp.asarray(discount, jnp.float32)
+    discount = jnp.asarray(discount, jnp.float64)
 
-    v0 = jnp.zeros((mdp.num_states,), jnp.float32)
+    v0 = jnp.zeros((mdp.num_states,), jnp.float64)
     if probs.ndim == 2:
         r_pi, p_pi = _chain(mdp, probs)
 

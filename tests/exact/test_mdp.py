@@ -48,10 +48,13 @@ def test_frozen_lake_equals_gymnasium_P(env_id, map_name):
     p, r, terminal = _gymnasium_tables(env)
     model = qjax.mdp(env_id)
     assert model.transitions.shape == p.shape
+    # Float64, the 1/3 slips to the last bits (Gymnasium adds up to 2/3).
+    assert model.transitions.dtype == model.rewards.dtype == np.float64
+    assert model.initial.dtype == np.float64
     live = ~terminal
-    np.testing.assert_allclose(model.transitions[live], p[live], atol=1e-6)
+    np.testing.assert_allclose(model.transitions[live], p[live], rtol=0, atol=1e-15)
     np.testing.assert_allclose(
-        np.asarray(model.rewards)[live] * (p[live] > 0), r[live], atol=1e-6
+        np.asarray(model.rewards)[live] * (p[live] > 0), r[live], rtol=0, atol=1e-15
     )
     np.testing.assert_array_equal(model.terminal, terminal)
     start = np.zeros(p.shape[0])
@@ -116,7 +119,9 @@ def test_four_rooms_and_deep_sea_structure():
     # From the start (4, 1), "up" succeeds with 1 - 4/9 + 1/9 = 2/3.
     start = 4 * 13 + 1
     assert float(rooms.initial[start]) == 1.0
-    np.testing.assert_allclose(float(rooms.transitions[start, 0, 3 * 13 + 1]), 2 / 3)
+    np.testing.assert_allclose(
+        float(rooms.transitions[start, 0, 3 * 13 + 1]), 2 / 3, rtol=1e-15
+    )
 
     sea = qjax.mdp("DeepSea-bsuite")
     assert sea.transitions.shape == (72, 2, 72)
@@ -131,7 +136,9 @@ def test_four_rooms_and_deep_sea_structure():
     right = np.zeros(72, np.int32)
     right[:64] = mapping.reshape(-1)
     value = qjax.policy_value(sea, jnp.asarray(right), 1.0, 8)
-    np.testing.assert_allclose(float(sea.initial @ value), 0.99, rtol=1e-6)
+    # gymnax pays its move cost, 0.01 / 8, in float32; the model holds what
+    # the environment pays.
+    np.testing.assert_allclose(float(sea.initial @ value), 0.99, rtol=1e-7)
 
 
 def test_mdp_refuses_tasks_without_a_model():
@@ -209,4 +216,5 @@ def test_every_model_has_one_state_per_table_row(env_id):
     model = qjax.mdp(env_id)
     assert model.num_states == adapter.features.n
     assert model.num_actions == adapter.num_actions
-    np.testing.assert_allclose(np.asarray(model.transitions).sum(-1), 1.0, atol=1e-6)
+    assert model.transitions.dtype == np.float64
+    np.testing.assert_allclose(np.asarray(model.transitions).sum(-1), 1.0, atol=1e-14)

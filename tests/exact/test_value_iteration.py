@@ -1,4 +1,5 @@
-"""Value iteration and policy evaluation: hand-computed MDPs, NumPy, sampling."""
+"""Value iteration and policy evaluation: hand-computed MDPs, NumPy, Gymnasium's
+own tables, sampling; float64 whatever the user's x64 flag."""
 
 from __future__ import annotations
 
@@ -31,6 +32,51 @@ def _numpy_value_iteration(p, r, terminal, discount, horizon=None, sweeps=20_000
         q[terminal] = 0.0
         v = q.max(axis=1)
     return v, q
+
+
+def _gymnasium_optimum(env_id, horizon):
+    """Backward induction in float64 over Gymnasium's own ``P[s][a]`` lists,
+    independent of qjax's model: a transition marked done pays its reward and
+    ends the episode."""
+    import gymnasium
+
+    env = gymnasium.make(env_id).unwrapped
+    n_s, n_a = env.observation_space.n, env.action_space.n
+    start = int(env.reset(seed=0)[0])
+    v = np.zeros(n_s)
+    for _ in range(horizon):
+        v = np.array(
+            [
+                max(
+                    sum(p * (r + (0.0 if done else v[t])) for p, t, r, done in P[a])
+                    for a in range(n_a)
+                )
+                for P in (env.P[s] for s in range(n_s))
+            ]
+        )
+    return float(v[start])
+
+
+@pytest.mark.parametrize("user_x64", [False, True])
+@pytest.mark.parametrize(
+    "env_id, horizon",
+    [("FrozenLake8x8-v1", 200), ("FrozenLake-v1", 100), ("CliffWalking-v1", None)],
+)
+def test_optimum_is_float64_against_gymnasium(env_id, horizon, user_x64):
+    """Exact means float64, and the user's jax_enable_x64 stays as it was."""
+    with jax.enable_x64(user_x64):
+        best = qjax.optimum(env_id)
+        flag = jax.config.jax_enable_x64
+    assert flag == user_x64
+    assert best.horizon == horizon
+    assert best.solution.v.dtype == best.mdp.transitions.dtype == np.float64
+    if horizon is None:
+        # CliffWalking: the 13-step path along the cliff, exactly; 100 steps of
+        # backward induction find the same.
+        assert best.value == -13.0 == _gymnasium_optimum(env_id, 100)
+    else:
+        # float32 ends 2e-6 (8x8) and 8e-7 (4x4) away.
+        assert abs(best.value - _gymnasium_optimum(env_id, horizon)) < 1e-9
 
 
 def _numpy_policy_value(p, r, terminal, probs, discount):
@@ -81,16 +127,17 @@ def test_value_iteration_matches_numpy(env_id, discount):
     v_ref, q_ref = _numpy_value_iteration(p, r, t, discount)
     solution = qjax.value_iteration(mdp, discount)
     scale = max(1.0, np.abs(v_ref).max())
-    np.testing.assert_allclose(solution.v, v_ref, atol=1e-4 * scale)
+    assert solution.v.dtype == solution.q.dtype == np.float64
+    np.testing.assert_allclose(solution.v, v_ref, rtol=0, atol=1e-9 * scale)
     # The returned policy is optimal: its exact value is the optimum.
     probs = np.eye(mdp.num_actions)[np.asarray(solution.policy)]
     np.testing.assert_allclose(
-        _numpy_policy_value(p, r, t, probs, discount), v_ref, atol=1e-4 * scale
+        _numpy_policy_value(p, r, t, probs, discount), v_ref, rtol=0, atol=1e-9 * scale
     )
     horizon = 50
     v_h, _ = _numpy_value_iteration(p, r, t, discount, horizon)
     finite = qjax.value_iteration(mdp, discount, horizon)
-    np.testing.assert_allclose(finite.v, v_h, atol=1e-4 * scale)
+    np.testing.assert_allclose(finite.v, v_h, rtol=0, atol=1e-12 * scale)
 
 
 def test_policy_value_matches_a_linear_solve():
@@ -98,24 +145,40 @@ def test_policy_value_matches_a_linear_solve():
     probs = jax.random.dirichlet(jax.random.key(0), jnp.ones(4), (16,))
     p, r, t = (np.asarray(x) for x in (mdp.transitions, mdp.rewards, mdp.terminal))
     expected = _numpy_policy_value(p, r, t, np.asarray(probs, np.float64), 0.95)
-    np.testing.assert_allclose(qjax.policy_value(mdp, probs, 0.95), expected, atol=1e-5)
+    np.testing.assert_allclose(
+        qjax.policy_value(mdp, probs, 0.95), expected, rtol=0, atol=1e-10
+    )
 
 
 def test_jit_vmap_and_eager_agree():
+    """Under the user's jit and vmap (x64 off) the values are float64 too."""
     mdp = qjax.mdp("FrozenLake-v1")
     discounts = jnp.array([0.5, 0.9, 0.99])
     batched = jax.jit(jax.vmap(lambda d: qjax.value_iteration(mdp, d, 100).v))(
         discounts
     )
+    assert batched.dtype == jnp.float64 and not jax.config.jax_enable_x64
     for i, d in enumerate(discounts):
         eager = qjax.value_iteration(mdp, float(d), 100).v
-        np.testing.assert_allclose(batched[i], eager, rtol=1e-6, atol=1e-7)
+        assert isinstance(eager, np.ndarray) and eager.dtype == np.float64
+        np.testing.assert_allclose(np.asarray(batched[i]), eager, rtol=1e-14)
     policies = jax.random.randint(jax.random.key(1), (5, 16), 0, 4)
     values = jax.vmap(lambda pi: qjax.policy_value(mdp, pi, 1.0, 100))(policies)
+    assert values.dtype == jnp.float64
     for i in range(5):
         np.testing.assert_allclose(
-            values[i], qjax.policy_value(mdp, policies[i], 1.0, 100), rtol=1e-6
+            np.asarray(values[i]),
+            qjax.policy_value(mdp, policies[i], 1.0, 100),
+            rtol=1e-14,
         )
+    # Over MDPs: vmapped, or closed over by a jit, they stay float64; passed
+    # to a jit with x64 off, JAX casts them to float32 (1/3 becomes 0.33333334).
+    two = jax.tree.map(lambda *x: np.stack(x), mdp, mdp)
+    eager = qjax.value_iteration(mdp, 0.9, 100).v
+    by_mdp = jax.jit(
+        lambda: jax.vmap(lambda m: qjax.value_iteration(m, 0.9, 100).v)(two)
+    )
+    np.testing.assert_array_equal(np.asarray(by_mdp()), np.stack([eager, eager]))
 
 
 def test_a_policy_that_never_ends_is_worth_minus_infinity():
@@ -136,7 +199,18 @@ def test_greedy_value_equals_sampled_success():
     optimal = qjax.optimum("FrozenLake-v1")
     # The infinite-horizon optimal policy's actions as a Q-table.
     q_table = jax.nn.one_hot(qjax.value_iteration(optimal.mdp, 0.999).policy, 4)
-    exact = float(qjax.greedy_value(q_table, config))
+    value = qjax.greedy_value(q_table, config)
+    assert isinstance(value, np.ndarray | np.float64) and value.dtype == np.float64
+    # Its greedy policy evaluated plainly in NumPy, 100 steps.
+    m = optimal.mdp
+    probs = np.eye(4)[np.asarray(jnp.argmax(q_table, axis=1))]
+    r_pi = np.einsum("sa,sat,sat->s", probs, m.transitions, m.rewards)
+    p_pi = np.einsum("sa,sat->st", probs, m.transitions)
+    v = np.zeros(16)
+    for _ in range(100):
+        v = np.where(m.terminal, 0.0, r_pi + p_pi @ v)
+    assert abs(float(value) - v[0]) < 1e-12
+    exact = float(value)
     returns = qjax.evaluate(jax.random.key(3), q_table, config, 4000)
     sampled = float(jnp.mean(returns > 0))
     assert abs(exact - sampled) < 4 * np.sqrt(exact * (1 - exact) / 4000)
@@ -149,7 +223,7 @@ def test_greedy_value_equals_sampled_success():
 
 
 def test_greedy_policy_splits_ties_as_the_config_acts():
-    q = jnp.array([[1.0, 3.0, 3.0, 0.0]] * 16)
+    q = jnp.array([[1.0, 3.0, 3.0, 0.0]] * 15 + [[2.0, 2.0, 2.0, 0.0]])
     first = qjax.exact.greedy_policy(
         q, qjax.Config(env_id="FrozenLake-v1", tie_break="first")
     )
@@ -158,6 +232,9 @@ def test_greedy_policy_splits_ties_as_the_config_acts():
     )
     np.testing.assert_allclose(first[0], [0, 1, 0, 0])
     np.testing.assert_allclose(rand[0], [0, 0.5, 0.5, 0])
+    # Float64: a three-way tie is exactly 1/3 (float32's is 0.33333334).
+    assert rand.dtype == np.float64
+    np.testing.assert_array_equal(rand[15], [1 / 3, 1 / 3, 1 / 3, 0])
 
 
 def test_fraction_of_optimum():
