@@ -10,6 +10,7 @@ policy.gif, policy.png) -> the printed summary (:mod:`qjax.cli._train_report`).
 
 from __future__ import annotations
 
+import contextlib
 import math
 import pathlib
 import sys
@@ -25,7 +26,7 @@ from qjax.cli._interrupts import Interrupts, Stop
 from qjax.cli._progress import ProgressBar
 from qjax.cli._train_flags import TrainOptions, parser_class
 from qjax.cli._train_outputs import write_outputs
-from qjax.cli._train_plan import load_checkpoint, plan_run
+from qjax.cli._train_plan import load_checkpoint, plan_locked
 from qjax.cli._train_report import print_episodes, print_summary
 from qjax.rundir import _rundir
 from qjax.rundir._rundir import RunInfo
@@ -37,6 +38,13 @@ __all__ = ["TrainOptions", "parser_class", "run"]
 
 def run(args: Any, argv: list[str], given: dict[str, list[str]]) -> int:
     """Runs ``qjax train``; returns its exit status (see :mod:`qjax.cli._main`)."""
+    with contextlib.ExitStack() as held:  # the run directory's lock
+        return _run(args, argv, given, held)
+
+
+def _run(
+    args: Any, argv: list[str], given: dict[str, list[str]], held: contextlib.ExitStack
+) -> int:
     wall_start = time.perf_counter()
     check_int("seeds", args.seeds, 1)
     check_int("seed", args.seed, 0, MAX_SEED)
@@ -45,7 +53,7 @@ def run(args: Any, argv: list[str], given: dict[str, list[str]]) -> int:
             f"--checkpoint-every {args.checkpoint_every} must be a number of"
             " seconds >= 0"
         )
-    plan = plan_run(args, given)
+    plan = plan_locked(args, given, held)
     run_dir, config, info = plan.run_dir, plan.config, plan.info
 
     # Everything is checked: from here on, files are written.
@@ -61,16 +69,22 @@ def run(args: Any, argv: list[str], given: dict[str, list[str]]) -> int:
     timing: dict[str, float] = {}
     if plan.mode == "finish":
         result, train_seconds = _rundir.read_results(run_dir, config, info)
+        if _rundir.results_predate_hash(run_dir):  # its shapes and seed fit
+            _rundir.write_results(
+                run_dir, result, config, info, _key_data(info), train_seconds
+            )
     else:
         outcome = _run_study(run_dir, config, info, plan.checkpoint, args, timing)
         if isinstance(outcome, int):
             return outcome
         result, train_seconds = outcome
-        _rundir.write_results(run_dir, result, info, _key_data(info), train_seconds)
+        _rundir.write_results(
+            run_dir, result, config, info, _key_data(info), train_seconds
+        )
 
     try:
         summary = write_outputs(
-            run_dir, config, result, train_seconds, timing, wall_start
+            run_dir, config, info, result, train_seconds, timing, wall_start
         )
     except KeyboardInterrupt:
         _error(

@@ -27,11 +27,13 @@ from qjax.exact import exact_scores
 from qjax.rendering._policy_map import has_policy_map, plot_policy_map
 from qjax.rendering._q_table import has_q_table_map, plot_q_table
 from qjax.rundir import _rundir
+from qjax.rundir._rundir import RunInfo
 
 
 def write_outputs(
     run_dir: pathlib.Path,
     config: Config,
+    info: RunInfo,
     result: Any,
     train_seconds: float,
     timing: dict[str, float],
@@ -40,7 +42,9 @@ def write_outputs(
     """Writes summary.json, learning_curve.png, policy.gif and policy.png.
 
     policy.gif needs a task qjax can draw, policy.png a grid task or a
-    two-feature Box table (see :func:`_policy_picture`). Returns the summary.
+    two-feature Box table (see :func:`_policy_picture`). summary.json also
+    records the config hash and the seeds (:func:`~qjax.rundir._rundir.
+    write_summary`). Returns the summary.
     """
     summary = summarize(result, max_episodes=config.max_episodes)
     total_steps = summary["total_steps"]
@@ -73,7 +77,7 @@ def write_outputs(
         save_figure(picture, run_dir / _rundir.POLICY_MAP_FILE)
     timing["wall_s"] = time.perf_counter() - wall_start
     summary = {**summary, "timing": timing}
-    _rundir.write_json(run_dir / _rundir.SUMMARY_FILE, summary)
+    _rundir.write_summary(run_dir, summary, config, info)
     return summary
 
 

@@ -4,11 +4,14 @@
 the flags: a new or empty directory (or ``--force``) trains afresh; an
 unfinished run of the same config and seeds resumes from its checkpoint; a
 finished one (``--resume``) only rewrites the outputs derived from its
-results. :func:`load_checkpoint` then starts the study from the checkpoint.
+results. :func:`plan_locked` takes the directory's lock (see
+:func:`qjax.rundir._rundir.lock`) and plans again under it, and
+:func:`load_checkpoint` starts the study from the checkpoint.
 """
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import datetime
 import pathlib
@@ -88,6 +91,26 @@ def plan_run(args: Any, given: dict[str, list[str]]) -> Plan:
     return Plan(
         run_dir, old_config, old_info, "resume", checkpoint=_checkpoint(run_dir)
     )
+
+
+def plan_locked(
+    args: Any, given: dict[str, list[str]], held: contextlib.ExitStack
+) -> Plan:
+    """:func:`plan_run`, then the run directory's lock (held until ``held``
+    closes), then :func:`plan_run` again: the first plan checks everything
+    before anything is written (the lock file included); the second sees the
+    directory as it is once no other process can change it.
+
+    Raises:
+      RunDirError: if another process holds the directory's lock.
+    """
+    plan = plan_run(args, given)
+    if plan.mode == "fresh":
+        plan.run_dir.mkdir(parents=True, exist_ok=True)
+    held.enter_context(_rundir.lock(plan.run_dir))
+    if args.resume is None:  # the same directory, not a new default one
+        args = dataclasses.replace(args, out=plan.run_dir)
+    return plan_run(args, given)
 
 
 def _checkpoint(run_dir: pathlib.Path) -> dict[str, np.ndarray] | None:

@@ -16,6 +16,13 @@ A run directory holds:
   (seed 0's greedy policy over the map, :func:`~qjax.plot_policy_map`) or a
   Box task whose buckets vary in two dimensions (seed 0's Q-table as heat
   maps, :func:`~qjax.plot_q_table`).
+* ``.lock``: held while a process writes the directory (:func:`lock`); not a
+  run file.
+
+``checkpoint.npz`` records the config it was made for and the seeds,
+``results.npz`` and ``summary.json`` the config's :func:`config_hash` and the
+seeds, so that a file copied from another run is refused rather than read
+under this run's config.
 
 Every file is written under a temporary name in the same directory and moved
 into place with ``os.replace``, so a crash leaves either the old file or the
@@ -28,10 +35,14 @@ from __future__ import annotations
 import contextlib
 import dataclasses
 import datetime
+import fcntl
+import hashlib
 import json
 import os
 import pathlib
+import sys
 import zipfile
+from collections.abc import Iterator
 from typing import Any
 
 import jax
@@ -52,6 +63,9 @@ SUMMARY_FILE = "summary.json"
 CURVE_FILE = "learning_curve.png"
 POLICY_FILE = "policy.gif"
 POLICY_MAP_FILE = "policy.png"  # optional: grid tasks and two-feature Box tasks
+# Held (flock) while a process writes the directory; not a run file: it is
+# never counted, listed or cleared as one.
+LOCK_FILE = ".lock"
 RUN_FILES = (
     CONFIG_FILE,
     RUN_FILE,
@@ -186,6 +200,17 @@ def config_to_json(config: Config) -> dict[str, Any]:
             value = [_scalar(v) for v in value]
         data[field.name] = _scalar(value)
     return data
+
+
+def config_hash(config: Config) -> str:
+    """The SHA-256 (hex) of ``config``'s :func:`config_to_json`, keys sorted:
+    equal configs have equal hashes, whatever the order of ``config.json``."""
+    text = json.dumps(config_to_json(config), sort_keys=True, separators=(",", ":"))
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+def _short(digest: str) -> str:
+    return digest[:12]
 
 
 def _algorithm_name(rule: Algorithm) -> str:
@@ -388,6 +413,7 @@ def fit_checkpoint(
 def write_results(
     run_dir: pathlib.Path,
     result: TrainResult,
+    config: Config,
     info: RunInfo,
     key_data: np.ndarray,
     train_seconds: float,
@@ -396,8 +422,10 @@ def write_results(
 
     Besides the result's fields, the file holds ``seed`` (the PRNG seed),
     ``seed_index`` (``0 .. num_seeds - 1``), ``key_data`` (each seed's key,
-    ``jax.random.key_data`` of ``jax.random.split(jax.random.key(seed), n)``)
-    and ``train_seconds`` (device time spent training, over all sessions).
+    ``jax.random.key_data`` of ``jax.random.split(jax.random.key(seed), n)``),
+    ``train_seconds`` (device time spent training, over all sessions), and
+    what :func:`read_results` checks the file against: ``config_hash``
+    (:func:`config_hash` of ``config``) and ``num_seeds``.
     """
     arrays = {
         name: np.asarray(value)
@@ -409,6 +437,8 @@ def write_results(
         seed_index=np.arange(info.num_seeds, dtype=np.int32),
         key_data=np.asarray(key_data),
         train_seconds=np.asarray(train_seconds, np.float64),
+        config_hash=np.asarray(config_hash(config)),
+        num_seeds=np.asarray(info.num_seeds, np.int64),
     )
     write_npz(run_dir / RESULTS_FILE, arrays, compress=True)
 
@@ -418,12 +448,22 @@ def read_results(
 ) -> tuple[TrainResult, float]:
     """Reads ``results.npz`` and checks it against the run's config and seeds.
 
+    A file without a config hash (written before qjax recorded one) is read
+    with a warning on stderr, if its shapes and seed fit the run.
+
     Returns:
       The :class:`~qjax.TrainResult` (NumPy arrays, leading axis: seeds) and the
       training time in seconds.
+
+    Raises:
+      RunDirError: if the file is missing (the run is unfinished), corrupt, or
+        was written for another config or other seeds.
     """
     path = run_dir / RESULTS_FILE
+    if not path.exists():
+        raise RunDirError(_unfinished(run_dir))
     arrays = read_npz(path)
+    _check_made_for(path, arrays, config, info)
     n, episodes = info.num_seeds, config.max_episodes
     expected = {"q_table": ((n, *config.buckets, config.num_actions), np.float32)}
     expected.update({k: ((n, episodes), t) for k, t in _PER_EPISODE.items()})
@@ -469,6 +509,127 @@ def read_results(
     return result, seconds
 
 
+def results_predate_hash(run_dir: pathlib.Path) -> bool:
+    """Whether ``results.npz`` records no config hash (see :func:`read_results`)."""
+    with np.load(run_dir / RESULTS_FILE, allow_pickle=False) as data:
+        return "config_hash" not in data.files
+
+
+def _unfinished(run_dir: pathlib.Path) -> str:
+    if (run_dir / CHECKPOINT_FILE).exists():
+        state = f"no {RESULTS_FILE}; {CHECKPOINT_FILE} holds its progress"
+    else:
+        state = (
+            f"no {RESULTS_FILE}, and no {CHECKPOINT_FILE}: it stopped before its"
+            " first one, so it trains again from episode 0"
+        )
+    return (
+        f"{run_dir} is an unfinished run ({state}); finish it with: qjax train"
+        f" --resume {run_dir}"
+    )
+
+
+def _check_made_for(
+    path: pathlib.Path, arrays: dict[str, np.ndarray], config: Config, info: RunInfo
+) -> None:
+    """Refuses a results file written for another config or other seeds."""
+    run_dir = path.parent
+    stored = arrays.get("config_hash")
+    if stored is None:
+        print(
+            f"warning: {path} predates qjax's config check (it records no config"
+            f" hash), so nothing proves it belongs to {run_dir / CONFIG_FILE}; it"
+            " is read because its shapes and seed fit. `qjax train --resume"
+            f" {run_dir}` records the hash",
+            file=sys.stderr,
+        )
+    else:
+        _check_hash(path, _text_entry(path, stored, "config_hash"), config)
+    num_seeds = arrays.get("num_seeds")
+    if num_seeds is None:
+        num_seeds = np.asarray(len(arrays.get("seed_index", [])), np.int64)
+    seed = arrays.get("seed")
+    if seed is None or seed.shape != () or num_seeds.shape != ():
+        return  # reported as a missing or malformed array below
+    if (int(num_seeds), int(seed)) != (info.num_seeds, info.seed):
+        raise RunDirError(
+            f"{path} was written for {_seeds(int(num_seeds), int(seed))}, not"
+            f" {run_dir / RUN_FILE}'s {_seeds(info.num_seeds, info.seed)}"
+        )
+
+
+def _check_hash(path: pathlib.Path, stored: str, config: Config) -> None:
+    ours = config_hash(config)
+    if stored != ours:
+        raise RunDirError(
+            f"{path} was written for another config (hash {_short(stored)}), not"
+            f" {path.parent / CONFIG_FILE}'s (hash {_short(ours)})"
+        )
+
+
+def _text_entry(path: pathlib.Path, value: Any, name: str) -> str:
+    if isinstance(value, np.ndarray) and value.shape == () and value.dtype.kind == "U":
+        return str(value)
+    if isinstance(value, str):
+        return value
+    raise RunDirError(f"{path}: the entry {name!r} is malformed")
+
+
+def _seeds(num_seeds: int, seed: int) -> str:
+    return f"{num_seeds} seed{'s' if num_seeds != 1 else ''} of PRNG seed {seed}"
+
+
+# --- summary.json ------------------------------------------------------------------
+
+
+def write_summary(
+    run_dir: pathlib.Path, summary: dict[str, Any], config: Config, info: RunInfo
+) -> None:
+    """Writes ``summary.json``, atomically, with the config hash and the seeds."""
+    made_for = {
+        "config_hash": config_hash(config),
+        "num_seeds": info.num_seeds,
+        "seed": info.seed,
+    }
+    write_json(run_dir / SUMMARY_FILE, {**summary, **made_for})
+
+
+def read_summary(run_dir: pathlib.Path, config: Config, info: RunInfo) -> Any:
+    """Reads ``summary.json`` and checks it against the run's config and seeds.
+
+    A summary without a config hash (written before qjax recorded one) is read
+    with a warning on stderr, as :func:`read_results` reads such results.
+
+    Raises:
+      RunDirError: if the file is missing, not JSON, or was written for another
+        config or other seeds.
+    """
+    path = run_dir / SUMMARY_FILE
+    summary = read_json(path)
+    if not isinstance(summary, dict):
+        raise RunDirError(f"{path} must hold a JSON object")
+    if "config_hash" not in summary:
+        print(
+            f"warning: {path} predates qjax's config check (it records no config"
+            f" hash), so nothing proves it belongs to {run_dir / CONFIG_FILE}."
+            f" `qjax train --resume {run_dir}` rewrites it",
+            file=sys.stderr,
+        )
+    else:
+        _check_hash(
+            path, _text_entry(path, summary["config_hash"], "config_hash"), config
+        )
+    num_seeds, seed = summary.get("num_seeds"), summary.get("seed", info.seed)
+    if not is_int(num_seeds) or not is_int(seed):
+        raise RunDirError(f"{path}: num_seeds and seed must be integers")
+    if (num_seeds, seed) != (info.num_seeds, info.seed):
+        raise RunDirError(
+            f"{path} was written for {_seeds(num_seeds, seed)}, not"
+            f" {run_dir / RUN_FILE}'s {_seeds(info.num_seeds, info.seed)}"
+        )
+    return summary
+
+
 def _num_tables(config: Config) -> int:
     """Tables in ``TrainResult.q_tables`` (0: the field is None)."""
     rule = config.algorithm
@@ -482,7 +643,64 @@ def _num_tables(config: Config) -> int:
 
 
 def is_empty(run_dir: pathlib.Path) -> bool:
-    return not run_dir.exists() or (run_dir.is_dir() and not any(run_dir.iterdir()))
+    """Whether ``run_dir`` is missing or holds nothing (a lock file aside)."""
+    if not run_dir.exists():
+        return True
+    return run_dir.is_dir() and all(p.name == LOCK_FILE for p in run_dir.iterdir())
+
+
+@contextlib.contextmanager
+def lock(run_dir: pathlib.Path) -> Iterator[None]:
+    """Holds ``run_dir``'s lock file (``fcntl.flock``) while a process writes it.
+
+    A second writer is refused at once rather than made to wait, and the lock
+    goes with the process that holds it, however it ends (the kernel drops a
+    flock when its file is closed). The file is removed on a normal exit; one
+    left by a killed process is harmless (the next writer takes it over).
+
+    Raises:
+      RunDirError: if another process holds the lock (nothing is written).
+    """
+    path = run_dir / LOCK_FILE
+    while True:
+        fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o666)
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            holder = _lock_holder(fd)
+            os.close(fd)
+            raise RunDirError(
+                f"{run_dir} is being written by another qjax process{holder};"
+                " wait for it to end (or stop it) and try again"
+            ) from None
+        except BaseException:
+            os.close(fd)
+            raise
+        # The holder before us may have removed the file between our open and
+        # our flock; then we hold a lock nobody else can see, so start again.
+        try:
+            same = os.path.samestat(os.fstat(fd), os.stat(path))
+        except FileNotFoundError:
+            same = False
+        if same:
+            break
+        os.close(fd)
+    try:
+        os.ftruncate(fd, 0)
+        os.write(fd, f"{os.getpid()}\n".encode())
+        yield
+    finally:
+        with contextlib.suppress(FileNotFoundError):
+            path.unlink()  # while still held, so that no one locks a stale file
+        os.close(fd)
+
+
+def _lock_holder(fd: int) -> str:
+    """`` (pid N)`` from a held lock file, or nothing if it is not written yet."""
+    with contextlib.suppress(OSError, ValueError):
+        pid = int(os.pread(fd, 32, 0).decode().strip())
+        return f" (pid {pid})"
+    return ""
 
 
 def remove_run_files(run_dir: pathlib.Path) -> None:

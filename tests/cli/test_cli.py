@@ -10,6 +10,7 @@ process, which saves the subprocess start-ups (about two seconds each).
 
 from __future__ import annotations
 
+import fcntl
 import importlib.util
 import json
 import os
@@ -59,8 +60,13 @@ HAS_FFMPEG = (
 
 @pytest.fixture(scope="session")
 def env(tmp_path_factory) -> dict[str, str]:
-    """The subprocesses' environment: a shared JAX compilation cache saves time."""
+    """The subprocesses' environment: a shared JAX compilation cache saves time,
+    and they import the qjax this process tests (not another checkout's)."""
     out = dict(os.environ)
+    root = str(pathlib.Path(qjax.__file__).resolve().parents[1])
+    out["PYTHONPATH"] = os.pathsep.join(
+        [root, *filter(None, [os.environ.get("PYTHONPATH")])]
+    )
     out["JAX_COMPILATION_CACHE_DIR"] = str(tmp_path_factory.mktemp("jax-cache"))
     out["PYTHONUNBUFFERED"] = "1"
     return out
@@ -541,7 +547,7 @@ def _corrupt_cases(run_dir: pathlib.Path, root: pathlib.Path):
     config = json.loads((mismatched / "config.json").read_text())
     config["buckets"] = [1, 1, 3, 3]
     (mismatched / "config.json").write_text(json.dumps(config))
-    yield "mismatched config", ["evaluate", mismatched], "q_table"
+    yield "mismatched config", ["evaluate", mismatched], "another config"
 
     bad_json = copy("bad-json")
     (bad_json / "config.json").write_text('{"env_id": ')
@@ -683,3 +689,200 @@ def test_a_task_without_drawing_skips_policy_gif(in_process, tmp_path):
         assert_one_line_error(drawn, 2, "cannot draw")
     finally:
         qjax.envs.unregister_env(blind)
+
+
+# --- run files tied to their config; the run directory's lock ------------------------
+
+TINY = ["--max-episodes", "5", "--seeds", "2", "--no-progress"]
+
+
+@pytest.fixture(scope="module")
+def tiny_runs(tmp_path_factory):
+    """Three tiny finished runs: "a", "b" (another discount) and "c" (3 seeds)."""
+    jax.devices()  # before main's use_cpu_cores(), as in_process
+    root = tmp_path_factory.mktemp("tiny")
+    for name, extra in (
+        ("a", []),
+        ("b", ["--discount", "0.9"]),
+        ("c", ["--seeds", "3"]),
+    ):
+        assert main(["train", *TINY, *extra, "--out", str(root / name)]) == 0
+    return root
+
+
+def _copy_run(tiny_runs, name: str, target: pathlib.Path) -> pathlib.Path:
+    shutil.copytree(tiny_runs / name, target)
+    return target
+
+
+def _files(run_dir: pathlib.Path) -> dict[str, bytes]:
+    return {p.name: p.read_bytes() for p in run_dir.iterdir()}
+
+
+def test_results_of_another_run_are_refused(tiny_runs, tmp_path, in_process):
+    for other, why in (
+        ("b", "results.npz was written for another config (hash "),
+        ("c", "results.npz was written for 3 seeds of PRNG seed 0, not"),
+    ):
+        run_dir = _copy_run(tiny_runs, "a", tmp_path / f"a-with-{other}")
+        shutil.copy(tiny_runs / other / "results.npz", run_dir / "results.npz")
+        before = _files(run_dir)
+        for command in (
+            ["train", "--resume", run_dir],
+            ["evaluate", run_dir],
+            ["render", run_dir, "--out", tmp_path / "x.gif"],
+        ):
+            completed = in_process(command)
+            assert_one_line_error(completed, 1, why, str(run_dir / "results.npz"))
+            if other == "b":
+                assert f"not {run_dir / 'config.json'}'s (hash " in completed.stderr
+            else:
+                assert f"{run_dir / 'run.json'}'s 2 seeds" in completed.stderr
+        assert _files(run_dir) == before  # summary.json was not rewritten
+        assert not (tmp_path / "x.gif").exists()
+
+
+def test_results_and_summary_record_their_config_and_seeds(tiny_runs):
+    run_dir = tiny_runs / "a"
+    config, info = _rundir.read_run(run_dir)
+    digest = _rundir.config_hash(config)
+    assert len(digest) == 64 and digest != _rundir.config_hash(
+        config.replace(discount=0.5)
+    )
+    _, arrays = load_result(run_dir)
+    assert str(arrays["config_hash"]) == digest
+    assert int(arrays["num_seeds"]) == 2 and int(arrays["seed"]) == 0
+    summary = json.loads((run_dir / "summary.json").read_text())
+    assert (summary["config_hash"], summary["num_seeds"], summary["seed"]) == (
+        digest,
+        2,
+        0,
+    )
+    assert _rundir.read_summary(run_dir, config, info) == summary
+
+
+def test_summary_of_another_run_is_refused(tiny_runs, tmp_path, capsys):
+    run_dir = _copy_run(tiny_runs, "a", tmp_path / "a")
+    config, info = _rundir.read_run(run_dir)
+    shutil.copy(tiny_runs / "b" / "summary.json", run_dir / "summary.json")
+    with pytest.raises(_rundir.RunDirError, match="another config") as error:
+        _rundir.read_summary(run_dir, config, info)
+    assert str(run_dir / "summary.json") in str(error.value)
+    shutil.copy(tiny_runs / "c" / "summary.json", run_dir / "summary.json")
+    with pytest.raises(_rundir.RunDirError, match="3 seeds of PRNG seed 0, not"):
+        _rundir.read_summary(run_dir, config, info)
+    # One from before the check: read, with a warning.
+    old = json.loads((tiny_runs / "a" / "summary.json").read_text())
+    del old["config_hash"], old["seed"]
+    (run_dir / "summary.json").write_text(json.dumps(old))
+    assert _rundir.read_summary(run_dir, config, info) == old
+    assert "predates qjax's config check" in capsys.readouterr().err
+
+
+def test_results_from_before_the_check_are_read_with_a_warning(
+    tiny_runs, tmp_path, in_process
+):
+    run_dir = _copy_run(tiny_runs, "a", tmp_path / "old")
+    _, arrays = load_result(run_dir)
+    del arrays["config_hash"], arrays["num_seeds"]
+    np.savez_compressed(run_dir / "results.npz", **arrays)
+    evaluated = in_process(["evaluate", run_dir, "--episodes", "2"])
+    assert evaluated.returncode == 0, evaluated.stderr
+    assert "results.npz predates qjax's config check" in evaluated.stderr
+    assert f"qjax train --resume {run_dir}` records the hash" in evaluated.stderr
+    # --resume records it (after the shape and seed checks); then no warning.
+    assert in_process(["train", "--resume", run_dir]).returncode == 0
+    _, stamped = load_result(run_dir)
+    assert str(stamped["config_hash"]) == _rundir.config_hash(
+        SMALL_CONFIG.replace(max_episodes=5)
+    )
+    np.testing.assert_array_equal(stamped["q_table"], arrays["q_table"])
+    again = in_process(["evaluate", run_dir, "--episodes", "2"])
+    assert again.returncode == 0 and "warning" not in again.stderr
+
+
+def test_evaluate_an_unfinished_run_says_how_to_finish_it(
+    tiny_runs, tmp_path, in_process
+):
+    run_dir = _copy_run(tiny_runs, "a", tmp_path / "unfinished")
+    (run_dir / "results.npz").unlink()
+    for has_checkpoint, text in ((False, "no checkpoint.npz"), (True, "holds its")):
+        if has_checkpoint:
+            (run_dir / "checkpoint.npz").write_bytes(b"not read by evaluate")
+        for command in (
+            ["evaluate", run_dir],
+            ["render", run_dir, "--out", tmp_path / "x.gif"],
+        ):
+            completed = in_process(command)
+            assert_one_line_error(
+                completed,
+                1,
+                f"{run_dir} is an unfinished run",
+                text,
+                f"finish it with: qjax train --resume {run_dir}",
+            )
+
+
+def test_a_held_lock_refuses_a_second_writer(tiny_runs, tmp_path, in_process):
+    run_dir = _copy_run(tiny_runs, "a", tmp_path / "busy")
+    (run_dir / "results.npz").unlink()  # an unfinished run, as while training
+    fd = os.open(run_dir / ".lock", os.O_RDWR | os.O_CREAT)
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX)  # another open file: flock refuses main()
+        os.write(fd, b"4242\n")
+        before = _files(run_dir)
+        for command in (
+            ["train", "--resume", run_dir],
+            ["train", *TINY, "--out", run_dir],
+            ["train", *TINY, "--out", run_dir, "--force"],
+        ):
+            completed = in_process(command)
+            assert_one_line_error(
+                completed,
+                1,
+                f"{run_dir} is being written by another qjax process (pid 4242)",
+            )
+        assert _files(run_dir) == before
+        # Readers take no lock.
+        evaluated = in_process(["evaluate", tiny_runs / "a", "--episodes", "2"])
+        assert evaluated.returncode == 0, evaluated.stderr
+    finally:
+        os.close(fd)
+    # Released: the run goes on, and the lock file is gone afterwards.
+    resumed = in_process(["train", "--resume", run_dir])
+    assert resumed.returncode == 0, resumed.stderr
+    assert not (run_dir / ".lock").exists()
+
+
+def test_the_lock_goes_with_a_killed_holder(tmp_path, env, in_process):
+    run_dir = tmp_path / "run"
+    run_dir.mkdir()
+    holder = subprocess.Popen(
+        [
+            sys.executable,
+            "-c",
+            "import pathlib, sys, time; from qjax.rundir import _rundir\n"
+            "with _rundir.lock(pathlib.Path(sys.argv[1])):\n"
+            "    print('locked', flush=True); time.sleep(600)",
+            str(run_dir),
+        ],
+        env=env,
+        stdout=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        assert holder.stdout.readline().strip() == "locked"
+        refused = in_process(["train", *TINY, "--out", run_dir])
+        assert_one_line_error(refused, 1, f"(pid {holder.pid})")
+        # The lock file alone neither makes the directory a run nor non-empty.
+        assert _rundir.is_empty(run_dir)
+        _rundir.remove_run_files(run_dir)
+        assert [p.name for p in run_dir.iterdir()] == [".lock"]
+    finally:
+        holder.kill()
+        holder.wait(timeout=TIMEOUT)
+        holder.stdout.close()
+    assert (run_dir / ".lock").exists()  # left by the killed holder, unlocked
+    completed = in_process(["train", *TINY, "--out", run_dir])
+    assert completed.returncode == 0, completed.stderr
+    assert {p.name for p in run_dir.iterdir()} == RUN_FILES
