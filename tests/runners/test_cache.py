@@ -73,7 +73,11 @@ def test_default_cache_is_under_xdg_cache_home_and_a_second_process_hits_it(
     warm = _probe(tmp_path)
     assert warm["hits"] >= 3  # the three programs came from the cache
     assert warm["steps"] == cold["steps"] and warm["q"] == cold["q"]
-    assert cold["hits"] == 0
+    # The cold process compiled them itself. (On a loaded machine a small
+    # eager program can take over the cache's 0.1 s threshold to compile and
+    # be served from the cache to its own process later, so a cold process may
+    # see a hit or two of its own; the study's three come on top in the warm.)
+    assert cold["hits"] + 3 <= warm["hits"]
 
 
 def test_qjax_cache_dir_moves_the_cache(tmp_path):
