@@ -20,6 +20,14 @@ maps); ``qjax.rundir`` (run directories); ``qjax.cli`` (the ``qjax``
 command). ``qjax.internal`` documents the loop's semi-public pieces.
 """
 
+# First of all, before the seconds of imports below: the qjax command
+# (python -m qjax, the qjax script) takes SIGINT and SIGTERM over, so that
+# Ctrl-C stops it at any moment (see qjax/cli/_interrupts.py). A library
+# import leaves the signals alone.
+from qjax.cli._interrupts import install_if_command
+
+install_if_command()
+
 # Before anything can start JAX's backend (QJAX_FUSE_LOOPS=0 opts out): see
 # qjax/runners/_xla.py.
 from qjax.runners._xla import fuse_small_loops_unless_asked_not

@@ -3,6 +3,8 @@
 import sys
 
 from qjax.cli import main
+from qjax.cli._interrupts import install
 
 if __name__ == "__main__":
+    install()  # done already by qjax/__init__.py, which -m imports first
     sys.exit(main())

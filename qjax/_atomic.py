@@ -2,7 +2,9 @@
 
 Everything qjax writes (run directories, checkpoints, plots, animations) goes
 through :func:`atomic_path`, so an interrupted write leaves either the old file
-or the new one, never a partial file.
+or the new one, never a partial file. The temporary files of writes in
+progress are known to :func:`remove_temporaries`, for a process that ends at
+once (the ``qjax`` command on Ctrl-C, see ``qjax/cli/_interrupts.py``).
 """
 
 from __future__ import annotations
@@ -13,6 +15,9 @@ import pathlib
 import secrets
 from collections.abc import Iterator
 from typing import IO
+
+# The temporary files being written now, in any thread.
+_IN_FLIGHT: set[pathlib.Path] = set()
 
 
 @contextlib.contextmanager
@@ -31,6 +36,7 @@ def atomic_path(path: str | os.PathLike[str]) -> Iterator[pathlib.Path]:
     """
     path = pathlib.Path(path)
     tmp = _create_temp(path)
+    _IN_FLIGHT.add(tmp)
     try:
         yield tmp
         with open(tmp, "rb+") as handle:  # flush the data before the rename
@@ -39,6 +45,8 @@ def atomic_path(path: str | os.PathLike[str]) -> Iterator[pathlib.Path]:
     except BaseException:
         tmp.unlink(missing_ok=True)
         raise
+    finally:
+        _IN_FLIGHT.discard(tmp)
     fsync_dir(path.parent)
 
 
@@ -48,6 +56,16 @@ def atomic_file(path: str | os.PathLike[str]) -> Iterator[IO[bytes]]:
     with atomic_path(path) as tmp:
         with open(tmp, "wb") as handle:
             yield handle
+
+
+def remove_temporaries() -> None:
+    """Removes the temporary files of the writes in progress (their targets stay).
+
+    For a process about to end at once (``os._exit``), which cuts those writes.
+    """
+    for tmp in list(_IN_FLIGHT):
+        with contextlib.suppress(OSError):
+            tmp.unlink(missing_ok=True)
 
 
 def _create_temp(path: pathlib.Path) -> pathlib.Path:

@@ -12,7 +12,8 @@ It parses flags and calls the library; it does not re-implement it.
   parser whose Config flags default to the task's or preset's values.
 - ``_train_plan``: train afresh, resume or finish a run, checked against the
   run directory (read, never written); starting a study from a checkpoint.
-- ``_interrupts``: SIGINT/SIGTERM turned into a stop between device calls.
+- ``_interrupts``: SIGINT/SIGTERM from the command's first line to its exit:
+  a prompt exit (130/143), a stop between device calls while training.
 - ``_progress``: the progress bar on stderr.
 - ``_train_outputs``: summary.json, learning_curve.png, policy.gif and
   policy.png from a run's results.
@@ -23,6 +24,24 @@ It parses flags and calls the library; it does not re-implement it.
 - ``_optimum``: ``qjax optimum``, a task's exact optimum.
 """
 
-from qjax.cli._main import main
+from __future__ import annotations
+
+from collections.abc import Sequence
 
 __all__ = ["main"]
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Runs the ``qjax`` command (the console script): :func:`qjax.cli._main.main`."""
+    # Imported here, not above: qjax/__init__.py imports qjax.cli._interrupts
+    # before JAX, so that Ctrl-C is handled during the seconds of imports,
+    # and this package must not load the commands (and JAX) with it.
+    from qjax.cli import _interrupts
+    from qjax.cli._main import main as run
+
+    status = run(argv)
+    if status >= 128 and _interrupts.installed():
+        # Interrupted, with every file written: skip the second or so that
+        # JAX's teardown takes.
+        _interrupts.exit_quietly(status)
+    return status

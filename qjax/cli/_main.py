@@ -13,7 +13,9 @@ command's dataclass (and prints ``--help``).
 
 Exit statuses: 0 success; 1 an unusable run directory or a failed write; 2 a
 bad flag or value (nothing is written); 130 (143) interrupted by SIGINT
-(SIGTERM), after writing a checkpoint to resume from.
+(SIGTERM), at any moment from the command's start (see
+:mod:`qjax.cli._interrupts`), leaving a run directory that ``--resume``
+continues.
 """
 
 from __future__ import annotations
@@ -26,7 +28,7 @@ from typing import Any
 
 import tyro
 
-from qjax.cli import _evaluate, _flags, _optimum, _render, _train
+from qjax.cli import _evaluate, _flags, _interrupts, _optimum, _render, _train
 from qjax.cli._flags import PROG, UsageError
 from qjax.rundir._rundir import RunDirError
 from qjax.runners._study import use_cpu_cores
@@ -135,7 +137,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
     runner: Callable[..., int] = COMMANDS[command].run
     try:
-        return runner(args, argv, given)
+        with _interrupts.on_exit(f"{PROG} {command}: interrupted"):
+            return runner(args, argv, given)
     except UsageError as error:
         _error(command, str(error))
         return 2

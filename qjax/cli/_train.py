@@ -14,12 +14,14 @@ import math
 import pathlib
 import sys
 import time
+from collections.abc import Callable
 from typing import Any
 
 import jax
 import numpy as np
 
 from qjax._config import Config
+from qjax.cli import _interrupts
 from qjax.cli._flags import MAX_SEED, PROG, UsageError, check_int
 from qjax.cli._interrupts import Interrupts, Stop
 from qjax.cli._progress import ProgressBar
@@ -47,14 +49,23 @@ def run(args: Any, argv: list[str], given: dict[str, list[str]]) -> int:
         )
     plan = plan_run(args, given)
     run_dir, config, info = plan.run_dir, plan.config, plan.info
+    checkpoint = run_dir / _rundir.CHECKPOINT_FILE
+    resume = f"{PROG} train --resume {run_dir}"
 
-    # Everything is checked: from here on, files are written.
+    def where_to_resume() -> str:
+        if checkpoint.exists():
+            return f"{resume} continues from the last checkpoint, {checkpoint}"
+        return f"{resume} starts the run from its first episode"
+
+    # Everything is checked: from here on, files are written, each pair of
+    # them whole (a signal waits for a critical section, see _interrupts).
     if plan.mode == "fresh":
-        run_dir.mkdir(parents=True, exist_ok=True)
-        if plan.clear:
-            _rundir.remove_run_files(run_dir)
-        _rundir.write_config(run_dir, config)
-        _rundir.write_run_info(run_dir, info, [PROG, *argv])
+        with _interrupts.critical():
+            run_dir.mkdir(parents=True, exist_ok=True)
+            if plan.clear:
+                _rundir.remove_run_files(run_dir)
+            _rundir.write_config(run_dir, config)
+            _rundir.write_run_info(run_dir, info, [PROG, *argv])
     elif plan.mode == "resume":
         print(f"resuming the run in {run_dir}", file=sys.stderr)
 
@@ -62,31 +73,37 @@ def run(args: Any, argv: list[str], given: dict[str, list[str]]) -> int:
     if plan.mode == "finish":
         result, train_seconds = _rundir.read_results(run_dir, config, info)
     else:
-        outcome = _run_study(run_dir, config, info, plan.checkpoint, args, timing)
-        if isinstance(outcome, int):
-            return outcome
-        result, train_seconds = outcome
-        _rundir.write_results(run_dir, result, info, _key_data(info), train_seconds)
+        with _interrupts.on_exit(
+            lambda: f"{PROG} train: interrupted; {where_to_resume()}"
+        ):
+            outcome = _run_study(
+                run_dir, config, info, plan.checkpoint, args, timing, where_to_resume
+            )
+            if isinstance(outcome, int):
+                return outcome
+            result, train_seconds = outcome
+            with _interrupts.critical():
+                _rundir.write_results(
+                    run_dir, result, info, _key_data(info), train_seconds
+                )
 
+    unfinished = (
+        f"{PROG} train: interrupted while writing the outputs; finish them with:"
+        f" {resume}"
+    )
     try:
-        summary = write_outputs(
-            run_dir, config, result, train_seconds, timing, wall_start
-        )
-    except KeyboardInterrupt:
-        _error(
-            "interrupted while writing the outputs; finish them with:"
-            f" {PROG} train --resume {run_dir}"
-        )
+        with _interrupts.on_exit(unfinished):
+            summary = write_outputs(
+                run_dir, config, result, train_seconds, timing, wall_start
+            )
+    except KeyboardInterrupt:  # main() called in a process of one's own
+        print(unfinished, file=sys.stderr)
         return 130
-    _rundir.remove_file(run_dir / _rundir.CHECKPOINT_FILE)
+    _rundir.remove_file(checkpoint)
     if args.verbose:
         print_episodes(result)
     print_summary(run_dir, config, summary)
     return 0
-
-
-def _error(message: str) -> None:
-    print(f"{PROG} train: error: {message}", file=sys.stderr)
 
 
 def _key_data(info: RunInfo) -> np.ndarray:
@@ -101,8 +118,13 @@ def _run_study(
     saved: dict[str, np.ndarray] | None,
     args: Any,
     timing: dict[str, float],
+    where_to_resume: Callable[[], str],
 ):
-    """Trains (or continues) the study; returns (result, seconds) or an exit status."""
+    """Trains (or continues) the study; returns (result, seconds) or an exit status.
+
+    A signal while compiling ends the process at once (the run directory is
+    as it was); while training, see :class:`~qjax.cli._interrupts.Interrupts`.
+    """
     checkpoint = run_dir / _rundir.CHECKPOINT_FILE
     bar = ProgressBar(
         sys.stderr,
@@ -112,26 +134,30 @@ def _run_study(
     )
     checkpoint_seconds = 0.0
 
+    interrupts = Interrupts(where_to_resume)
+
     def save(study: Study) -> None:
         nonlocal checkpoint_seconds
         start = time.perf_counter()
-        arrays = study.state_arrays()
-        _rundir.write_checkpoint(run_dir, arrays, config, info, study.num_devices)
+        with interrupts.saving():
+            arrays = study.state_arrays()
+            _rundir.write_checkpoint(run_dir, arrays, config, info, study.num_devices)
         checkpoint_seconds += time.perf_counter() - start
 
     loop_start = time.perf_counter()
     try:
-        with Interrupts() as interrupts:
-            bar.start()
-            study = Study(jax.random.key(info.seed), config, info.num_seeds)
-            if saved is not None:
-                load_checkpoint(study, saved, info, checkpoint)
-            compile_seconds = study.compile()
-            bar.begin(study)
+        bar.start()
+        study = Study(jax.random.key(info.seed), config, info.num_seeds)
+        if saved is not None:
+            load_checkpoint(study, saved, info, checkpoint)
+        compile_seconds = study.compile()
+        bar.begin(study)
+        with interrupts:
 
             def progress(_: Any) -> None:
                 bar.update(study)
                 if interrupts.signum is not None:
+                    interrupts.begin_stop()
                     raise Stop
 
             try:
@@ -150,14 +176,9 @@ def _run_study(
                 return 128 + interrupts.signum
             bar.update(study, final=True)
             bar.close()
-    except KeyboardInterrupt:
+    except KeyboardInterrupt:  # main() called in a process of one's own
         bar.close()
-        where = f"the last checkpoint, {checkpoint}" if checkpoint.exists() else ""
-        print(
-            f"\ninterrupted; resume from {where or 'the start'} with: {PROG} train"
-            f" --resume {run_dir}",
-            file=sys.stderr,
-        )
+        print(f"\ninterrupted; {where_to_resume()}", file=sys.stderr)
         return 130
     result = jax.tree.map(np.asarray, result)
     timing.update(
