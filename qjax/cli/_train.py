@@ -53,6 +53,8 @@ def run(args: Any, argv: list[str], given: dict[str, list[str]]) -> int:
     resume = f"{PROG} train --resume {run_dir}"
 
     def where_to_resume() -> str:
+        if (run_dir / _rundir.RESULTS_FILE).exists():
+            return f"{resume} writes the outputs from its results"
         if checkpoint.exists():
             return f"{resume} continues from the last checkpoint, {checkpoint}"
         return f"{resume} starts the run from its first episode"

@@ -207,7 +207,9 @@ def test_while_writing_the_outputs(tmp_path, env, reference):
     if status == 0:
         pytest.skip("the outputs were written before the signal came")
     _assert_clean_exit(status, stderr, signal.SIGINT)
-    assert f"finish them with: qjax train --resume {run_dir}" in stderr
+    # At the outputs, or a moment before them, once results.npz is written.
+    assert f"qjax train --resume {run_dir}" in stderr
+    assert "outputs" in stderr.splitlines()[-1], stderr
     _assert_resumes(run_dir, env, reference)
     assert {p.name for p in run_dir.iterdir()} == {*RUN_FILES, "results.npz", *OUTPUTS}
 
