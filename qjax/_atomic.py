@@ -18,6 +18,8 @@ from typing import IO
 
 # The temporary files being written now, in any thread.
 _IN_FLIGHT: set[pathlib.Path] = set()
+# Other files a process that ends at once removes (a run directory's lock).
+_ON_EXIT: set[pathlib.Path] = set()
 
 
 @contextlib.contextmanager
@@ -59,13 +61,26 @@ def atomic_file(path: str | os.PathLike[str]) -> Iterator[IO[bytes]]:
 
 
 def remove_temporaries() -> None:
-    """Removes the temporary files of the writes in progress (their targets stay).
+    """Removes the temporary files of the writes in progress (their targets
+    stay), and the files held by :func:`removed_at_exit`.
 
     For a process about to end at once (``os._exit``), which cuts those writes.
     """
-    for tmp in list(_IN_FLIGHT):
+    for tmp in list(_IN_FLIGHT) + list(_ON_EXIT):
         with contextlib.suppress(OSError):
             tmp.unlink(missing_ok=True)
+
+
+@contextlib.contextmanager
+def removed_at_exit(path: str | os.PathLike[str]) -> Iterator[None]:
+    """While inside, :func:`remove_temporaries` also removes ``path`` (a lock
+    file its holder would remove on a normal exit)."""
+    path = pathlib.Path(path)
+    _ON_EXIT.add(path)
+    try:
+        yield
+    finally:
+        _ON_EXIT.discard(path)
 
 
 def _create_temp(path: pathlib.Path) -> pathlib.Path:

@@ -48,7 +48,7 @@ from typing import Any
 import jax
 import numpy as np
 
-from qjax._atomic import atomic_file, fsync_dir
+from qjax._atomic import atomic_file, fsync_dir, removed_at_exit
 from qjax._checks import is_int
 from qjax._config import Config
 from qjax._version import __version__
@@ -688,7 +688,8 @@ def lock(run_dir: pathlib.Path) -> Iterator[None]:
     try:
         os.ftruncate(fd, 0)
         os.write(fd, f"{os.getpid()}\n".encode())
-        yield
+        with removed_at_exit(path):  # also when Ctrl-C ends the process at once
+            yield
     finally:
         with contextlib.suppress(FileNotFoundError):
             path.unlink()  # while still held, so that no one locks a stale file

@@ -142,6 +142,9 @@ def _assert_resumes(run_dir, env, reference) -> None:
     for name, want in reference.items():
         if name == "train_seconds":  # device time, of the sessions together
             continue
+        if want.dtype.kind in "US":  # the config's hash
+            np.testing.assert_array_equal(got[name], want, err_msg=name)
+            continue
         np.testing.assert_allclose(got[name], want, rtol=0, atol=1e-4, err_msg=name)
 
 
