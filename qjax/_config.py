@@ -18,6 +18,7 @@ import numpy as np
 
 from qjax._checks import is_int as _is_int
 from qjax._defaults import task_defaults
+from qjax._memory import INT32_MAX, format_bytes, memory_limit
 from qjax.algorithms import TIE_BREAKS, Algorithm
 from qjax.algorithms import algorithm as _algorithm
 from qjax.envs import Discrete, EnvAdapter, env_adapter
@@ -221,6 +222,7 @@ class Config:
     def __post_init__(self) -> None:
         adapter = _resolve_defaults(self)
         _validate_static(self, adapter)
+        _check_sizes(self)
         features = adapter.features
         if isinstance(features, Discrete):
             for name in ("obs_low", "obs_high"):
@@ -455,6 +457,11 @@ def _validate_static(config: Config, spec: EnvAdapter) -> None:
         value = getattr(config, name)
         if not _is_int(value) or value < 1:
             raise ValueError(f"Config.{name}={value!r} must be an integer >= 1")
+        if value > INT32_MAX:
+            raise ValueError(
+                f"Config.{name}={value!r} must be at most {INT32_MAX:,} (the loop"
+                " counts episodes and steps in int32)"
+            )
     if config.streak_to_end is not None and (
         not _is_int(config.streak_to_end) or config.streak_to_end < 0
     ):
@@ -504,6 +511,46 @@ def _validate_static(config: Config, spec: EnvAdapter) -> None:
                 f"Config.{name}={value!r} must be a callable episode -> rate"
                 " (an optax schedule) or None"
             )
+
+
+# Bytes per episode of the rate tables _rates builds on the host: float64
+# episodes, values and rates while computing, float32 explore and learning
+# rates kept.
+RATE_BYTES_PER_EPISODE = 3 * 8 + 2 * 4
+
+
+def _check_sizes(config: Config) -> None:
+    """Refuses a table, or per-episode rate tables, that memory cannot hold.
+
+    Only what the config alone decides: the Q-table (float32 rows x actions)
+    must fit by itself, its rows must be int32 indices, and so must the
+    rate tables (:data:`RATE_BYTES_PER_EPISODE` per episode). What depends on
+    the seeds too is checked by ``qjax.study`` (``qjax.training._sizes``).
+    """
+    limit = memory_limit()
+    rows, actions = config.num_states, config.num_actions
+    table = rows * actions * 4
+    if table > limit.bytes:
+        raise ValueError(
+            f"Config.buckets={config.buckets!r} makes a table of {rows:,} rows x"
+            f" {actions} actions, about {format_bytes(table)} of float32; the table"
+            f" alone must fit in memory and {limit.text}; use fewer buckets"
+        )
+    if rows > INT32_MAX:
+        raise ValueError(
+            f"Config.buckets={config.buckets!r} makes {rows:,} table rows; at most"
+            f" {INT32_MAX:,} are allowed (rows are int32 indices)"
+        )
+    rates = config.max_episodes * RATE_BYTES_PER_EPISODE
+    custom = (
+        config.explore_schedule is not None and config.learning_schedule is not None
+    )
+    if rates > limit.bytes and not custom:
+        raise ValueError(
+            f"Config.max_episodes={config.max_episodes!r} needs about"
+            f" {format_bytes(rates)} for the per-episode rate tables (explore_rates,"
+            f" learning_rates); {limit.text}; use fewer episodes"
+        )
 
 
 def _concrete(value: Any) -> np.ndarray | None:

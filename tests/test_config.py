@@ -352,3 +352,42 @@ def test_every_built_in_task_has_its_learners_settings_in_one_table():
         for name, value in TASK_DEFAULTS[env_id].items():
             assert getattr(config, name) == value, (env_id, name)
     assert set(TASK_DEFAULTS) == set(usable)
+
+
+# --- sizes up front ----------------------------------------------------------------
+
+
+def test_config_refuses_a_table_memory_cannot_hold():
+    with pytest.raises(
+        ValueError,
+        match=r"Config\.buckets=\(1000, 1000, 1000, 1000\).*1,000,000,000,000 rows"
+        r".*must fit",
+    ):
+        qjax.Config(buckets=(1000,) * 4)
+
+
+def test_config_refuses_counters_beyond_int32():
+    with pytest.raises(
+        ValueError, match=r"Config\.max_episodes=10000000000.*2,147,483,647"
+    ):
+        qjax.Config(max_episodes=10**10)
+    with pytest.raises(ValueError, match=r"Config\.max_time_steps"):
+        qjax.Config(max_time_steps=2**31)
+
+
+def test_config_sizes_follow_the_memory_limit(monkeypatch):
+    monkeypatch.setenv("QJAX_MEMORY_LIMIT", "100000")
+    with pytest.raises(
+        ValueError,
+        match=r"Config\.max_episodes=10000 needs about 320 kB"
+        r".*QJAX_MEMORY_LIMIT allows 100 kB",
+    ):
+        qjax.Config(max_episodes=10_000)
+    with pytest.raises(
+        ValueError, match=r"Config\.buckets=\(1, 1, 100, 200\).*20,000 rows x 2 actions"
+    ):
+        qjax.Config(buckets=(1, 1, 100, 200))
+    qjax.Config(max_episodes=3000)
+    monkeypatch.setenv("QJAX_MEMORY_LIMIT", "lots")
+    with pytest.raises(ValueError, match="QJAX_MEMORY_LIMIT='lots'"):
+        qjax.Config()

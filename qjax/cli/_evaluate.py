@@ -14,9 +14,12 @@ from qjax.cli._flags import MAX_SEED, arg, check_int
 from qjax.cli._render import check_seed_index
 from qjax.exact import exact_scores
 from qjax.rundir import _rundir
-from qjax.training._rollout import evaluate
+from qjax.rundir._rundir import RunDirError
+from qjax.training._rollout import evaluate_summary, evaluation_batch
 
-# Seeds evaluated together (jax.lax.map's batch), so memory stays bounded.
+# Seeds evaluated together (jax.lax.map's batch); each runs its episodes in
+# batches too (qjax.training._rollout.evaluate_summary), so memory stays
+# bounded for any --episodes.
 SEED_BATCH = 16
 
 
@@ -24,13 +27,15 @@ SEED_BATCH = 16
 class Evaluate:
     """Evaluate the greedy policy of each seed's final Q-table.
 
-    Runs --episodes episodes per seed with qjax.evaluate (episode j starts from
-    jax.random.split(jax.random.key(K), N)[j], the same starts for every seed)
-    and prints the mean and minimum episode length and return, and for a task
-    scored by success (EnvAdapter.score) the success rate: the share of
-    episodes with a return > 0. Where the task's MDP is known (qjax.mdp), also
-    the exact expected score of each greedy policy (no sampling: qjax.
-    greedy_value) and its fraction of the exact optimum (qjax.optimum).
+    Runs --episodes episodes per seed, as qjax.evaluate would (episode j starts
+    from jax.random.split(jax.random.key(K), N)[j], the same starts for every
+    seed), in batches reduced as they go (qjax.training.evaluate_summary), so
+    any N runs in bounded memory, and prints the mean and minimum episode
+    length and return, and for a task scored by success (EnvAdapter.score) the
+    success rate: the share of episodes with a return > 0. Where the task's
+    MDP is known (qjax.mdp), also the exact expected score of each greedy
+    policy (no sampling: qjax.greedy_value) and its fraction of the exact
+    optimum (qjax.optimum).
     """
 
     run_dir: Annotated[
@@ -62,15 +67,22 @@ def run(args: Evaluate, argv: list[str], given: dict[str, list[str]]) -> int:
     )
     key = jax.random.key(args.seed)
     n = args.episodes
+    q_tables = result.q_table[np.asarray(indices)]
+    bad = ~np.isfinite(q_tables)
+    if bad.any():
+        where = np.unravel_index(int(np.argmax(bad)), q_tables.shape)
+        raise RunDirError(
+            f"{args.run_dir}: seed {indices[where[0]]}'s Q-table is not finite"
+            f" (q_table[{', '.join(map(str, where[1:]))}]={q_tables[where]}); its"
+            " greedy policy cannot be evaluated"
+        )
+    batch = max(2, evaluation_batch(config, n) // SEED_BATCH)
 
     def one(q_table):
-        return evaluate(key, q_table, config, n, return_lengths=True)
+        return evaluate_summary(key, q_table, config, n, batch_size=batch)
 
-    q_tables = result.q_table[np.asarray(indices)]
-    returns, lengths = jax.jit(lambda q: jax.lax.map(one, q, batch_size=SEED_BATCH))(
-        q_tables
-    )
-    returns, lengths = np.asarray(returns), np.asarray(lengths)
+    summaries = jax.jit(lambda q: jax.lax.map(one, q, batch_size=SEED_BATCH))(q_tables)
+    summaries = jax.tree.map(lambda x: np.asarray(x, np.float64), summaries)
     success = config.env.score == "success"
     print(
         f"greedy policy of {config.env_id} Q-tables, {n} episode"
@@ -78,9 +90,20 @@ def run(args: Evaluate, argv: list[str], given: dict[str, list[str]]) -> int:
     )
     header = f"{'seed':>6} {'mean length':>12} {'min length':>11}"
     header += f" {'mean return':>12} {'min return':>11}"
-    rows = [(str(i), lengths[j], returns[j]) for j, i in enumerate(indices)]
+    # Every seed runs the same number of episodes: the means of all are the
+    # means of the seeds' means.
+    rows = [
+        (str(i), jax.tree.map(lambda x, j=j: x[j], summaries))
+        for j, i in enumerate(indices)
+    ]
     if len(indices) > 1:
-        rows.append(("all", lengths.reshape(-1), returns.reshape(-1)))
+        s = summaries
+        rows.append(
+            (
+                "all",
+                type(s)(s[0].mean(), s[1].min(), s[2].mean(), s[3].min(), s[4].mean()),
+            )
+        )
     exact = None if config.env.model is None else exact_scores(q_tables, config)
     if exact is not None:
         print(
@@ -90,12 +113,12 @@ def run(args: Evaluate, argv: list[str], given: dict[str, list[str]]) -> int:
         )
     else:
         print(header + (f" {'success':>8}" if success else ""))
-    for row, (name, length, ret) in enumerate(rows):
+    for row, (name, s) in enumerate(rows):
         line = (
-            f"{name:>6} {length.mean():12.2f} {int(length.min()):11d}"
-            f" {ret.mean():12.2f} {ret.min():11.2f}"
+            f"{name:>6} {s.mean_length:12.2f} {int(s.min_length):11d}"
+            f" {s.mean_return:12.2f} {s.min_return:11.2f}"
         )
-        line += f" {float(np.mean(ret > 0)):8.3f}" if success else ""
+        line += f" {s.success_rate:8.3f}" if success else ""
         if exact is not None:
             values, fractions = exact.values, exact.fractions
             value = values[row] if row < len(indices) else values.mean()

@@ -22,6 +22,7 @@ from qjax.cli._flags import CONFIG_FLAG_NAMES, UsageError, flag
 from qjax.cli._train_flags import config_from_flags
 from qjax.rundir import _rundir
 from qjax.rundir._rundir import RunDirError, RunInfo
+from qjax.training._sizes import SizeError, check_training_size
 
 
 @dataclasses.dataclass(frozen=True)
@@ -37,7 +38,34 @@ class Plan:
 
 
 def plan_run(args: Any, given: dict[str, list[str]]) -> Plan:
-    """Decides where and what to train, reading (never writing) existing files."""
+    """Decides where and what to train, reading (never writing) existing files.
+
+    Raises:
+      UsageError: for bad flags, and for a run too big for memory (its loop
+        states, records, results and checkpoint; ``qjax.training._sizes``),
+        before anything is written or compiled.
+    """
+    plan = _plan(args, given)
+    if plan.mode != "finish":
+        check_size(plan.config, plan.info)
+    return plan
+
+
+def check_size(config: Config, info: RunInfo) -> None:
+    """A UsageError naming --max-episodes or --seeds if the run cannot fit."""
+    try:
+        check_training_size(config, info.num_seeds, checkpoint=True)
+    except SizeError as error:
+        if error.field == "max_episodes":
+            name = f"{flag('max_episodes')} {config.max_episodes}"
+            remedy = f"use fewer {flag('max_episodes')} or {flag('seeds')}"
+        else:
+            name = f"{flag('seeds')} {info.num_seeds}"
+            remedy = f"use fewer {flag('seeds')} (or several runs of fewer)"
+        raise UsageError(error.message(name, remedy)) from None
+
+
+def _plan(args: Any, given: dict[str, list[str]]) -> Plan:
     if args.resume is not None:
         if args.force:
             raise UsageError("--force and --resume exclude each other")

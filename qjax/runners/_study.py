@@ -52,6 +52,7 @@ from qjax.training import (
     num_episodes_done,
     run_chunk_lanes,
 )
+from qjax.training._sizes import check_training_size
 
 COMPILER_OPTIONS = {"xla_backend_optimization_level": 1}
 
@@ -177,6 +178,12 @@ class Study:
         :func:`study_schedule` for the devices' platform (passing another
         platform's schedule runs that layout here: the tests run the GPU's
         on the CPU).
+
+    Raises:
+      ValueError: for a bad argument, and before allocating anything, for a
+        study whose loop states, records and results would not fit in memory
+        (``qjax.training._sizes``; the message names ``Config.max_episodes``
+        or ``num_seeds``).
     """
 
     def __init__(
@@ -218,6 +225,11 @@ class Study:
         self.block = max(MIN_LANES, min(block_seeds, per_device))
         self.per_device = math.ceil(per_device / self.block) * self.block
         self.padded = self.per_device * self.num_devices
+        # Before anything is allocated or compiled: a ValueError naming
+        # Config.max_episodes or num_seeds if the states cannot fit.
+        check_training_size(
+            config, self.num_seeds, summary_only=summary_only, padded=self.padded
+        )
         self._sharding = NamedSharding(self.mesh, P("seeds"))
         self._advance = _compile_advance(self.mesh, self.block)
         self._key = as_key(key)

@@ -18,7 +18,10 @@
 * ``_keys``: typed and legacy PRNG keys;
 * ``_schedules``: the article's per-episode rate decay as an optax schedule;
 * ``_metrics``: Gym's "episodes before solve";
-* ``_rollout``: greedy episodes (``rollout``, ``evaluate``).
+* ``_rollout``: greedy episodes (``rollout``, ``evaluate`` and
+  ``evaluate_summary``, in batches of bounded memory);
+* ``_sizes``: a study's memory, estimated before anything is allocated
+  (``training_sizes``, ``check_training_size``).
 
 The loop's pieces are documented for users in :mod:`qjax.internal`.
 """
@@ -27,9 +30,22 @@ from qjax.training._chunk import CHUNK_STEPS
 from qjax.training._keys import as_key
 from qjax.training._lanes import MIN_LANES, run_chunk, run_chunk_lanes
 from qjax.training._metrics import solved_episode
-from qjax.training._rollout import Trajectory, evaluate, flat_q_table, rollout
+from qjax.training._rollout import (
+    EvalSummary,
+    Trajectory,
+    evaluate,
+    evaluate_summary,
+    flat_q_table,
+    rollout,
+)
 from qjax.training._rows import discretize, state_index, table_row
 from qjax.training._schedules import log_decay_schedule, schedules
+from qjax.training._sizes import (
+    SizeError,
+    TrainingSizes,
+    check_training_size,
+    training_sizes,
+)
 from qjax.training._state import (
     Running,
     TrainResult,
@@ -42,16 +58,21 @@ from qjax.training._train import finalize, num_episodes_done, run_until_stopped,
 
 __all__ = [
     "CHUNK_STEPS",
+    "EvalSummary",
     "MIN_LANES",
     "QCells",
     "Running",
+    "SizeError",
     "TrainResult",
     "TrainState",
+    "TrainingSizes",
     "Trajectory",
     "as_key",
+    "check_training_size",
     "discretize",
     "episode_start",
     "evaluate",
+    "evaluate_summary",
     "finalize",
     "flat_q_table",
     "init_state",
@@ -66,4 +87,5 @@ __all__ = [
     "state_index",
     "table_row",
     "train",
+    "training_sizes",
 ]

@@ -2,16 +2,26 @@
 
 from __future__ import annotations
 
-from typing import NamedTuple
+import math
+import operator
+from typing import Any, NamedTuple
 
 import jax
 import jax.numpy as jnp
+import numpy as np
 from jax.typing import ArrayLike
 
+from qjax._checks import check_finite
 from qjax._config import Config
+from qjax._memory import INT32_MAX, format_bytes, memory_limit
 from qjax.algorithms._policy import epsilon_greedy
 from qjax.training._keys import as_key
+from qjax.training._random import is_threefry
 from qjax.training._rows import table_row
+
+# The memory one batch of evaluation episodes may take (their trajectories);
+# evaluate picks the batch size from it.
+EVAL_BATCH_BYTES = 32 * 2**20
 
 
 class Trajectory(NamedTuple):
@@ -61,18 +71,16 @@ def rollout(
       config: the :class:`~qjax.Config` the table was trained with.
       epsilon: the probability of a uniformly random (legal) action per step;
         0 is the greedy policy, 1 the random policy of the article's "Running
-        an environment".
+        an environment". A Python, NumPy or JAX scalar; traced under ``jit``
+        (then its range is not checked here).
 
     Returns:
       A :class:`Trajectory` with ``T = config.horizon``.
     """
-    if isinstance(epsilon, bool) or not (
-        isinstance(epsilon, int | float) and 0.0 <= epsilon <= 1.0
-    ):
-        raise ValueError(f"rollout: epsilon={epsilon!r} must be a float in [0, 1]")
+    value = _check_epsilon(epsilon)
     spec = config.env
     if q_table is None:
-        if epsilon != 1.0:
+        if value is not None and value != 1.0:
             raise ValueError("rollout: q_table=None needs epsilon=1 (random actions)")
         q_table = jnp.zeros(config.buckets + (config.num_actions,), jnp.float32)
     q_flat = flat_q_table(q_table, config)
@@ -85,7 +93,9 @@ def rollout(
         act_key, env_key = jax.random.split(step_key)
         state = table_row(features, config)
         legal = None if spec.legal_actions is None else spec.legal_actions(env_state)
-        action = epsilon_greedy(act_key, q_flat[state], jnp.float32(epsilon), legal)
+        action = epsilon_greedy(
+            act_key, q_flat[state], jnp.asarray(epsilon, jnp.float32), legal
+        )
         next_features, next_env_state, reward, terminated, truncated = spec.step(
             env_key, env_state, action, config.num_actions
         )
@@ -121,6 +131,116 @@ def rollout(
     )
 
 
+def _check_epsilon(epsilon: Any) -> float | None:
+    """``epsilon`` as a float in [0, 1]; None when traced (not checkable)."""
+    if isinstance(epsilon, jax.core.Tracer):
+        if epsilon.shape != () or not jnp.issubdtype(epsilon.dtype, jnp.floating):
+            raise ValueError(
+                f"rollout: epsilon must be a float scalar, got a traced"
+                f" {epsilon.dtype} array of shape {epsilon.shape}"
+            )
+        return None
+    array = np.asarray(epsilon) if not isinstance(epsilon, bool) else None
+    if (
+        array is None
+        or array.shape != ()
+        or array.dtype.kind not in "iuf"
+        or not 0.0 <= float(array) <= 1.0
+    ):
+        raise ValueError(
+            f"rollout: epsilon={epsilon!r} must be a float in [0, 1] (a Python,"
+            " NumPy or JAX scalar)"
+        )
+    return float(array)
+
+
+def _num_episodes(num_episodes: Any, where: str) -> int:
+    """``num_episodes`` as a Python int >= 1 (NumPy and concrete JAX ints too)."""
+    if isinstance(num_episodes, jax.core.Tracer):
+        raise ValueError(
+            f"{where}: num_episodes is traced, but it sets the shape of the"
+            " result, so it must be a concrete int: pass it as a static argument"
+            " (jax.jit(..., static_argnums=3)) or close over it"
+        )
+    try:
+        if isinstance(num_episodes, bool | np.bool_):
+            raise TypeError
+        count = operator.index(num_episodes)
+    except TypeError:
+        count = 0
+    if not 1 <= count <= INT32_MAX:
+        raise ValueError(
+            f"{where}: num_episodes={num_episodes!r} must be an int in"
+            f" [1, {INT32_MAX:,}]"
+        )
+    return count
+
+
+def episode_bytes(config: Config) -> int:
+    """Bytes of one evaluation episode's :class:`Trajectory` (shapes only)."""
+    shapes = jax.eval_shape(
+        lambda: rollout(jax.random.key(0), None, config, epsilon=1.0)
+    )
+    return sum(
+        math.prod(x.shape) * np.dtype(x.dtype).itemsize for x in jax.tree.leaves(shapes)
+    )
+
+
+def evaluation_batch(config: Config, num_episodes: int) -> int:
+    """Episodes per batch of :func:`evaluate`: at most ``EVAL_BATCH_BYTES``
+    of trajectories at once (and at least 2 episodes)."""
+    return max(2, min(num_episodes, EVAL_BATCH_BYTES // max(1, episode_bytes(config))))
+
+
+def _episode_keys(key: jax.Array, first: jax.Array, count: int) -> jax.Array:
+    """``jax.random.split(key, n)[first : first + count]`` of a threefry key,
+    without the others (see :func:`batched_keys`)."""
+    index = first + jnp.arange(count, dtype=jnp.uint32)
+    return jax.vmap(jax.random.fold_in, in_axes=(None, 0))(key, index)
+
+
+def _finite_table(q_table: ArrayLike, where: str) -> jax.Array | None:
+    """Checks a concrete table is finite (ValueError naming the first bad
+    cell); under a trace, returns whether it is (for NaN returns)."""
+    if isinstance(q_table, jax.core.Tracer):
+        return jnp.all(jnp.isfinite(q_table))
+    check_finite(where, "q_table", np.asarray(q_table, np.float32))
+    return None
+
+
+def batched_keys(key: jax.Array) -> bool:
+    """Whether a batch's keys can be drawn without the whole split: for JAX's
+    threefry keys (partitionable, the default), ``split(key, n)[i]`` is
+    ``fold_in(key, i)``. Other PRNGs (rbg) are not batch-invariant under
+    ``vmap`` either, so their episodes run in one batch, as before."""
+    return is_threefry(key) and bool(jax.config.jax_threefry_partitionable)
+
+
+def _episode_batches(key, q_table, config, num_episodes, batch_size, reduce):
+    """``reduce(returns, lengths, valid)`` of each batch of episodes, stacked.
+
+    Episode ``i`` runs :func:`rollout` with ``jax.random.split(key, n)[i]``;
+    batches are run one after another (``lax.map``), so memory holds one
+    batch's trajectories. ``valid`` masks the padding of the last batch.
+    """
+    key = as_key(key)
+    batch = min(batch_size, num_episodes) if batched_keys(key) else num_episodes
+    num_batches = -(-num_episodes // batch)
+
+    def one_batch(b):
+        first = b * batch
+        if num_batches == 1:
+            keys = jax.random.split(key, num_episodes)
+        else:
+            keys = _episode_keys(key, first.astype(jnp.uint32), batch)
+        trajectories = jax.vmap(rollout, in_axes=(0, None, None))(keys, q_table, config)
+        returns = jnp.sum(trajectories.reward, axis=-1)
+        valid = first + jnp.arange(batch) < num_episodes
+        return reduce(returns, trajectories.length, valid)
+
+    return jax.lax.map(one_batch, jnp.arange(num_batches, dtype=jnp.int32))
+
+
 def evaluate(
     key: ArrayLike,
     q_table: ArrayLike,
@@ -128,29 +248,161 @@ def evaluate(
     num_episodes: int = 100,
     *,
     return_lengths: bool = False,
+    batch_size: int | None = None,
 ) -> jax.Array | tuple[jax.Array, jax.Array]:
     """Returns of the greedy policy of ``q_table`` over ``num_episodes`` episodes.
+
+    The episodes run in batches (``batch_size`` at a time, one batch after
+    another), so memory holds one batch's trajectories however many episodes
+    are asked for; the result keeps every episode's return: 4 bytes an
+    episode (8 with ``return_lengths``), 400 MB for 10^8 episodes. For
+    summaries only (bounded memory for any count), see
+    :func:`evaluate_summary`. Episode ``i`` is the same however the episodes
+    are batched.
 
     Args:
       key: PRNG key; episode ``i`` runs :func:`rollout` with
         ``jax.random.split(key, n)[i]``.
-      q_table: float ``buckets + (num_actions,)``.
+      q_table: float ``buckets + (num_actions,)``; it must be finite (a NaN
+        cell would make every greedy choice the first action). Under ``jit``
+        it cannot be checked: a non-finite table gives NaN returns.
       config: the :class:`~qjax.Config` the table was trained with.
-      num_episodes: static number of evaluation episodes (>= 1).
+      num_episodes: number of evaluation episodes (>= 1): a Python, NumPy or
+        concrete JAX int; static under ``jit``, as it sets the result's shape.
       return_lengths: also return each episode's length.
+      batch_size: episodes per batch; None: as many as fit in
+        ``EVAL_BATCH_BYTES`` (32 MiB) of trajectories.
 
     Returns:
       float32 ``(num_episodes,)`` episode returns; with ``return_lengths``,
       ``(returns, lengths)`` (lengths int32).
+
+    Raises:
+      ValueError: for a bad ``num_episodes`` (or one whose result would not
+        fit in memory), or a non-finite concrete ``q_table`` (naming its
+        first non-finite cell).
     """
-    if not isinstance(num_episodes, int) or num_episodes < 1:
-        raise ValueError(f"evaluate: num_episodes={num_episodes!r} must be an int >= 1")
-    keys = jax.random.split(as_key(key), num_episodes)
-    trajectories = jax.vmap(rollout, in_axes=(0, None, None))(keys, q_table, config)
-    returns = jnp.sum(trajectories.reward, axis=-1)
+    n = _num_episodes(num_episodes, "evaluate")
+    batch = _batch_size(batch_size, config, n)
+    finite = _finite_table(q_table, "evaluate")
+    out_bytes = n * (8 if return_lengths else 4)
+    limit = memory_limit()
+    if out_bytes > limit.bytes:
+        raise ValueError(
+            f"evaluate: num_episodes={n} needs about {format_bytes(out_bytes)} for"
+            f" every episode's return; {limit.text}; use evaluate_summary or fewer"
+            " episodes"
+        )
+    key = as_key(key)
+    if n <= batch or not batched_keys(key):  # one batch, as a single vmap
+        keys = jax.random.split(key, n)
+        trajectories = jax.vmap(rollout, in_axes=(0, None, None))(keys, q_table, config)
+        returns, lengths = jnp.sum(trajectories.reward, axis=-1), trajectories.length
+    else:
+        returns, lengths = _episode_batches(
+            key, q_table, config, n, batch, lambda r, length, _: (r, length)
+        )
+        returns, lengths = returns.reshape(-1)[:n], lengths.reshape(-1)[:n]
+    if finite is not None:
+        returns = jnp.where(finite, returns, jnp.nan)
     if return_lengths:
-        return returns, trajectories.length
+        return returns, lengths
     return returns
+
+
+def _batch_size(batch_size: Any, config: Config, n: int) -> int:
+    if batch_size is None:
+        return evaluation_batch(config, n)
+    if isinstance(batch_size, bool) or not isinstance(batch_size, int | np.integer):
+        raise ValueError(f"evaluate: batch_size={batch_size!r} must be an int >= 1")
+    if batch_size < 1:
+        raise ValueError(f"evaluate: batch_size={batch_size!r} must be an int >= 1")
+    return int(batch_size)
+
+
+class EvalSummary(NamedTuple):
+    """What :func:`evaluate_summary` reports of the episodes (scalars).
+
+    Attributes:
+      mean_return, min_return: float32, over the episodes.
+      mean_length: float32; min_length: int32.
+      success_rate: float32, the share of episodes with a return > 0 (a task
+        scored by success, ``EnvAdapter.score == "success"``).
+    """
+
+    mean_return: jax.Array
+    min_return: jax.Array
+    mean_length: jax.Array
+    min_length: jax.Array
+    success_rate: jax.Array
+
+
+def _kahan(total, x):
+    """Compensated summation (Kahan): ``total`` is ``(sum, compensation)``."""
+    s, c = total
+    y = x - c
+    t = s + y
+    return t, (t - s) - y
+
+
+def evaluate_summary(
+    key: ArrayLike,
+    q_table: ArrayLike,
+    config: Config,
+    num_episodes: int = 100,
+    *,
+    batch_size: int | None = None,
+) -> EvalSummary:
+    """:func:`evaluate`'s episodes reduced to summaries, in bounded memory.
+
+    The same episodes as ``evaluate(key, q_table, config, num_episodes)``
+    (episode ``i`` from ``jax.random.split(key, n)[i]``), run in batches and
+    reduced batch by batch, so that neither the trajectories nor the
+    per-episode returns of all episodes are held: ``qjax evaluate --episodes
+    N`` uses it for any ``N``. Means are sums compensated across batches
+    (Kahan), divided by ``num_episodes``.
+
+    Args:
+      key, q_table, config, num_episodes, batch_size: as :func:`evaluate`
+        (a non-finite traced table gives NaN returns, a concrete one raises).
+
+    Returns:
+      An :class:`EvalSummary`.
+    """
+    n = _num_episodes(num_episodes, "evaluate_summary")
+    batch = _batch_size(batch_size, config, n)
+    finite = _finite_table(q_table, "evaluate_summary")
+    big = jnp.finfo(jnp.float32).max
+
+    def reduce(returns, lengths, valid):
+        lengths_f = lengths.astype(jnp.float32)
+        return (
+            jnp.sum(jnp.where(valid, returns, 0.0)),
+            jnp.min(jnp.where(valid, returns, big)),
+            jnp.sum(jnp.where(valid, lengths_f, 0.0)),
+            jnp.min(jnp.where(valid, lengths, jnp.iinfo(jnp.int32).max)),
+            jnp.sum(valid & (returns > 0)),
+        )
+
+    sums, mins, length_sums, length_mins, wins = _episode_batches(
+        key, q_table, config, n, batch, reduce
+    )
+    zero = (jnp.float32(0), jnp.float32(0))
+    return_total = jax.lax.scan(lambda t, x: (_kahan(t, x), None), zero, sums)[0][0]
+    length_total = jax.lax.scan(lambda t, x: (_kahan(t, x), None), zero, length_sums)[
+        0
+    ][0]
+    mean_return, min_return = return_total / n, jnp.min(mins)
+    if finite is not None:
+        mean_return = jnp.where(finite, mean_return, jnp.nan)
+        min_return = jnp.where(finite, min_return, jnp.nan)
+    return EvalSummary(
+        mean_return=mean_return,
+        min_return=min_return,
+        mean_length=length_total / n,
+        min_length=jnp.min(length_mins),
+        success_rate=(jnp.sum(wins) / n).astype(jnp.float32),
+    )
 
 
 def flat_q_table(q_table: ArrayLike, config: Config) -> jax.Array:

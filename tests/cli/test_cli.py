@@ -683,3 +683,45 @@ def test_a_task_without_drawing_skips_policy_gif(in_process, tmp_path):
         assert_one_line_error(drawn, 2, "cannot draw")
     finally:
         qjax.envs.unregister_env(blind)
+
+
+# --- sizes up front -------------------------------------------------------------------
+
+TOO_BIG = {
+    "episodes": (
+        ["--max-episodes", "100000", "--seeds", "10"],
+        "--max-episodes 100000 needs about",
+        "on 10 seeds",
+    ),
+    "seeds": (["--seeds", "100000", "--max-episodes", "5"], "--seeds 100000 needs"),
+    "buckets": (["--buckets", "1", "1", "1000", "2000"], "--buckets", "2,000,000 rows"),
+}
+
+
+@pytest.mark.parametrize("case", TOO_BIG)
+def test_train_refuses_what_memory_cannot_hold(case, in_process, monkeypatch, tmp_path):
+    # A small limit makes small sizes "too big" (no test allocates gigabytes).
+    monkeypatch.setenv("QJAX_MEMORY_LIMIT", "8e6")
+    flags, *needles = TOO_BIG[case]
+    completed = in_process(["train", *flags, "--out", "big"])
+    assert_one_line_error(completed, 2, *needles, "QJAX_MEMORY_LIMIT allows 8 MB")
+    assert not (tmp_path / "big").exists()
+
+
+def test_train_refuses_episode_counts_beyond_int32(in_process, tmp_path):
+    completed = in_process(["train", "--max-episodes", "10000000000", "--out", "big"])
+    assert_one_line_error(completed, 2, "--max-episodes 10000000000", "2,147,483,647")
+    assert not (tmp_path / "big").exists()
+
+
+def test_evaluate_many_episodes_in_bounded_memory(trained, in_process, monkeypatch):
+    run_dir, _ = trained
+    # The per-episode returns of every seed would not fit; summaries do.
+    monkeypatch.setenv("QJAX_MEMORY_LIMIT", "2e8")
+    completed = in_process(["evaluate", run_dir, "--episodes", "30000"])
+    assert completed.returncode == 0, completed.stderr
+    rows = _table(completed.stdout)
+    assert set(rows) == {"0", "1", "2", "all"}
+    for mean_length, min_length, mean_return, min_return in rows.values():
+        assert 1 <= min_length <= mean_length <= 200
+        assert (mean_length, min_length) == (mean_return, min_return)

@@ -269,3 +269,25 @@ def test_study_on_four_cpu_devices():
 @pytest.mark.slow
 def test_study_on_four_cpu_devices_via_use_cpu_cores():
     _study_on_four_devices("use_cpu_cores")
+
+
+# --- sizes up front ------------------------------------------------------------------
+
+
+def test_study_refuses_what_memory_cannot_hold(monkeypatch):
+    config = qjax.Config(max_episodes=10_000)
+    sizes = qjax.training.training_sizes(config, 10)
+    assert sizes.episode_records == 3 * 4 * 10_000 * 10
+    assert sizes.loop_state == 10 * qjax.training._sizes.seed_state_bytes(config)
+    # The limit is the sum of the parts; make it smaller than these sizes.
+    monkeypatch.setenv("QJAX_MEMORY_LIMIT", str(sizes.total - 1))
+    with pytest.raises(
+        ValueError, match=r"Config\.max_episodes=10000 needs about .* on 10 seeds"
+    ):
+        qjax.study(jax.random.key(0), config, 10)
+    # Summary-only drops the records: it fits.
+    qjax.training.check_training_size(config, 10, summary_only=True)
+    small = qjax.Config(max_episodes=5)
+    monkeypatch.setenv("QJAX_MEMORY_LIMIT", "100000")
+    with pytest.raises(ValueError, match=r"num_seeds=1000 needs about .*fewer seeds"):
+        qjax.Study(jax.random.key(0), small, 1000)

@@ -199,3 +199,108 @@ def test_rollout_refuses_a_bad_epsilon(epsilon):
         qjax.rollout(jax.random.key(0), None, CONFIG, epsilon=epsilon)
     with pytest.raises(ValueError, match="q_table=None needs epsilon=1"):
         qjax.rollout(jax.random.key(0), None, CONFIG)
+
+
+# --- batches, scalar arguments, non-finite tables -----------------------------------
+
+
+@pytest.mark.parametrize("num_episodes", [1, 5, 37])
+@pytest.mark.parametrize("batch_size", [2, 7, 64])
+def test_evaluate_in_batches_equals_one_batch(num_episodes, batch_size):
+    table, key = _random_table(1), jax.random.key(3)
+    whole = qjax.evaluate(key, table, CONFIG, num_episodes, return_lengths=True)
+    batched = qjax.evaluate(
+        key, table, CONFIG, num_episodes, return_lengths=True, batch_size=batch_size
+    )
+    for a, b in zip(whole, batched, strict=True):
+        np.testing.assert_array_equal(np.asarray(a), np.asarray(b))
+    summary = qjax.training.evaluate_summary(
+        key, table, CONFIG, num_episodes, batch_size=batch_size
+    )
+    returns, lengths = map(np.asarray, whole)
+    assert float(summary.mean_return) == pytest.approx(returns.mean(), rel=1e-6)
+    assert float(summary.min_return) == returns.min()
+    assert float(summary.mean_length) == pytest.approx(lengths.mean(), rel=1e-6)
+    assert int(summary.min_length) == lengths.min()
+    assert float(summary.success_rate) == np.mean(returns > 0)
+
+
+def test_evaluate_batches_keep_other_prngs_whole():
+    key = jax.random.key(3, impl="rbg")
+    whole = qjax.evaluate(key, _random_table(1), CONFIG, 9)
+    batched = qjax.evaluate(key, _random_table(1), CONFIG, 9, batch_size=2)
+    np.testing.assert_array_equal(np.asarray(whole), np.asarray(batched))
+
+
+def test_evaluate_many_episodes_in_bounded_batches():
+    lake = qjax.Config(env_id="FrozenLake-v1")
+    table = jax.random.normal(jax.random.key(0), lake.buckets + (lake.num_actions,))
+    n = 200_000
+    batch = qjax.training._rollout.evaluation_batch(lake, n)
+    assert batch < n
+    assert batch * qjax.training._rollout.episode_bytes(lake) <= 32 * 2**20
+    summary = jax.jit(
+        lambda k: qjax.training.evaluate_summary(k, table, lake, n, batch_size=batch)
+    )(jax.random.key(1))
+    assert all(np.shape(x) == () for x in summary)
+    assert 0.0 <= float(summary.success_rate) <= 1.0
+    assert 1 <= int(summary.min_length) <= float(summary.mean_length) <= lake.horizon
+    returns = qjax.evaluate(jax.random.key(1), table, lake, n, batch_size=batch)
+    assert returns.shape == (n,)
+    assert float(returns.mean()) == pytest.approx(float(summary.mean_return))
+
+
+@pytest.mark.parametrize(
+    "epsilon", [np.float32(0.5), np.float64(0.5), jnp.float32(0.5), jnp.asarray(0.5)]
+)
+def test_rollout_takes_numpy_and_jax_scalars(epsilon):
+    table, key = _random_table(0), jax.random.key(2)
+    expected = qjax.rollout(key, table, CONFIG, epsilon=0.5)
+    got = qjax.rollout(key, table, CONFIG, epsilon=epsilon)
+    np.testing.assert_array_equal(np.asarray(got.action), np.asarray(expected.action))
+    traced = jax.jit(lambda e: qjax.rollout(key, table, CONFIG, epsilon=e))(epsilon)
+    np.testing.assert_array_equal(
+        np.asarray(traced.action), np.asarray(expected.action)
+    )
+
+
+@pytest.mark.parametrize("epsilon", [np.float32(1.5), np.ones(2) / 2, np.bool_(1)])
+def test_rollout_refuses_a_bad_array_epsilon(epsilon):
+    with pytest.raises(ValueError, match="epsilon"):
+        qjax.rollout(jax.random.key(0), _random_table(0), CONFIG, epsilon=epsilon)
+
+
+@pytest.mark.parametrize("n", [np.int64(3), np.int32(3), jnp.int32(3)])
+def test_evaluate_takes_numpy_and_jax_ints(n):
+    expected = qjax.evaluate(jax.random.key(0), _random_table(0), CONFIG, 3)
+    got = qjax.evaluate(jax.random.key(0), _random_table(0), CONFIG, n)
+    np.testing.assert_array_equal(np.asarray(got), np.asarray(expected))
+
+
+def test_evaluate_refuses_a_traced_episode_count():
+    table = _random_table(0)
+    with pytest.raises(ValueError, match="num_episodes is traced.*static"):
+        jax.jit(lambda n: qjax.evaluate(jax.random.key(0), table, CONFIG, n))(3)
+    for bad in (0, True, 2.0, np.float32(3)):
+        with pytest.raises(ValueError, match="num_episodes"):
+            qjax.evaluate(jax.random.key(0), table, CONFIG, bad)
+
+
+def test_evaluate_refuses_a_non_finite_table():
+    table = np.zeros(TABLE_SHAPE, np.float32)
+    table[0, 0, 3, 1, 1] = np.nan
+    with pytest.raises(ValueError, match=r"q_table\[0, 0, 3, 1, 1\]=nan"):
+        qjax.evaluate(jax.random.key(0), table, CONFIG, 3)
+    with pytest.raises(ValueError, match=r"q_table\[0, 0, 3, 1, 1\]=nan"):
+        qjax.training.evaluate_summary(jax.random.key(0), table, CONFIG, 3)
+    # Under jit the table cannot be checked: the returns are NaN, never 0.
+    returns = jax.jit(lambda q: qjax.evaluate(jax.random.key(0), q, CONFIG, 3))(table)
+    assert np.isnan(np.asarray(returns)).all()
+
+
+def test_evaluate_refuses_a_result_too_big(monkeypatch):
+    monkeypatch.setenv("QJAX_MEMORY_LIMIT", "1000")
+    with pytest.raises(
+        ValueError, match="num_episodes=1000 needs about 4 kB.*allows 1 kB"
+    ):
+        qjax.evaluate(jax.random.key(0), _random_table(0), CONFIG, 1000)
