@@ -387,3 +387,42 @@ def test_an_array_float_field_is_refused_unless_the_config_is_stacked(field):
     stacked = qjax.stack_configs([qjax.Config(discount=d) for d in (0.9, 0.99)])
     again = stacked.replace(discount=np.asarray([0.5, 0.6], np.float32))
     np.testing.assert_allclose(again.discount, [0.5, 0.6])
+
+
+# --- sizes up front ----------------------------------------------------------------
+
+
+def test_config_refuses_a_table_memory_cannot_hold():
+    with pytest.raises(
+        ValueError,
+        match=r"Config\.buckets=\(1000, 1000, 1000, 1000\).*1,000,000,000,000 rows"
+        r".*must fit",
+    ):
+        qjax.Config(buckets=(1000,) * 4)
+
+
+def test_config_refuses_counters_beyond_int32():
+    with pytest.raises(
+        ValueError, match=r"Config\.max_episodes=10000000000.*2,147,483,647"
+    ):
+        qjax.Config(max_episodes=10**10)
+    with pytest.raises(ValueError, match=r"Config\.max_time_steps"):
+        qjax.Config(max_time_steps=2**31)
+
+
+def test_config_sizes_follow_the_memory_limit(monkeypatch):
+    monkeypatch.setenv("QJAX_MEMORY_LIMIT", "100000")
+    with pytest.raises(
+        ValueError,
+        match=r"Config\.max_episodes=10000 needs about 320 kB"
+        r".*QJAX_MEMORY_LIMIT allows 100 kB",
+    ):
+        qjax.Config(max_episodes=10_000)
+    with pytest.raises(
+        ValueError, match=r"Config\.buckets=\(1, 1, 100, 200\).*20,000 rows x 2 actions"
+    ):
+        qjax.Config(buckets=(1, 1, 100, 200))
+    qjax.Config(max_episodes=3000)
+    monkeypatch.setenv("QJAX_MEMORY_LIMIT", "lots")
+    with pytest.raises(ValueError, match="QJAX_MEMORY_LIMIT='lots'"):
+        qjax.Config()
