@@ -31,6 +31,22 @@ def is_int(value: Any) -> bool:
     return isinstance(value, int | np.integer) and not isinstance(value, bool)
 
 
+def as_real(value: Any) -> float | None:
+    """``value`` as a Python float if it is one real number (a Python, NumPy
+    or concrete JAX scalar, not a bool), else None."""
+    if isinstance(value, bool | np.bool_) or np.ndim(value) != 0:
+        return None
+    try:
+        array = np.asarray(value)
+    except Exception:  # noqa: BLE001 - a tracer, or not array-like: not a number
+        return None
+    if array.dtype == bool or not np.issubdtype(array.dtype, np.number):
+        return None
+    if np.issubdtype(array.dtype, np.complexfloating):
+        return None
+    return float(array)
+
+
 def check_rank(where: str, names: Sequence[str], values: Sequence[Any], ranks) -> None:
     """Raises ValueError unless each ``values[i]`` has rank ``ranks[i]``."""
     for name, value, rank in zip(names, values, ranks, strict=True):

@@ -17,6 +17,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from qjax._checks import as_real
 from qjax._checks import is_int as _is_int
 from qjax._defaults import task_defaults
 from qjax._memory import INT32_MAX, format_bytes, memory_limit
@@ -498,15 +499,14 @@ def _validate_static(config: Config, spec: EnvAdapter) -> None:
             f" {config.env_id}; allowed: {allowed}"
         )
     object.__setattr__(config, "num_actions", int(config.num_actions))
-    if config.streak_return is not None and (
-        isinstance(config.streak_return, bool)
-        or not isinstance(config.streak_return, int | float)
-        or not math.isfinite(config.streak_return)
-    ):
-        raise ValueError(
-            f"Config.streak_return={config.streak_return!r} must be a finite float"
-            " or None"
-        )
+    if config.streak_return is not None:
+        value = as_real(config.streak_return)
+        if value is None or not math.isfinite(value):
+            raise ValueError(
+                f"Config.streak_return={config.streak_return!r} must be a finite"
+                " float or None"
+            )
+        object.__setattr__(config, "streak_return", value)
     for name in ("explore_schedule", "learning_schedule"):
         value = getattr(config, name)
         if value is not None and not callable(value):
@@ -632,7 +632,8 @@ def _validate_schedules(config: Config) -> None:
     episodes = sorted({0, 1, last // 2, last} & set(range(config.max_episodes)))
     allowed = {
         "explore_schedule": ("in [0, 1]", lambda v: 0.0 <= v <= 1.0),
-        "learning_schedule": ("in (0, 1]", lambda v: 0.0 < v <= 1.0),
+        # A rate of 0 freezes the table (as min_learning_rate=0 may): allowed.
+        "learning_schedule": ("in [0, 1]", lambda v: 0.0 <= v <= 1.0),
     }
     for name, (what, ok) in allowed.items():
         schedule = getattr(config, name)

@@ -368,7 +368,7 @@ def test_every_built_in_task_has_its_learners_settings_in_one_table():
         ),
         ({"learning_schedule": lambda e: -1.0}, r"learning_schedule returned -1.0"),
         ({"learning_schedule": lambda e: jnp.nan}, r"learning_schedule returned nan"),
-        ({"learning_schedule": lambda e: 0.0}, r"learning_schedule.*\(0, 1\]"),
+        ({"learning_schedule": lambda e: 1.5}, r"learning_schedule.*\[0, 1\]"),
         ({"explore_schedule": lambda e: e > 3}, r"explore_schedule.*dtype bool"),
         ({"learning_schedule": lambda e: 1 / 0}, r"learning_schedule failed.*Zero"),
         # A schedule that goes wrong late is caught at the last episode too.
@@ -426,3 +426,13 @@ def test_config_sizes_follow_the_memory_limit(monkeypatch):
     monkeypatch.setenv("QJAX_MEMORY_LIMIT", "lots")
     with pytest.raises(ValueError, match="QJAX_MEMORY_LIMIT='lots'"):
         qjax.Config()
+
+
+def test_numpy_and_jax_scalars_are_accepted_where_a_number_is():
+    for value in (np.float32(-150.0), jnp.float32(-150.0), np.int64(-150)):
+        config = qjax.Config(env_id="Acrobot-v1", streak_return=value)
+        assert config.streak_return == -150.0 and type(config.streak_return) is float
+    with pytest.raises(ValueError, match="Config.streak_return=True must be"):
+        qjax.Config(streak_return=True)
+    with pytest.raises(ValueError, match="Config.streak_return=array"):
+        qjax.Config(streak_return=np.ones(2))

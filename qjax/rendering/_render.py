@@ -27,7 +27,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import ArrayLike
 
-from qjax._checks import check_array, check_suffix
+from qjax._checks import as_real, check_array, check_suffix
 from qjax.envs import EnvAdapter, GridMap, env_adapter, registered_envs
 from qjax.rendering._animation import (
     draw_scene,
@@ -224,13 +224,10 @@ def save_animation(
     size = _check_size(where, size)
     if fps is None:
         fps = task.fps
-    if (
-        isinstance(fps, bool)
-        or not isinstance(fps, int | float)
-        or not np.isfinite(fps)
-        or fps <= 0
-    ):
+    rate = as_real(fps)
+    if rate is None or not np.isfinite(rate) or rate <= 0:
         raise ValueError(f"{where}: fps={fps!r} must be a positive number")
+    fps = rate
     write_animation(path, iter_frames(task, obs_sequence, title, size), fps)
     return path
 

@@ -288,7 +288,14 @@ def test_non_finite_and_ragged_raise():
         frames([[0.0, 0.0, 0.0, 0.0], [0.0, 0.0]])
 
 
-@pytest.mark.parametrize("fps", [0, -5, float("nan"), "50"])
+def test_fps_may_be_a_numpy_or_jax_scalar(tmp_path, episode_obs):
+    for fps in (np.float32(50), np.int64(50), jnp.float32(50)):
+        path = save_animation(tmp_path / "episode.gif", episode_obs[:3], fps=fps)
+        with Image.open(path) as gif:
+            assert gif.info["duration"] == 20
+
+
+@pytest.mark.parametrize("fps", [0, -5, float("nan"), "50", True])
 def test_bad_fps_raises(tmp_path, fps):
     with pytest.raises(ValueError, match="fps"):
         save_animation(tmp_path / "x.gif", np.zeros((2, 4)), fps=fps)
