@@ -281,3 +281,21 @@ def td_step(
     """
     step = jax.lax.optimization_barrier(x.learning_rate * td)
     return tables.set(table, x.s_tm1, x.a_tm1, take(q_tm1, x.a_tm1) + step)
+
+
+def one_table(
+    name: str,
+    update: Callable[[Any, Any, Transition], Any],
+    *,
+    needs_next_action: bool = False,
+) -> Algorithm:
+    """An algorithm whose state is one table of zeros, acting epsilon-greedy on
+    it and greedy on the table itself: Q-learning, Sarsa, Expected Sarsa."""
+    return Algorithm(
+        name=name,
+        init=zeros_table,
+        act=epsilon_greedy_act(table_row),
+        update=update,
+        greedy_table=lambda table: table,
+        needs_next_action=needs_next_action,
+    )

@@ -13,10 +13,8 @@ from qjax._checks import check_rank
 from qjax.algorithms._algorithm import (
     Algorithm,
     bootstrapped_td,
-    epsilon_greedy_act,
-    table_row,
+    one_table,
     td_step,
-    zeros_table,
 )
 from qjax.algorithms._policy import epsilon_greedy_probs
 
@@ -77,10 +75,4 @@ def expected_sarsa() -> Algorithm:
         td = expected_sarsa_td_error(q_tm1, x.a_tm1, x.r_t, x.discount_t, q_t, probs)
         return td_step(tables, q, x, q_tm1, td)
 
-    return Algorithm(
-        name="expected_sarsa",
-        init=zeros_table,
-        act=epsilon_greedy_act(table_row),
-        update=update,
-        greedy_table=lambda q: q,
-    )
+    return one_table("expected_sarsa", update)

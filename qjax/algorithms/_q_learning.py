@@ -14,10 +14,8 @@ from qjax._select import max_and_argmax
 from qjax.algorithms._algorithm import (
     Algorithm,
     bootstrapped_td,
-    epsilon_greedy_act,
-    table_row,
+    one_table,
     td_step,
-    zeros_table,
 )
 from qjax.algorithms._policy import max_value
 
@@ -106,10 +104,4 @@ def q_learning() -> Algorithm:
             td = bootstrapped_td(q_tm1, x.a_tm1, x.r_t, x.discount_t, value)
         return td_step(tables, q, x, q_tm1, td)
 
-    return Algorithm(
-        name="q_learning",
-        init=zeros_table,
-        act=epsilon_greedy_act(table_row),
-        update=update,
-        greedy_table=lambda q: q,
-    )
+    return one_table("q_learning", update)

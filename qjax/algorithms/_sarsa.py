@@ -13,10 +13,8 @@ from qjax._select import take
 from qjax.algorithms._algorithm import (
     Algorithm,
     bootstrapped_td,
-    epsilon_greedy_act,
-    table_row,
+    one_table,
     td_step,
-    zeros_table,
 )
 
 
@@ -75,11 +73,4 @@ def sarsa() -> Algorithm:
         td = sarsa_td_error(q_tm1, x.a_tm1, x.r_t, x.discount_t, q_t, x.a_t)
         return td_step(tables, q, x, q_tm1, td)
 
-    return Algorithm(
-        name="sarsa",
-        init=zeros_table,
-        act=epsilon_greedy_act(table_row),
-        update=update,
-        greedy_table=lambda q: q,
-        needs_next_action=True,
-    )
+    return one_table("sarsa", update, needs_next_action=True)
