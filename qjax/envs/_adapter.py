@@ -119,6 +119,13 @@ class EnvAdapter(NamedTuple):
       model: ``adapter -> qjax.exact.MDP``: the task's exact finite model, built
         from the environment's definition (see :func:`qjax.mdp`), or None
         where none is known.
+      episode_steps: the mean length of an episode under uniformly random
+        actions, if it is short (Blackjack's 1.4, FrozenLake's 7.8), or None
+        for long ones. The loop prepares the starts of about ``64 /
+        episode_steps`` episodes per chunk of 64 transitions (rather than 3), so
+        that a seed whose episodes end every step or two does not sit idle
+        (``qjax.training._transition.reset_pool``). It changes the speed
+        only, never a result. ``register_env`` measures it on its random walk.
     """
 
     env_id: str
@@ -140,6 +147,7 @@ class EnvAdapter(NamedTuple):
     drawing: Any
     description: str
     model: Callable[[Any], Any] | None = None
+    episode_steps: float | None = None
 
     @property
     def obs_dim(self) -> int:

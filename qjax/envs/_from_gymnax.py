@@ -58,6 +58,7 @@ def from_gymnax(
     description: str = "",
     action_shape: tuple[int, ...] = (),
     model: Callable[[EnvAdapter], Any] | None = None,
+    episode_steps: float | None = None,
 ) -> EnvAdapter:
     """Builds the :class:`EnvAdapter` of a gymnax ``Environment``.
 
@@ -96,6 +97,8 @@ def from_gymnax(
       model: ``adapter -> qjax.exact.MDP``, the exact finite model (for
         :func:`qjax.mdp`, :func:`qjax.optimum` and exact scores), e.g. built
         with :func:`qjax.envs.tabulate`; called when first asked for.
+      episode_steps: the mean episode length under random actions, for a
+        task whose episodes are short (see :class:`EnvAdapter`); None: long.
 
     Returns:
       An :class:`EnvAdapter`.
@@ -122,6 +125,7 @@ def from_gymnax(
     time_limit = _time_limit(env_id, params, time_limit)
     _check_model(env_id, model, features)
     _check_score(env_id, score)
+    _check_episode_steps(env_id, episode_steps)
     to_env_action = _env_action_fn(continuous_action, action_shape)
     reset = _reset_fn(env, params, observe)
     step = _step_fn(env, params, observe, to_env_action, time_limit)
@@ -148,6 +152,7 @@ def from_gymnax(
         drawing=drawing,
         description=description,
         model=model,
+        episode_steps=None if episode_steps is None else float(episode_steps),
     )
 
 
@@ -292,6 +297,21 @@ def _time_limit(env_id: str, params: Any, time_limit: int | None | str) -> int |
     if time_limit is not None and (not isinstance(time_limit, int) or time_limit < 1):
         raise AdapterError(f"{env_id}: time_limit={time_limit!r} must be an int >= 1")
     return time_limit
+
+
+def _check_episode_steps(env_id: str, episode_steps: Any) -> None:
+    """Refuses an ``episode_steps`` that is not a finite number >= 1."""
+    if episode_steps is None:
+        return
+    if (
+        isinstance(episode_steps, bool)
+        or not isinstance(episode_steps, int | float | np.integer | np.floating)
+        or not (np.isfinite(episode_steps) and episode_steps >= 1)
+    ):
+        raise AdapterError(
+            f"{env_id}: episode_steps={episode_steps!r} must be a finite number >= 1"
+            " (the mean episode length under random actions) or None"
+        )
 
 
 def _check_model(env_id: str, model: Any, features: Box | Discrete) -> None:

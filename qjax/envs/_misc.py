@@ -222,6 +222,7 @@ def deep_sea() -> EnvAdapter:
         score="return",
         terminated="the agent reached the bottom row",
         model=deep_sea_model,
+        episode_steps=size,  # every episode dives one row a step
         description=f"dive to the bottom-right of a {size}x{size} deep sea (bsuite)",
     )
 
@@ -255,6 +256,7 @@ def catch() -> EnvAdapter:
         ),
         score="return",
         terminated="the ball reached the bottom row",
+        episode_steps=rows - 1,  # the ball falls one row a step
         description=f"catch a falling ball with a paddle ({rows}x{columns}, bsuite)",
     )
 
@@ -283,6 +285,7 @@ def umbrella_chain() -> EnvAdapter:
         features=Discrete((length + 1) * 4, "(time, need umbrella, has umbrella)"),
         score="return",
         terminated=f"the chain ended ({length} steps)",
+        episode_steps=length,
         description=f"take the umbrella if rain is coming, {length} steps ahead"
         " (bsuite)",
     )

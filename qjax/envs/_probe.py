@@ -5,6 +5,9 @@ task a few hundred random transitions from a fixed key, so that a task whose
 states leave its declared space (a ``Discrete(5)`` that emits row 9) or whose
 rewards are not finite is refused at registration, with the step and the
 value, instead of training silently on rows of another state or on NaN.
+The same walk measures how long the task's episodes are under random actions
+(:func:`mean_episode_steps`), which sets how many episode starts the training
+loop prepares per chunk (``EnvAdapter.episode_steps``).
 """
 
 from __future__ import annotations
@@ -26,6 +29,7 @@ class Walk(NamedTuple):
 
     features: jax.Array
     rewards: jax.Array
+    ends: jax.Array  # bool: the step ended an episode (False for the reset)
 
 
 def random_walk(adapter: EnvAdapter, steps: int = PROBE_STEPS, seed: int = 0) -> Walk:
@@ -54,25 +58,46 @@ def random_walk(adapter: EnvAdapter, steps: int = PROBE_STEPS, seed: int = 0) ->
         env_state = jax.tree.map(
             lambda new, old: jnp.where(done, new, old), fresh_state, env_state
         )
-        return env_state, (features, reward)
+        return env_state, (features, reward, done)
 
     @jax.jit
     def walk(key):
         first_key, key = jax.random.split(key)
         features, env_state = adapter.reset(first_key)
-        _, (seen, rewards) = jax.lax.scan(
+        _, (seen, rewards, ends) = jax.lax.scan(
             step, env_state, jax.random.split(key, steps - 1)
         )
         seen = jnp.concatenate([jnp.asarray(features)[None], seen])
-        return Walk(seen, jnp.concatenate([jnp.zeros((1,), rewards.dtype), rewards]))
+        return Walk(
+            seen,
+            jnp.concatenate([jnp.zeros((1,), rewards.dtype), rewards]),
+            jnp.concatenate([jnp.zeros((1,), bool), ends]),
+        )
 
     out = walk(jax.random.key(seed))
-    return Walk(np.asarray(out.features), np.asarray(out.rewards))
+    return Walk(*(np.asarray(x) for x in out))
 
 
-def check_random_walk(adapter: EnvAdapter, steps: int = PROBE_STEPS) -> None:
+# A task whose random episodes are longer than this is long for the loop: 3
+# episode starts cover a chunk (qjax.training._transition.reset_pool).
+LONG_EPISODE_STEPS = 21.0
+
+
+def mean_episode_steps(walk: Walk) -> float | None:
+    """The mean length of the walk's episodes, or None if they are long.
+
+    Steps over episodes ended (the last, unfinished one counts as ended), so
+    a walk that never ends an episode reads as one episode of the whole walk.
+    """
+    steps = len(walk.ends) - 1
+    mean = steps / max(int(np.sum(walk.ends)), 1)
+    return None if mean > LONG_EPISODE_STEPS else max(1.0, mean)
+
+
+def check_random_walk(adapter: EnvAdapter, steps: int = PROBE_STEPS) -> Walk:
     """Raises :class:`AdapterError` if a random walk leaves the declared space
-    or pays a non-finite reward (the message names the step and the value)."""
+    or pays a non-finite reward (the message names the step and the value);
+    returns the walk otherwise."""
     walk = random_walk(adapter, steps)
     features = adapter.features
     if isinstance(features, Discrete):
@@ -101,3 +126,4 @@ def check_random_walk(adapter: EnvAdapter, steps: int = PROBE_STEPS) -> None:
             f"{adapter.env_id}: at step {i} of a random walk its reward is"
             f" {float(walk.rewards[i])}; rewards must be finite"
         )
+    return walk

@@ -21,7 +21,7 @@ import jax
 
 from qjax.envs._adapter import AdapterError, EnvAdapter
 from qjax.envs._from_gymnax import from_gymnax
-from qjax.envs._probe import check_random_walk
+from qjax.envs._probe import check_random_walk, mean_episode_steps
 
 _FACTORIES: dict[str, Callable[[], EnvAdapter]] = {}
 # Known ids that a table cannot hold, with the reason.
@@ -56,7 +56,9 @@ def prepare_env(
     try:
         with jax.ensure_compile_time_eval():
             adapter = from_gymnax(env_id, *made, **options)
-        check_random_walk(adapter)
+        walk = check_random_walk(adapter)
+        if adapter.episode_steps is None:  # short episodes: more starts per chunk
+            adapter = adapter._replace(episode_steps=mean_episode_steps(walk))
     except TypeError as error:  # an unknown option
         raise ValueError(f"register_env({env_id!r}): {error}") from None
     except AdapterError as error:

@@ -276,6 +276,9 @@ def frozen_lake(
         terminated="the agent fell into a hole or reached the goal",
         model=frozen_lake_model,
         drawing=grid_map("frozen_lake", desc, _frozen_lake_moves()),
+        # Random episodes last 7.8 steps on 4x4 (a hole is near) and 32 on
+        # 8x8, which is long (tests/envs/test_registry.py measures both).
+        episode_steps=7.8 if map_name == "4x4" else None,
         description=f"cross a slippery {size}x{size} frozen lake to the goal"
         f" ({limit} steps, solved at {threshold:g})",
     )
@@ -295,6 +298,7 @@ def frozen_lake_misc() -> EnvAdapter:
         terminated="the agent fell into a hole or reached the goal",
         model=frozen_lake_model,
         drawing=grid_map("frozen_lake", desc, _frozen_lake_moves()),
+        episode_steps=7.8,
         description="gymnax's FrozenLake (slippery 4x4, 100 steps)",
     )
 
@@ -440,6 +444,7 @@ def blackjack() -> EnvAdapter:
         time_limit=None,
         score="return",
         terminated="the player stuck or went bust",
+        episode_steps=1.4,  # a hand is one or two decisions
         description="play Blackjack against the dealer (Sutton & Barto's rules,"
         " stick 0 / hit 1)",
     )

@@ -70,19 +70,29 @@ def run_lane_chunk(ts: TrainState, config: Config) -> TrainState:
     # Episode starts for the next RESET_POOL episodes; a waiting seed takes the
     # first one right away.
     old = ts.running
-    pool = tuple(
-        episode_start(config, ts.reset_key, old.episode + 1 + i)
-        for i in range(_transition.RESET_POOL)
-    )
+    size = _transition.reset_pool(config, CHUNK_STEPS)
+    small = size <= _transition.TUPLE_POOL_MAX
+    if small:
+        pool = tuple(
+            episode_start(config, ts.reset_key, old.episode + 1 + i)
+            for i in range(size)
+        )
+    else:
+        pool = jax.vmap(
+            lambda i: episode_start(config, ts.reset_key, old.episode + 1 + i)
+        )(jnp.arange(size, dtype=jnp.int32))
     begin = old.waiting & ~old.stopped
     table = QCells(config.num_states, config.num_actions)
-    run = begin_episode(old, pool[0], begin)._replace(
+    first = pool[0] if small else jax.tree.map(lambda leaf: leaf[0], pool)
+    run = begin_episode(old, first, begin)._replace(
         algorithm_state=_unpack(table, old.algorithm_state),
         waiting=jnp.zeros_like(old.waiting),
     )
 
     def empty(like):  # zeros that vary with the seed (also under shard_map)
-        return (jnp.zeros_like(like),) * (_transition.RESET_POOL + 1)
+        if small:
+            return (jnp.zeros_like(like),) * (size + 1)
+        return jnp.broadcast_to(jnp.zeros_like(like), (size + 1,))
 
     chunk = Chunk(
         first_episode=run.episode,
@@ -138,7 +148,10 @@ def _record(ts: TrainState, chunk: Chunk, was_stopped, config: Config) -> TrainS
     ended_last = (run.stopped & ~was_stopped) | run.waiting
     num_ended = run.episode - first_episode + ended_last
     recent, solved = ts.recent_returns, ts.solved_episode
-    for slot in range(_transition.RESET_POOL + 1):
+    slots = len(chunk.log_return) if isinstance(chunk.log_return, tuple) else None
+    if slots is None:
+        slots = chunk.log_return.shape[0]
+    for slot in range(slots):
         episode = first_episode + slot
         ended = slot < num_ended
         recent = jnp.where(
@@ -149,11 +162,14 @@ def _record(ts: TrainState, chunk: Chunk, was_stopped, config: Config) -> TrainS
     ts = ts._replace(recent_returns=recent, solved_episode=solved)
     if ts.episode_length is None:
         return ts
-    slots = jnp.arange(_transition.RESET_POOL + 1)
-    index = jnp.where(slots < num_ended, first_episode + slots, config.max_episodes)
+    slot_ids = jnp.arange(slots)
+    index = jnp.where(
+        slot_ids < num_ended, first_episode + slot_ids, config.max_episodes
+    )
 
     def write(buffer, values):
-        return buffer.at[index].set(jnp.stack(values), mode="drop")
+        values = jnp.stack(values) if isinstance(values, tuple) else values
+        return buffer.at[index].set(values, mode="drop")
 
     return ts._replace(
         episode_length=write(ts.episode_length, chunk.log_length),

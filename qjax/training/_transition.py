@@ -8,10 +8,17 @@ is prepared per chunk for the next ``RESET_POOL`` episodes; a seed that ends
 more episodes than that within one chunk waits, idle, for the next chunk.
 Since every random draw is keyed by the seed's own step or episode counter,
 waiting changes nothing but time.
+
+How many starts a chunk prepares (:func:`reset_pool`) follows the task: 3 for
+long episodes (CartPole's), up to one per transition for tasks whose episodes
+last a step or two (``EnvAdapter.episode_steps``: Blackjack, FrozenLake), so
+that short episodes waste no more of a chunk than long ones do. A small pool
+is a tuple read with a select; a large one is an array read with a gather.
 """
 
 from __future__ import annotations
 
+import math
 from typing import Any, NamedTuple
 
 import jax
@@ -24,27 +31,57 @@ from qjax.training._rows import table_row
 from qjax.training._state import EpisodeStart, Running
 from qjax.training._tables import QCells
 
-# Episode starts prepared per chunk (see the module docstring).
+# Episode starts prepared per chunk for long episodes (see the module docstring).
 RESET_POOL = 3
+# Pools of at most this many starts are tuples of per-seed scalars (a select
+# per read, as CartPole's); larger ones are arrays (a gather per read).
+TUPLE_POOL_MAX = 4
+
+
+def reset_pool(config: Config, chunk_steps: int) -> int:
+    """Episode starts to prepare per chunk of ``chunk_steps`` transitions.
+
+    At least :data:`RESET_POOL`, at most ``chunk_steps`` (an episode lasts at
+    least one transition), and otherwise enough for episodes as short as the
+    task's (``config.env.episode_steps``) or as its step limits allow.
+    """
+    spec = config.env
+    lengths = [config.max_time_steps, spec.time_limit, spec.episode_steps]
+    shortest = min(float(x) for x in lengths if x is not None)
+    wanted = math.ceil(chunk_steps / max(shortest, 1.0))
+    return int(min(chunk_steps, max(RESET_POOL, wanted)))
 
 
 class Chunk(NamedTuple):
     """Per-chunk bookkeeping carried through the scan next to the loop state.
 
-    Tuples hold one scalar per slot, so that under ``vmap`` every slot is a
-    contiguous array across seeds (see ``qjax.training._tables``).
+    Logs have one slot per pool entry and one more. For a small pool they are
+    tuples of one scalar per slot, so that under ``vmap`` every slot is a
+    contiguous array across seeds (see ``qjax.training._tables``); for a
+    large one, arrays.
     """
 
     first_episode: jax.Array  # int32: the episode that log slot 0 describes
     used: jax.Array  # int32: pool entries taken so far
-    log_length: tuple  # RESET_POOL + 1 int32: episodes ended in the chunk
-    log_return: tuple  # RESET_POOL + 1 float32
-    log_streak: tuple  # RESET_POOL + 1 int32
+    log_length: Any  # pool + 1 int32: episodes ended in the chunk
+    log_return: Any  # pool + 1 float32
+    log_streak: Any  # pool + 1 int32
 
 
-def _pick(pool: tuple, slot: jax.Array) -> Any:
-    """``pool[slot]`` for a tuple of equal pytrees, as an elementwise select."""
-    index = jnp.clip(slot, 0, len(pool) - 1).astype(jnp.int32)
+def pool_size(pool: Any) -> int:
+    """Entries of a pool of episode starts: a plain tuple of starts, or one
+    start (an ``EpisodeStart``) of stacked arrays."""
+    if type(pool) is tuple:
+        return len(pool)
+    return int(jnp.shape(jax.tree.leaves(pool)[0])[0])
+
+
+def pick(pool: Any, slot: jax.Array) -> Any:
+    """``pool[slot]``: for a tuple of equal pytrees an elementwise select, for
+    stacked arrays a gather."""
+    index = jnp.clip(slot, 0, pool_size(pool) - 1).astype(jnp.int32)
+    if type(pool) is not tuple:
+        return jax.tree.map(lambda leaf: leaf[index], pool)
     return jax.tree.map(lambda *leaves: jax.lax.select_n(index, *leaves), *pool)
 
 
@@ -83,8 +120,8 @@ def transition(config: Config, table: QCells, pool: tuple, carry, bits):
     # --- the episode that ended last transition: log it, begin the next one
     ended = run.waiting
     chunk = log_ended(run, chunk)
-    begin = ended & ~run.stopped & (chunk.used < RESET_POOL)
-    fresh = _pick(pool, chunk.used)
+    begin = ended & ~run.stopped & (chunk.used < pool_size(pool))
+    fresh = pick(pool, chunk.used)
     run = begin_episode(run, fresh, begin)._replace(waiting=ended & ~begin)
     chunk = chunk._replace(used=chunk.used + begin)
 
@@ -182,6 +219,9 @@ def log_ended(run: Running, chunk: Chunk) -> Chunk:
     slot = run.episode - chunk.first_episode
 
     def log(buffer, value):
+        if not isinstance(buffer, tuple):
+            at = jnp.clip(slot, 0, buffer.shape[0] - 1)
+            return buffer.at[at].set(jnp.where(run.waiting, value, buffer[at]))
         return tuple(
             jnp.where(run.waiting & (slot == i), value, old)
             for i, old in enumerate(buffer)

@@ -3,6 +3,8 @@ the reason, what qjax cannot use; registered tasks work everywhere."""
 
 from __future__ import annotations
 
+import math
+
 import gymnax
 import jax
 import jax.numpy as jnp
@@ -202,3 +204,86 @@ def test_every_default_is_resolved(env_id):
     np.testing.assert_array_equal(
         config.obs_low, qjax.envs.env_adapter(env_id).features.low
     )
+
+
+# --- how short a task's episodes are -----------------------------------------------
+
+# The built-in tasks whose episodes are short enough for the loop to prepare
+# more than 3 episode starts per chunk, with the length their adapter states;
+# CartPole-v0 and FrozenLake8x8-v1 (random episodes of about 23 and 32 steps)
+# sit just above the line and must stay there.
+SHORT = ["FrozenLake-v1", "FrozenLake-misc", "Blackjack-v1", "DeepSea-bsuite"]
+SHORT += ["Catch-bsuite", "UmbrellaChain-bsuite"]
+
+
+@pytest.mark.parametrize("env_id", [*SHORT, "CartPole-v0", "FrozenLake8x8-v1"])
+def test_builtin_episode_lengths_agree_with_a_random_walk(env_id):
+    from qjax.envs._probe import mean_episode_steps, random_walk
+
+    adapter = qjax.envs.env_adapter(env_id)
+    measured = mean_episode_steps(random_walk(adapter, steps=2048, seed=1))
+    if env_id in SHORT:
+        assert measured is not None
+        assert adapter.episode_steps == pytest.approx(measured, rel=0.2)
+    else:
+        assert adapter.episode_steps is None and measured is None
+
+
+class _Hands(gymnax.environments.environment.Environment):
+    """A hand of one or two decisions: action 0 ends it, action 1 once more."""
+
+    @property
+    def default_params(self):
+        return gymnax.environments.environment.EnvParams(max_steps_in_episode=100)
+
+    def step_env(self, key, state, action, params):
+        new = state.replace(time=state.time + 1)
+        done = (action == 0) | (new.time >= 2)
+        return jnp.int32(new.time % 2), new, jnp.float32(1.0), done, {}
+
+    def reset_env(self, key, params):
+        return jnp.int32(0), gymnax.environments.environment.EnvState(time=0)
+
+    def observation_space(self, params):
+        return gymnax.environments.spaces.Discrete(2)
+
+    def action_space(self, params):
+        return gymnax.environments.spaces.Discrete(2)
+
+
+def test_registration_measures_short_episodes(clean_ids):
+    short = qjax.register_env(
+        "test/Hands-v0", lambda: (_Hands(), _Hands().default_params)
+    )
+    clean_ids.append("test/Hands-v0")
+    assert short.episode_steps == pytest.approx(1.5, rel=0.15)
+    long = qjax.register_env(
+        "test/Long-v0",
+        lambda: gymnax.make("MountainCar-v0"),
+        defaults={"buckets": (8, 8)},
+    )
+    clean_ids.append("test/Long-v0")
+    assert long.episode_steps is None
+    # A length the user gives is kept.
+    given = qjax.register_env(
+        "test/Given-v0", lambda: (_Hands(), _Hands().default_params), episode_steps=5
+    )
+    clean_ids.append("test/Given-v0")
+    assert given.episode_steps == 5.0
+    # The loop then prepares 64 / 1.5 episode starts per 64-transition chunk.
+    from qjax.training._transition import reset_pool
+
+    assert reset_pool(qjax.Config(env_id="test/Hands-v0"), 64) == math.ceil(
+        64 / short.episode_steps
+    )
+    assert reset_pool(qjax.Config(env_id="test/Given-v0"), 64) == 13
+    assert reset_pool(qjax.Config(env_id="test/Long-v0"), 64) == 3
+
+
+@pytest.mark.parametrize("value", [0.5, -1, float("nan"), float("inf"), "3", True])
+def test_bad_episode_steps_is_refused(value):
+    env, params = gymnax.make("FrozenLake-misc")
+    with pytest.raises(
+        ValueError, match=r"episode_steps=.* must be a finite number >= 1"
+    ):
+        qjax.envs.from_gymnax("test/Lake-v0", env, params, episode_steps=value)
