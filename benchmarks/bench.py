@@ -27,6 +27,7 @@ Figures go to a JSON file too.
 from __future__ import annotations
 
 import argparse
+import functools
 import json
 import os
 import platform
@@ -86,6 +87,7 @@ def worker_study(
     total = time.perf_counter() - start
     steps = int(np.asarray(result.num_steps, np.int64).sum())
     progress = study.progress()
+    episodes = np.asarray(result.num_episodes, np.int64).reshape(-1)
     return {
         "num_seeds": num_seeds,
         "config": fields,
@@ -100,11 +102,24 @@ def worker_study(
         "end_to_end_s": total,
         "transitions": steps,
         "transitions_per_s": steps / run,
+        "episodes": int(episodes.sum()),
+        "episodes_per_s": int(episodes.sum()) / run,
+        "last_episodes_return": _last_returns(result.episode_return, episodes),
         "wasted_fraction": progress.wasted_fraction,
         "peak_rss_mib": _peak_rss_mib(),
         "rss_before_run_mib": rss_before_run,
         "solved": float((result.solved_episode >= 0).mean()),
     }
+
+
+def _last_returns(returns, episodes, last: int = 10) -> float:
+    """The mean return of each seed's last ``last`` episodes, over the seeds."""
+    if returns is None:
+        return float("nan")
+    returns = np.asarray(returns, np.float64).reshape(episodes.size, -1)
+    at = episodes[:, None] - 1 - np.arange(last)[None, :]
+    picked = np.take_along_axis(returns, np.maximum(at, 0), 1)
+    return float(np.mean(np.where(at >= 0, picked, np.nan)))
 
 
 def worker_startup(num_seeds: int, cache_dir: str, started: float) -> dict:
@@ -275,9 +290,10 @@ def worker_article(num_seeds: int, max_episodes: int | None) -> dict:
     }
 
 
-def worker_c_loop(num_seeds: int, threads: int) -> dict:
+def worker_c_loop(num_seeds: int, threads: int, source: str = "c_loop.c") -> dict:
     """The article's learner as a plain C loop (``benchmarks/c_loop.c``), compiled
-    here with ``cc -O2 -march=native`` and run over ``threads`` POSIX threads.
+    here with ``cc -O2 -march=native`` and run over ``threads`` POSIX threads;
+    ``source="c_loop_frozenlake.c"`` runs the FrozenLake-v1 learner instead.
 
     Returns ``{"skipped": reason}`` rather than raising when there is no C
     compiler or the program does not build or run, so a machine without one
@@ -289,12 +305,12 @@ def worker_c_loop(num_seeds: int, threads: int) -> dict:
     version = subprocess.run(
         [cc, "--version"], capture_output=True, text=True, check=False
     ).stdout
-    source = ROOT / "benchmarks" / "c_loop.c"
+    source_path = ROOT / "benchmarks" / source
     with tempfile.TemporaryDirectory() as tmp:
-        exe = Path(tmp) / "c_loop"
+        exe = Path(tmp) / source_path.stem
         flags = ["-O2", "-march=native", "-pthread"]
         build = subprocess.run(
-            [cc, *flags, str(source), "-lm", "-o", str(exe)],
+            [cc, *flags, str(source_path), "-lm", "-o", str(exe)],
             capture_output=True,
             text=True,
             check=False,
@@ -308,10 +324,75 @@ def worker_c_loop(num_seeds: int, threads: int) -> dict:
             check=False,
         )
     if out.returncode != 0:
-        return {"skipped": f"c_loop exited {out.returncode}: {out.stderr.strip()}"}
+        return {"skipped": f"{source} exited {out.returncode}: {out.stderr.strip()}"}
     result = json.loads(out.stdout.strip().splitlines()[-1])
     result["compiler"] = version.splitlines()[0] if version else cc
     return result
+
+
+def worker_numpy(
+    env_id: str, num_seeds: int, max_episodes: int | None, max_seconds: float
+) -> dict:
+    """The vectorized NumPy Q-learner (``benchmarks/numpy_learner.py``)."""
+    sys.path.insert(0, str(ROOT / "benchmarks"))
+    import numpy_learner
+
+    out = numpy_learner.learn(
+        env_id, num_seeds, max_episodes=max_episodes, max_seconds=max_seconds
+    )
+    return {**out, "peak_rss_mib": _peak_rss_mib()}
+
+
+def worker_blackjack_python(
+    num_seeds: int, num_episodes: int, schedule_episodes: int
+) -> dict:
+    """Gymnasium's "Solving Blackjack with Q-Learning" tutorial, as written there:
+    ``gymnasium.make("Blackjack-v1", sab=False)`` stepped in Python by an
+    epsilon-greedy agent whose Q values are a dict of arrays (learning rate
+    0.01, epsilon 1 -> 0.1 over the first half of ``schedule_episodes``,
+    discount 0.95), for ``num_episodes`` episodes per seed."""
+    from collections import defaultdict
+
+    import gymnasium as gym
+
+    episodes, steps, seconds = 0, 0, 0.0
+    for seed in range(num_seeds):
+        env = gym.make("Blackjack-v1", sab=False)
+        env = gym.wrappers.RecordEpisodeStatistics(env, buffer_length=num_episodes)
+        env.action_space.seed(seed)
+        rng = np.random.default_rng(seed)
+        q_values = defaultdict(functools.partial(np.zeros, int(env.action_space.n)))
+        epsilon, final_epsilon = 1.0, 0.1
+        decay = epsilon / (schedule_episodes / 2)
+        learning_rate, discount = 0.01, 0.95
+        start = time.perf_counter()
+        obs, _ = env.reset(seed=seed)
+        for _ in range(num_episodes):
+            done = False
+            while not done:
+                if rng.random() < epsilon:
+                    action = env.action_space.sample()
+                else:
+                    action = int(np.argmax(q_values[obs]))
+                next_obs, reward, terminated, truncated, _ = env.step(action)
+                future = (not terminated) * np.max(q_values[next_obs])
+                error = reward + discount * future - q_values[obs][action]
+                q_values[obs][action] += learning_rate * error
+                done = terminated or truncated
+                obs = next_obs
+                steps += 1
+            epsilon = max(final_epsilon, epsilon - decay)
+            obs, _ = env.reset()
+        seconds += time.perf_counter() - start
+        episodes += num_episodes
+    return {
+        "num_seeds": num_seeds,
+        "episodes": episodes,
+        "transitions": steps,
+        "run_s": seconds,
+        "episodes_per_s": episodes / seconds,
+        "transitions_per_s": steps / seconds,
+    }
 
 
 WORKERS = {
@@ -322,6 +403,8 @@ WORKERS = {
     "env_random": worker_env_random,
     "article": worker_article,
     "c_loop": worker_c_loop,
+    "numpy": worker_numpy,
+    "blackjack_python": worker_blackjack_python,
 }
 
 # The other algorithms on the article's task, and the textbook's tasks with
@@ -333,6 +416,30 @@ OTHER_STUDIES = (
     {"env_id": "FrozenLake-v1"},
     {"env_id": "CliffWalking-v1"},
 )
+
+
+# Every built-in task with its defaults, then the other algorithms on the
+# article's task: each study next to the task stepped at random and to the
+# NumPy learner (benchmarks/numpy_learner.py) over as many seeds.
+TASK_IDS = (
+    "CartPole-v0", "CartPole-v1", "MountainCar-v0", "MountainCarContinuous-v0",
+    "Acrobot-v1", "Pendulum-v1", "FrozenLake-v1", "FrozenLake8x8-v1",
+    "FrozenLake-misc", "CliffWalking-v1", "Blackjack-v1", "FourRooms-misc",
+    "DeepSea-bsuite", "Catch-bsuite", "UmbrellaChain-bsuite",
+    "DiscountingChain-bsuite", "BernoulliBandit-misc", "GaussianBandit-misc",
+)  # fmt: skip
+TASK_STUDIES = tuple({"env_id": env_id} for env_id in TASK_IDS) + OTHER_STUDIES[:3]
+# Tasks whose default 1,024-seed study runs well over a minute here, with the
+# max_episodes their row uses instead (the row says so): a rate needs no more.
+TASK_CAPS = {
+    "MountainCar-v0": 1000,  # of 40,000 episodes of up to 200 steps
+    "MountainCarContinuous-v0": 200,  # of 1,500 of up to 999 steps
+    "Acrobot-v1": 500,  # of 3,000 of up to 500 steps
+}
+# The smoke run's tasks: two whose studies the other studies already measure.
+SMOKE_TASKS = ({"env_id": "FrozenLake-v1"}, {"env_id": "CliffWalking-v1"})
+# Seconds the NumPy learner runs per measurement at most (it reports a rate).
+NUMPY_SECONDS = 20.0
 
 
 # --- orchestration -------------------------------------------------------------------
@@ -384,6 +491,14 @@ def main(argv: list[str] | None = None) -> int:
         action="store_true",
         help="skip the other algorithms' and tasks' studies (the longest part)",
     )
+    parser.add_argument(
+        "--tasks",
+        action="store_true",
+        help="only every built-in task's study against random stepping and NumPy",
+    )
+    parser.add_argument(
+        "--task-seeds", type=int, default=1024, help="seeds of the --tasks studies"
+    )
     parser.add_argument("--repeats", type=int, default=3, help="runs per figure")
     parser.add_argument("--json", type=Path, default=None, help="where the JSON goes")
     parser.add_argument("--worker", help=argparse.SUPPRESS)
@@ -395,9 +510,16 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     if args.json is None:
         name = "results_device.json" if args.device else "results.json"
+        name = "results_tasks.json" if args.tasks else name
         args.json = ROOT / "benchmarks" / name
     if args.device:
         return _device_main(args)
+    if args.tasks:
+        report = {"machine": _machine()}
+        repeats = 1 if args.smoke else args.repeats
+        _tasks_section(report, args.smoke, repeats, args.task_seeds, {})
+        _write(args.json, report)
+        return 0
 
     if args.smoke:
         sizes, unfused_sizes, repeats, max_episodes = (1, 8), (8,), 1, 40
@@ -436,17 +558,22 @@ def main(argv: list[str] | None = None) -> int:
     report["other_studies"] = []
     other_seeds = 8 if args.smoke else 1024
     random_rates: dict[str, float] = {}
+    measured: dict[str, dict] = {}  # rows the tasks section can reuse
     for fields in () if args.skip_others else OTHER_STUDIES:
-        row = _median_runs(
-            "study", repeats, num_seeds=other_seeds, summary_only=False,
-            max_episodes=max_episodes, config=fields,
+        kwargs = dict(
+            num_seeds=other_seeds, summary_only=False, max_episodes=max_episodes,
+            config=fields,
         )  # fmt: skip
+        row = _median_runs("study", repeats, **kwargs)
+        measured[json.dumps(kwargs, sort_keys=True)] = row
         env_id = fields.get("env_id", "CartPole-v0")
         if env_id not in random_rates:
             random_rates[env_id] = _median_runs(
                 "env_random", repeats, env_id=env_id, num_seeds=other_seeds,
                 num_steps=gymnax_steps,
             )["env_steps_per_s"]  # fmt: skip
+        measured[f"random {env_id} {other_seeds}"] = random_rates[env_id]
+        row = dict(row)
         row["random_env_steps_per_s"] = random_rates[env_id]
         row["over_random_stepping"] = row["transitions_per_s"] / random_rates[env_id]
         report["other_studies"].append(row)
@@ -491,8 +618,125 @@ def main(argv: list[str] | None = None) -> int:
         if c_rate:
             report["ratios"][mode]["over_c_loop"] = rate / c_rate
     print(_baseline_lines(report), flush=True)
+    if not args.skip_others:
+        seeds = 8 if args.smoke else args.task_seeds
+        _tasks_section(report, args.smoke, repeats, seeds, measured)
     _write(args.json, report)
     return 0
+
+
+def _tasks_section(
+    report: dict, smoke: bool, repeats: int, num_seeds: int, measured: dict
+) -> None:
+    """Every built-in task's study (and the other algorithms' on CartPole-v0)
+    next to the task stepped at random and the NumPy learner, over the same
+    seeds; the FrozenLake C loop; Blackjack against Gymnasium's tutorial loop.
+
+    ``measured`` holds rows the other studies measured already (same worker,
+    same arguments), which are reused rather than run again.
+    """
+    studies = SMOKE_TASKS if smoke else TASK_STUDIES
+    steps = 100 if smoke else 1000
+    numpy_seconds = 2.0 if smoke else NUMPY_SECONDS
+    rows = []
+    for fields in studies:
+        env_id = fields.get("env_id", "CartPole-v0")
+        cap = 40 if smoke else TASK_CAPS.get(env_id)
+        kwargs = dict(
+            num_seeds=num_seeds, summary_only=False, max_episodes=cap, config=fields
+        )
+        key = json.dumps(kwargs, sort_keys=True)
+        if key not in measured:
+            measured[key] = _median_runs("study", repeats, **kwargs)
+        study = measured[key]
+        if f"random {env_id} {num_seeds}" not in measured:
+            measured[f"random {env_id} {num_seeds}"] = _median_runs(
+                "env_random", repeats, env_id=env_id, num_seeds=num_seeds,
+                num_steps=steps,
+            )["env_steps_per_s"]  # fmt: skip
+        random_rate = measured[f"random {env_id} {num_seeds}"]
+        if "algorithm" in fields:  # the NumPy learner is Q-learning's
+            numpy_row = next(
+                r["numpy"] for r in rows if r["config"] == {"env_id": env_id}
+            )
+        else:
+            numpy_row = _median_runs(
+                "numpy", repeats, env_id=env_id, num_seeds=num_seeds,
+                max_episodes=cap, max_seconds=numpy_seconds,
+            )  # fmt: skip
+        rate = study["transitions_per_s"]
+        row = {
+            "config": fields,
+            "num_seeds": num_seeds,
+            "max_episodes_cap": cap,
+            "study": study,
+            "random_env_steps_per_s": random_rate,
+            "numpy": numpy_row,
+            "transitions_per_s": rate,
+            "over_random_stepping": rate / random_rate,
+            "over_numpy": rate / numpy_row["transitions_per_s"],
+        }
+        if "algorithm" in fields:
+            q_rate = rows[0]["transitions_per_s"]  # CartPole-v0, Q-learning
+            row["over_q_learning"] = rate / q_rate
+        rows.append(row)
+        print(_task_line(row), flush=True)
+    report["tasks"] = rows
+    print(_tasks_table(rows), flush=True)
+
+    # FrozenLake-v1's study against the same learner as a plain C loop.
+    c_kwargs = {
+        "num_seeds": num_seeds,
+        "threads": os.cpu_count() or 1,
+        "source": "c_loop_frozenlake.c",
+    }
+    first = _run_worker("c_loop", **c_kwargs)
+    if "skipped" in first:
+        c_row = first
+        print(f"FrozenLake C loop skipped: {first['skipped']}", flush=True)
+    else:
+        c_row = _median_runs("c_loop", repeats - 1, first=first, **c_kwargs)
+        lake = next(r for r in rows if r["config"] == {"env_id": "FrozenLake-v1"})
+        c_row["study_transitions_per_s"] = lake["transitions_per_s"]
+        c_row["study_over_c_loop"] = (
+            lake["transitions_per_s"] / c_row["transitions_per_s"]
+        )
+        print(
+            f"FrozenLake-v1 as a plain C loop ({int(c_row['threads'])} threads,"
+            f" {int(c_row['num_seeds']):,} seeds):"
+            f" {c_row['transitions_per_s'] / 1e6:.1f} M transitions/s; the study"
+            f" is {c_row['study_over_c_loop']:.2f}x that",
+            flush=True,
+        )
+    report["c_loop_frozenlake"] = c_row
+
+    # Blackjack: a long study of a few seeds against Gymnasium's tutorial loop.
+    seeds, episodes = (2, 200) if smoke else (4, 100_000)
+    python_episodes = 200 if smoke else 5_000
+    study = _median_runs(
+        "study", repeats, num_seeds=seeds, summary_only=False,
+        max_episodes=episodes, config={"env_id": "Blackjack-v1"},
+    )  # fmt: skip
+    python = _median_runs(
+        "blackjack_python", repeats, num_seeds=seeds, num_episodes=python_episodes,
+        schedule_episodes=episodes,
+    )  # fmt: skip
+    report["blackjack"] = {
+        "study": study,
+        "python": python,
+        "study_episodes_per_s": study["episodes_per_s"],
+        "python_episodes_per_s": python["episodes_per_s"],
+        "over_python": study["episodes_per_s"] / python["episodes_per_s"],
+    }
+    print(
+        f"Blackjack-v1, {seeds} seeds: study of {episodes:,} episodes each"
+        f" {study['episodes_per_s'] / 1e3:.0f} k episodes/s (run"
+        f" {study['run_s']:.1f} s, compile {study['compile_s']:.1f} s);"
+        f" Gymnasium's tutorial loop ({python_episodes:,} episodes each)"
+        f" {python['episodes_per_s'] / 1e3:.1f} k episodes/s;"
+        f" the study is {report['blackjack']['over_python']:.0f}x faster per episode",
+        flush=True,
+    )
 
 
 def _startup(num_seeds: int, repeats: int) -> dict:
@@ -582,6 +826,61 @@ def _study_line(row: dict) -> str:
         f" wasted {100 * row['wasted_fraction']:.1f}%,"
         f" peak RSS {row['peak_rss_mib']:.0f} MiB" + extra
     )
+
+
+def _task_line(row: dict) -> str:
+    """One row of the tasks table (the header is in the first line printed)."""
+    fields = row["config"]
+    what = fields.get("env_id", "CartPole-v0")
+    if "algorithm" in fields:
+        what += f", {fields['algorithm']}"
+    study, numpy_row = row["study"], row["numpy"]
+    extra = ""
+    if row.get("max_episodes_cap") is not None:
+        extra += f", max_episodes capped at {row['max_episodes_cap']:,}"
+    if "over_q_learning" in row:
+        extra += (
+            f", {row['over_q_learning']:.2f}x the Q-learning study"
+            " (NumPy: Q-learning's)"
+        )
+    return (
+        f"task {what} ({int(row['num_seeds']):,} seeds): study"
+        f" {row['transitions_per_s'] / 1e6:.2f} M transitions/s (run"
+        f" {study['run_s']:.1f} s, compile {study['compile_s']:.1f} s), random"
+        f" stepping {row['random_env_steps_per_s'] / 1e6:.2f} M/s, NumPy"
+        f" {numpy_row['transitions_per_s'] / 1e6:.2f} M/s; study/random"
+        f" {row['over_random_stepping']:.2f}x, study/NumPy"
+        f" {row['over_numpy']:.1f}x" + extra
+    )
+
+
+def _tasks_table(rows: list[dict]) -> str:
+    """The tasks section as a Markdown table (rates in millions per second)."""
+    lines = [
+        "| task | study M/s | random stepping M/s | NumPy M/s | study / random"
+        " | study / NumPy | / Q-learning study | note |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for row in rows:
+        fields = row["config"]
+        what = fields.get("env_id", "CartPole-v0")
+        if "algorithm" in fields:
+            what += f", {fields['algorithm']}"
+        note = []
+        if row.get("max_episodes_cap") is not None:
+            note.append(f"max_episodes={row['max_episodes_cap']:,}")
+        if "algorithm" in fields:
+            note.append("NumPy: Q-learning's")
+        q_ratio = row.get("over_q_learning")
+        lines.append(
+            f"| {what} | {row['transitions_per_s'] / 1e6:.2f}"
+            f" | {row['random_env_steps_per_s'] / 1e6:.2f}"
+            f" | {row['numpy']['transitions_per_s'] / 1e6:.2f}"
+            f" | {row['over_random_stepping']:.2f}x | {row['over_numpy']:.1f}x"
+            f" | {'–' if q_ratio is None else f'{q_ratio:.2f}x'}"
+            f" | {', '.join(note) or '–'} |"
+        )
+    return "\n".join(lines)
 
 
 _MODE_NAMES = {"study": "default", "study_kernel_by_kernel": "kernel by kernel"}

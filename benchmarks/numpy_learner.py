@@ -447,7 +447,10 @@ class BernoulliBandit:
         self.rng = rng
         self.p0 = np.zeros(n)
         self.time = np.zeros(n, np.int64)
-        self.last_action, self.last_reward = np.zeros(n, np.int64), np.zeros(n, np.int64)
+        self.last_action, self.last_reward = (
+            np.zeros(n, np.int64),
+            np.zeros(n, np.int64),
+        )
         self.reset(np.ones(n, bool))
 
     def reset(self, mask):

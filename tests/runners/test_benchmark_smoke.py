@@ -20,7 +20,7 @@ def test_benchmark_smoke_writes_every_figure(tmp_path):
         cwd=ROOT,
         capture_output=True,
         text=True,
-        timeout=600,
+        timeout=1800,
         check=False,
     )
     assert proc.returncode == 0, proc.stderr
@@ -71,3 +71,26 @@ def test_benchmark_smoke_writes_every_figure(tmp_path):
         assert row["transitions_per_s"] > 0 and row["over_random_stepping"] > 0
     assert "study" in proc.stdout and "ratios" in proc.stdout
     assert "FrozenLake-v1" in proc.stdout
+    # Every task against random stepping and the NumPy learner (two, tiny).
+    tasks = report["tasks"]
+    assert [row["config"] for row in tasks] == [
+        {"env_id": "FrozenLake-v1"},
+        {"env_id": "CliffWalking-v1"},
+    ]
+    for row in tasks:
+        assert row["num_seeds"] == 8 and row["max_episodes_cap"] == 40
+        for key in ("transitions_per_s", "random_env_steps_per_s"):
+            assert row[key] > 0, key
+        assert row["over_random_stepping"] > 0 and row["over_numpy"] > 0
+        assert row["numpy"]["transitions_per_s"] > 0
+        assert row["numpy"]["transitions"] > 0 and row["numpy"]["max_episodes"] == 40
+    assert "| task | study M/s |" in proc.stdout
+    lake = report["c_loop_frozenlake"]
+    assert "skipped" in lake or (
+        lake["transitions_per_s"] > 0 and lake["study_over_c_loop"] > 0
+    )
+    blackjack = report["blackjack"]
+    for key in ("study_episodes_per_s", "python_episodes_per_s", "over_python"):
+        assert blackjack[key] > 0, key
+    assert blackjack["study"]["episodes"] == 2 * 200
+    assert blackjack["python"]["episodes"] == 2 * 200
