@@ -429,17 +429,20 @@ TASK_IDS = (
     "DiscountingChain-bsuite", "BernoulliBandit-misc", "GaussianBandit-misc",
 )  # fmt: skip
 TASK_STUDIES = tuple({"env_id": env_id} for env_id in TASK_IDS) + OTHER_STUDIES[:3]
-# Tasks whose default 1,024-seed study runs well over a minute here, with the
+# Tasks whose default 1,024-seed study would run well over a minute here (an
+# estimate from episodes x steps x seeds at the rates measured), with the
 # max_episodes their row uses instead (the row says so): a rate needs no more.
 TASK_CAPS = {
-    "MountainCar-v0": 1000,  # of 40,000 episodes of up to 200 steps
-    "MountainCarContinuous-v0": 200,  # of 1,500 of up to 999 steps
-    "Acrobot-v1": 500,  # of 3,000 of up to 500 steps
+    "MountainCar-v0": 400,  # of 40,000 episodes of up to 200 steps
+    "MountainCarContinuous-v0": 100,  # of 1,500 of up to 999 steps
+    "Acrobot-v1": 200,  # of 3,000 of up to 500 steps
+    "Pendulum-v1": 500,  # of 1,000 of 200 steps
+    "FrozenLake8x8-v1": 800,  # of 4,000 of up to 200 steps
 }
 # The smoke run's tasks: two whose studies the other studies already measure.
 SMOKE_TASKS = ({"env_id": "FrozenLake-v1"}, {"env_id": "CliffWalking-v1"})
 # Seconds the NumPy learner runs per measurement at most (it reports a rate).
-NUMPY_SECONDS = 20.0
+NUMPY_SECONDS = 10.0
 
 
 # --- orchestration -------------------------------------------------------------------
@@ -517,7 +520,8 @@ def main(argv: list[str] | None = None) -> int:
     if args.tasks:
         report = {"machine": _machine()}
         repeats = 1 if args.smoke else args.repeats
-        _tasks_section(report, args.smoke, repeats, args.task_seeds, {})
+        seeds = 8 if args.smoke else args.task_seeds
+        _tasks_section(report, args.smoke, repeats, seeds, {})
         _write(args.json, report)
         return 0
 
