@@ -5,6 +5,7 @@ Run from the repository root (after the README's install command)::
     .venv/bin/python benchmarks/bench.py              # the full table (minutes)
     .venv/bin/python benchmarks/bench.py --smoke      # a tiny run, as CI does
     .venv/bin/python benchmarks/bench.py --million    # adds 1,000,000 seeds
+    .venv/bin/python benchmarks/bench.py --tasks      # only the tasks section
 
 Every measurement runs in a fresh subprocess (so that compile times are cold
 and peak memory is that measurement's own) and is repeated ``--repeats`` times;
@@ -21,6 +22,15 @@ C loop (``benchmarks/c_loop.c``, ``cc -O2``) over 1,024 seeds on every core.
 Then 1,024-seed studies of Sarsa, Expected Sarsa and Double Q-learning on the
 article's task and of FrozenLake-v1 and CliffWalking-v1 with their defaults,
 each next to its task stepped by random actions through the same adapter.
+Then the tasks section (``--tasks`` runs it alone, into
+``results_tasks.json``; ``--skip-others`` leaves it out): a 1,024-seed study
+of every built-in task with its defaults (the longest with ``max_episodes``
+capped, see ``TASK_CAPS``) and of the other algorithms on CartPole-v0, each
+next to the task stepped at random and to a vectorized NumPy Q-learner over
+as many seeds (``benchmarks/numpy_learner.py``); FrozenLake-v1's study next
+to its learner as a plain C loop (``benchmarks/c_loop_frozenlake.c``); and a
+100,000-episode Blackjack-v1 study of 4 seeds against Gymnasium's "Solving
+Blackjack with Q-Learning" tutorial loop, per episode.
 Figures go to a JSON file too.
 """
 
@@ -262,7 +272,9 @@ def worker_env_random(env_id: str, num_seeds: int, num_steps: int) -> dict:
             _, fresh = adapter.reset(reset_key)
             done = terminated | truncated
             state = jax.tree.map(lambda f, n: jnp.where(done, f, n), fresh, new)
-            return state, reward
+            # The ends count too: a task whose reward is a constant (MountainCar's
+            # -1) would otherwise let XLA drop its dynamics altogether.
+            return state, reward + done
 
         _, rewards = jax.lax.scan(step, state, jax.random.split(key, num_steps))
         return jnp.sum(rewards)
