@@ -343,14 +343,22 @@ def worker_c_loop(num_seeds: int, threads: int, source: str = "c_loop.c") -> dic
 
 
 def worker_numpy(
-    env_id: str, num_seeds: int, max_episodes: int | None, max_seconds: float
+    env_id: str,
+    num_seeds: int,
+    max_episodes: int | None,
+    max_seconds: float,
+    algorithm: str = "q_learning",
 ) -> dict:
-    """The vectorized NumPy Q-learner (``benchmarks/numpy_learner.py``)."""
+    """The vectorized NumPy learner (``benchmarks/numpy_learner.py``)."""
     sys.path.insert(0, str(ROOT / "benchmarks"))
     import numpy_learner
 
     out = numpy_learner.learn(
-        env_id, num_seeds, max_episodes=max_episodes, max_seconds=max_seconds
+        env_id,
+        num_seeds,
+        max_episodes=max_episodes,
+        max_seconds=max_seconds,
+        algorithm=algorithm,
     )
     return {**out, "peak_rss_mib": _peak_rss_mib()}
 
@@ -448,6 +456,8 @@ TASK_CAPS = {
     "MountainCar-v0": 400,  # of 40,000 episodes of up to 200 steps
     "MountainCarContinuous-v0": 100,  # of 1,500 of up to 999 steps
     "Acrobot-v1": 200,  # of 3,000 of up to 500 steps
+    # Hands of one or two steps: 20,000 of them took 227 s at 256 seeds.
+    "Blackjack-v1": 2000,
     "Pendulum-v1": 500,  # of 1,000 of 200 steps
     "FrozenLake8x8-v1": 800,  # of 4,000 of up to 200 steps
 }
@@ -533,7 +543,7 @@ def main(argv: list[str] | None = None) -> int:
         report = {"machine": _machine()}
         repeats = 1 if args.smoke else args.repeats
         seeds = 8 if args.smoke else args.task_seeds
-        _tasks_section(report, args.smoke, repeats, seeds, {})
+        _tasks_section(report, args.smoke, repeats, seeds, {}, args.json)
         _write(args.json, report)
         return 0
 
@@ -636,20 +646,26 @@ def main(argv: list[str] | None = None) -> int:
     print(_baseline_lines(report), flush=True)
     if not args.skip_others:
         seeds = 8 if args.smoke else args.task_seeds
-        _tasks_section(report, args.smoke, repeats, seeds, measured)
+        _tasks_section(report, args.smoke, repeats, seeds, measured, args.json)
     _write(args.json, report)
     return 0
 
 
 def _tasks_section(
-    report: dict, smoke: bool, repeats: int, num_seeds: int, measured: dict
+    report: dict,
+    smoke: bool,
+    repeats: int,
+    num_seeds: int,
+    measured: dict,
+    path: Path | None = None,
 ) -> None:
     """Every built-in task's study (and the other algorithms' on CartPole-v0)
     next to the task stepped at random and the NumPy learner, over the same
     seeds; the FrozenLake C loop; Blackjack against Gymnasium's tutorial loop.
 
     ``measured`` holds rows the other studies measured already (same worker,
-    same arguments), which are reused rather than run again.
+    same arguments), which are reused rather than run again. With ``path``,
+    the report is written there after each row (the section runs long).
     """
     studies = SMOKE_TASKS if smoke else TASK_STUDIES
     steps = 100 if smoke else 1000
@@ -671,15 +687,11 @@ def _tasks_section(
                 num_steps=steps,
             )["env_steps_per_s"]  # fmt: skip
         random_rate = measured[f"random {env_id} {num_seeds}"]
-        if "algorithm" in fields:  # the NumPy learner is Q-learning's
-            numpy_row = next(
-                r["numpy"] for r in rows if r["config"] == {"env_id": env_id}
-            )
-        else:
-            numpy_row = _median_runs(
-                "numpy", repeats, env_id=env_id, num_seeds=num_seeds,
-                max_episodes=cap, max_seconds=numpy_seconds,
-            )  # fmt: skip
+        numpy_row = _median_runs(
+            "numpy", repeats, env_id=env_id, num_seeds=num_seeds, max_episodes=cap,
+            max_seconds=numpy_seconds,
+            algorithm=fields.get("algorithm", "q_learning"),
+        )  # fmt: skip
         rate = study["transitions_per_s"]
         row = {
             "config": fields,
@@ -697,7 +709,9 @@ def _tasks_section(
             row["over_q_learning"] = rate / q_rate
         rows.append(row)
         print(_task_line(row), flush=True)
-    report["tasks"] = rows
+        report["tasks"] = rows
+        if path is not None:
+            _write(path, report, quiet=True)
     print(_tasks_table(rows), flush=True)
 
     # FrozenLake-v1's study against the same learner as a plain C loop.
@@ -750,7 +764,7 @@ def _tasks_section(
         f" {study['run_s']:.1f} s, compile {study['compile_s']:.1f} s);"
         f" Gymnasium's tutorial loop ({python_episodes:,} episodes each)"
         f" {python['episodes_per_s'] / 1e3:.1f} k episodes/s;"
-        f" the study is {report['blackjack']['over_python']:.0f}x faster per episode",
+        f" the study is {report['blackjack']['over_python']:.1f}x as fast per episode",
         flush=True,
     )
 
@@ -811,12 +825,13 @@ def _device_main(args) -> int:
     return 0
 
 
-def _write(path: Path, report: dict) -> None:
+def _write(path: Path, report: dict, quiet: bool = False) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_suffix(".json.tmp")
     tmp.write_text(json.dumps(report, indent=2) + "\n")
     os.replace(tmp, path)
-    print(f"wrote {path}")
+    if not quiet:
+        print(f"wrote {path}")
 
 
 def _study_line(row: dict) -> str:
@@ -855,10 +870,7 @@ def _task_line(row: dict) -> str:
     if row.get("max_episodes_cap") is not None:
         extra += f", max_episodes capped at {row['max_episodes_cap']:,}"
     if "over_q_learning" in row:
-        extra += (
-            f", {row['over_q_learning']:.2f}x the Q-learning study"
-            " (NumPy: Q-learning's)"
-        )
+        extra += f", {row['over_q_learning']:.2f}x the Q-learning study"
     return (
         f"task {what} ({int(row['num_seeds']):,} seeds): study"
         f" {row['transitions_per_s'] / 1e6:.2f} M transitions/s (run"
@@ -885,8 +897,6 @@ def _tasks_table(rows: list[dict]) -> str:
         note = []
         if row.get("max_episodes_cap") is not None:
             note.append(f"max_episodes={row['max_episodes_cap']:,}")
-        if "algorithm" in fields:
-            note.append("NumPy: Q-learning's")
         q_ratio = row.get("over_q_learning")
         lines.append(
             f"| {what} | {row['transitions_per_s'] / 1e6:.2f}"

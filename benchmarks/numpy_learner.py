@@ -1,9 +1,10 @@
-"""The NumPy baseline of qjax's benchmark: tabular Q-learning vectorized over seeds.
+"""The NumPy baseline of qjax's benchmark: tabular TD learning vectorized over seeds.
 
 What a NumPy user writes instead of qjax: every built-in task stepped for N
 seeds at once with NumPy arrays (one array operation per step across all
-seeds, no Python loop over seeds), an epsilon-greedy Q-learner with one
-``(N, rows, actions)`` float32 table, and the task's learner settings from
+seeds, no Python loop over seeds), an epsilon-greedy Q-learner (or Sarsa,
+Expected Sarsa, Double Q-learning) with ``(N, rows, actions)`` float32
+tables, and the task's learner settings from
 ``qjax.Config(env_id=...)``: the same rows (the article's bucketize for Box
 tasks, the adapters' documented rows for Discrete ones), the per-episode
 exploration and learning rates, discount, bootstrap rule, greedy tie-break,
@@ -560,15 +561,24 @@ def learn(
     *,
     max_episodes: int | None = None,
     max_seconds: float | None = None,
+    algorithm: str = "q_learning",
     seed: int = 0,
 ) -> dict:
-    """Q-learns ``env_id`` with its qjax defaults over ``num_seeds`` seeds at once.
+    """Learns ``env_id`` with its qjax defaults over ``num_seeds`` seeds at once.
+
+    The TD rules are Sutton & Barto's (2nd ed.): Q-learning (6.5), Sarsa
+    (6.4: the next action is chosen before the update, then taken), Expected
+    Sarsa (6.6: the epsilon-greedy policy's expectation at the next state) and
+    Double Q-learning (6.7: two tables, acting on their sum, a fair coin picks
+    the table each step updates).
 
     Args:
       env_id: a built-in qjax task id.
       num_seeds: seeds (lanes of every array).
       max_episodes: a cap on the episodes per seed (default: the Config's).
       max_seconds: stop once the loop has run this long (a rate needs no more).
+      algorithm: ``q_learning``, ``sarsa``, ``expected_sarsa`` or
+        ``double_q_learning``.
       seed: seeds the one NumPy generator.
 
     Returns:
@@ -583,6 +593,8 @@ def learn(
     if max_episodes is not None:
         fields["max_episodes"] = max_episodes
     config = qjax.Config(**fields)
+    if algorithm not in ("q_learning", "sarsa", "expected_sarsa", "double_q_learning"):
+        raise ValueError(f"learn: algorithm={algorithm!r} is not one of the four")
     rng = np.random.default_rng(seed)
     task = make_task(env_id, rng, num_seeds, config)
     n, actions = num_seeds, config.num_actions
@@ -604,7 +616,9 @@ def learn(
             return bucket_rows(features, config.buckets, low, high)
         return np.asarray(features, np.int64)
 
-    q = np.zeros((n, config.num_states, actions), np.float32)
+    # One table, or Double Q's two: tables[k, seed, row, action].
+    num_tables = 2 if algorithm == "double_q_learning" else 1
+    tables = np.zeros((num_tables, n, config.num_states, actions), np.float32)
     lanes = np.arange(n)
     t = np.zeros(n, np.int64)
     episode = np.zeros(n, np.int64)
@@ -614,27 +628,61 @@ def learn(
     solved = np.zeros(n, bool)
     sums = {k: np.zeros(episodes) for k in ("return", "length", "count")}
     row = rows()
+    next_action = np.zeros(n, np.int64)  # Sarsa's, chosen last step
     transitions = 0
+
+    def greedy(values):
+        if random_ties:
+            best = values == values.max(1, keepdims=True)
+            return np.argmax(np.where(best, rng.random((n, actions)), -1.0), 1)
+        return np.argmax(values, 1)
+
+    def choose(at, epsilon):
+        values = tables[0, lanes, at]
+        if num_tables == 2:
+            values = values + tables[1, lanes, at]
+        explores = rng.random(n) < epsilon
+        return np.where(explores, rng.integers(0, actions, n), greedy(values))
 
     start = time.perf_counter()
     stop_at = start + (max_seconds if max_seconds is not None else float("inf"))
     while time.perf_counter() < stop_at:
-        values = q[lanes, row]
-        if random_ties:
-            best = values == values.max(1, keepdims=True)
-            greedy = np.argmax(np.where(best, rng.random((n, actions)), -1.0), 1)
-        else:
-            greedy = np.argmax(values, 1)
-        explores = rng.random(n) < explore[episode]
-        action = np.where(explores, rng.integers(0, actions, n), greedy)
+        epsilon = explore[episode]
+        action = choose(row, epsilon)
+        if algorithm == "sarsa":
+            action = np.where(t == 0, action, next_action)
         reward, terminated = task.step(action)
         t += 1
         next_row = rows()
         gamma = np.where(terminated, np.float32(0), discount) if textbook else discount
-        target = reward.astype(np.float32) + gamma * q[lanes, next_row].max(1)
-        old = q[lanes, row, action]
+        if num_tables == 2:
+            which = rng.integers(0, 2, n)
+            table, other = tables[which, lanes], tables[1 - which, lanes]
+        else:  # a view: the single table indexed as plainly as it can be
+            table = tables[0]
+        values_t = table[lanes, next_row]
+        if algorithm == "q_learning":
+            bootstrap = values_t.max(1)
+        elif algorithm == "sarsa":
+            next_action = choose(next_row, epsilon)
+            bootstrap = values_t[lanes, next_action]
+        elif algorithm == "expected_sarsa":
+            best = values_t == values_t.max(1, keepdims=True)
+            if not random_ties:  # all the greedy mass on the first maximizer
+                best = np.arange(actions) == np.argmax(values_t, 1)[:, None]
+            probs = epsilon[:, None] / actions + (1 - epsilon[:, None]) * best / (
+                best.sum(1, keepdims=True)
+            )
+            bootstrap = (probs * values_t).sum(1, dtype=np.float32)
+        else:  # Double Q: the other table evaluates this one's greedy action
+            bootstrap = other[lanes, next_row, greedy(values_t)]
+        target = reward.astype(np.float32) + gamma * bootstrap
+        old = table[lanes, row, action]
         lr = np.where(active, rates[episode], np.float32(0))
-        q[lanes, row, action] = old + lr * (target - old)
+        if num_tables == 2:
+            tables[which, lanes, row, action] = old + lr * (target - old)
+        else:
+            table[lanes, row, action] = old + lr * (target - old)
         transitions += int(active.sum())
         ret += reward
 
@@ -673,6 +721,7 @@ def learn(
 
     return {
         "env_id": env_id,
+        "algorithm": algorithm,
         "num_seeds": num_seeds,
         "max_episodes": episodes,
         "transitions": transitions,
@@ -691,8 +740,14 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("env_id")
     parser.add_argument("--seeds", type=int, default=64)
     parser.add_argument("--max-episodes", type=int, default=None)
+    parser.add_argument("--algorithm", default="q_learning")
     args = parser.parse_args(argv)
-    out = learn(args.env_id, args.seeds, max_episodes=args.max_episodes)
+    out = learn(
+        args.env_id,
+        args.seeds,
+        max_episodes=args.max_episodes,
+        algorithm=args.algorithm,
+    )
     print(json.dumps(out))
     return 0
 
