@@ -43,9 +43,11 @@ import numpy as np
 __all__ = [
     "article_bounds",
     "bucketize",
+    "bucketize_batch",
     "make_env",
     "rate",
     "run_article",
+    "run_article_batch",
     "solved_episode",
 ]
 
@@ -262,6 +264,134 @@ def run_article(
         "solved_episode": solved_episode(episode_return, num_episodes, threshold),
         "q_table": q_table,
         "num_steps": num_steps,
+    }
+
+
+def bucketize_batch(
+    observations: np.ndarray,
+    bounds: Sequence[Sequence[float]],
+    buckets: Sequence[int],
+) -> np.ndarray:
+    """:func:`bucketize` of each row of a ``(num_seeds, dims)`` float32 array.
+
+    The same arithmetic, elementwise: the final ``scaling * value - offset``
+    in float32 (a Python float meeting a float32 array stays float32 under
+    NumPy 2), ``np.rint`` rounding half to even as ``round`` does.
+
+    Returns:
+        int64 ``(num_seeds, dims)`` bucket indices.
+    """
+    observations = np.asarray(observations, np.float32)
+    out = np.zeros(observations.shape, np.int64)
+    for i, count in enumerate(buckets):
+        value = observations[:, i]
+        low, high = float(bounds[i][0]), float(bounds[i][1])
+        width = high - low
+        offset = (count - 1) * low / width
+        scaling = (count - 1) / width
+        inside = np.rint(scaling * value - offset).astype(np.int64)
+        out[:, i] = np.where(value <= low, 0, np.where(value >= high, count - 1, inside))
+    return out
+
+
+def run_article_batch(
+    num_seeds: int,
+    seed: int = 0,
+    *,
+    buckets: tuple[int, ...] = (1, 1, 6, 3),
+    max_episodes: int = 1000,
+    streak_to_end: int = 120,
+    solved_time: int = 199,
+    discount: float = 0.99,
+    min_explore_rate: float = 0.01,
+    max_explore_rate: float = 1.0,
+    min_learning_rate: float = 0.1,
+    max_learning_rate: float = 0.5,
+    decay_constant: float = 25.0,
+) -> dict:
+    """The article's loop for ``num_seeds`` agents at once, on Gymnasium's
+    NumPy ``CartPoleVectorEnv`` (CartPole-v0: 200-step episodes).
+
+    The same loop as :func:`run_article`, written over arrays: one row per
+    agent, each with its own Q-table, rates, streak and stop, and all of them
+    stepped together (an agent that has stopped keeps stepping, ignored). The
+    vector environment resets an ended episode on its next step (Gymnasium's
+    "next step" autoreset), which this loop takes as the next episode's
+    first observation, learning nothing from it. The random numbers differ
+    from :func:`run_article`'s, so single seeds differ; the statistics over
+    seeds are the article's.
+
+    Returns:
+        A dict of ``(num_seeds,)`` arrays: ``num_episodes``,
+        ``solved_episode`` (threshold 195 over 100 episodes), ``num_steps``,
+        and ``episode_length``, ``(num_seeds, max_episodes)``.
+    """
+    from gymnasium.envs.classic_control.cartpole import CartPoleVectorEnv
+
+    env = CartPoleVectorEnv(num_envs=num_seeds, max_episode_steps=200)
+    bounds = article_bounds(make_env("CartPole-v0"))
+    rng = np.random.default_rng(seed)
+    buckets = tuple(int(b) for b in buckets)
+    rows = np.arange(num_seeds)
+    q_table = np.zeros((num_seeds, *buckets, 2))
+
+    def row_of(observations):
+        return tuple(bucketize_batch(observations, bounds, buckets).T)
+
+    def rates(episode):
+        ratio = np.log10((episode + 1) / decay_constant)
+        explore = np.clip(1.0 - ratio, min_explore_rate, max_explore_rate)
+        return explore, np.clip(1.0 - ratio, min_learning_rate, max_learning_rate)
+
+    observations, _ = env.reset(seed=seed)
+    state = row_of(observations)
+    episode = np.zeros(num_seeds, np.int64)
+    time_step = np.zeros(num_seeds, np.int64)
+    streak = np.zeros(num_seeds, np.int64)
+    num_steps = np.zeros(num_seeds, np.int64)
+    episode_length = np.zeros((num_seeds, max_episodes), np.int32)
+    episode_return = np.zeros((num_seeds, max_episodes))
+    running = np.ones(num_seeds, bool)
+    restarting = np.zeros(num_seeds, bool)  # the next step is the env's reset
+    explore_rate, learning_rate = rates(episode)
+    while running.any():
+        greedy = np.argmax(q_table[(rows, *state)], axis=1)
+        explore = rng.random(num_seeds) < explore_rate
+        action = np.where(explore, rng.integers(0, 2, num_seeds), greedy)
+        observations, reward, terminated, truncated, _ = env.step(action)
+        next_state = row_of(observations)
+        learn = running & ~restarting
+        # The article's update, bootstrapping even from a terminal state.
+        index = (rows, *state, action)
+        best = np.max(q_table[(rows, *next_state)], axis=1)
+        target = reward + discount * best - q_table[index]
+        q_table[index] += np.where(learn, learning_rate * target, 0.0)
+        num_steps += learn
+        time_step += learn
+        done = learn & (terminated | truncated)
+        # An episode that ended: its streak, its record, the stop rule.
+        streak = np.where(done, np.where(time_step - 1 >= solved_time, streak + 1, 0), streak)
+        ended = np.flatnonzero(done)
+        episode_length[ended, episode[ended]] = time_step[ended]
+        episode_return[ended, episode[ended]] = time_step[ended]  # reward 1 a step
+        stop = done & ((streak > streak_to_end) | (episode + 1 >= max_episodes))
+        running &= ~stop
+        episode = np.where(done & ~stop, episode + 1, episode)
+        explore_rate, learning_rate = np.where(done, rates(episode), (explore_rate, learning_rate))
+        time_step = np.where(done, 0, time_step)
+        state = tuple(np.where(learn & ~done, n, s) for n, s in zip(next_state, state, strict=True))
+        # After a reset step the observation is the new episode's first.
+        state = tuple(np.where(restarting, n, s) for n, s in zip(next_state, state, strict=True))
+        restarting = done
+    num_episodes = np.count_nonzero(episode_length, axis=1)
+    solved = np.array(
+        [solved_episode(episode_return[i], num_episodes[i], 195.0) for i in rows]
+    )
+    return {
+        "num_episodes": num_episodes,
+        "solved_episode": solved,
+        "num_steps": num_steps,
+        "episode_length": episode_length,
     }
 
 

@@ -2,17 +2,17 @@
 
 The two implementations draw different random numbers, so single seeds differ;
 over 200 seeds their distributions of episodes-before-solve and of episodes
-run must agree. Slow (the reference runs about a minute on two processes).
+run must agree. The reference is the article's loop over arrays, one row per
+seed, on Gymnasium's NumPy CartPole (``article_reference.run_article_batch``);
+slow (about a minute).
 """
 
 from __future__ import annotations
 
-import multiprocessing
-
 import jax
 import numpy as np
 import pytest
-from article_reference import run_article
+from article_reference import run_article_batch
 
 import qjax
 
@@ -24,23 +24,15 @@ QUARTILE_RTOL = 0.15
 MIN_SOLVE_RATE = 0.97
 
 
-def _reference_summary(seed: int) -> dict:
-    result = run_article(seed)
-    n = result["num_episodes"]
-    return {
-        "num_episodes": n,
-        "solved_episode": result["solved_episode"],
-        "num_steps": result["num_steps"],
-        "first_100_mean_length": float(np.mean(result["episode_length"][:100])),
-    }
-
-
 @pytest.fixture(scope="module")
 def reference() -> dict[str, np.ndarray]:
-    # spawn, not fork: this process has already started JAX's threads.
-    with multiprocessing.get_context("spawn").Pool(2) as pool:
-        rows = pool.map(_reference_summary, range(NUM_SEEDS), chunksize=4)
-    return {k: np.array([row[k] for row in rows]) for k in rows[0]}
+    runs = run_article_batch(NUM_SEEDS, seed=0)
+    return {
+        "num_episodes": runs["num_episodes"],
+        "solved_episode": runs["solved_episode"],
+        "num_steps": runs["num_steps"],
+        "first_100_mean_length": runs["episode_length"][:, :100].mean(axis=1),
+    }
 
 
 @pytest.fixture(scope="module")
