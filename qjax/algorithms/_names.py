@@ -11,6 +11,7 @@ value itself.
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable
 from typing import Any
 
@@ -38,7 +39,7 @@ def algorithm(value: str | Algorithm, where: str = "algorithm") -> Algorithm:
     if isinstance(value, Algorithm):
         return value
     if isinstance(value, str) and value in ALGORITHMS:
-        return ALGORITHMS[value]()
+        return _builtin(value)
     allowed = ", ".join(ALGORITHMS)
     if isinstance(value, str):
         raise ValueError(f"{where}={value!r} is not supported; allowed: {allowed}")
@@ -46,6 +47,21 @@ def algorithm(value: str | Algorithm, where: str = "algorithm") -> Algorithm:
         f"{where}={_short(value)} must be a qjax.algorithms.Algorithm or one of"
         f" the names {allowed}"
     )
+
+
+@functools.cache
+def _builtin(name: str) -> Algorithm:
+    # One value per name: every config of a built-in algorithm holds the same
+    # functions, so its programs are the same to JAX's caches and to qjax's
+    # export cache (qjax/runners/_export.py).
+    return ALGORITHMS[name]()
+
+
+def is_builtin_algorithm(value: Any) -> bool:
+    """Whether ``value`` is the built-in algorithm a name stands for, as
+    :func:`algorithm` resolved it (not a user's, nor one built by hand)."""
+    name = getattr(value, "name", None)
+    return isinstance(name, str) and name in ALGORITHMS and value is _builtin(name)
 
 
 def _short(value: Any) -> str:

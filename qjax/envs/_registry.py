@@ -140,6 +140,13 @@ def is_registered(env_id: Any) -> bool:
     return isinstance(env_id, str) and env_id in _FACTORIES
 
 
+def is_builtin_adapter(adapter: Any) -> bool:
+    """Whether ``adapter`` is the adapter of a built-in id, as
+    :func:`env_adapter` built it (not a user's, nor one built by hand)."""
+    env_id = getattr(adapter, "env_id", None)
+    return env_id in _BUILTIN and _ADAPTERS.get(env_id) is adapter
+
+
 # The built-in ids, once loaded: they cannot be removed.
 _BUILTIN: set[str] = set()
 

@@ -40,7 +40,7 @@ from jax.typing import ArrayLike
 
 from qjax._checks import is_int
 from qjax._config import Config, check_config
-from qjax.runners import _xla
+from qjax.runners import _export, _xla
 from qjax.training import (
     CHUNK_STEPS,
     MIN_LANES,
@@ -235,6 +235,7 @@ class Study:
         self._advance = _compile_advance(self.mesh, self.block)
         self._key = as_key(key)
         self._compiled = None
+        self._exported: Any = _NOT_YET
         self.states = self._init_states()
         self.elapsed = 0.0
         self.lane_steps = 0
@@ -243,10 +244,28 @@ class Study:
 
     # --- setup -----------------------------------------------------------------
     def _init_states(self) -> TrainState:
-        init = _init_fn(
-            self._sharding, not self.summary_only, self.num_seeds, self.padded
-        )
-        return init(self._key, self.config)
+        layout = (not self.summary_only, self.num_seeds, self.padded)
+        args = (self._key, self.config)
+        init = _export.compiled(
+            "init", _init_body(*layout), args, self.config,
+            parts={"layout": layout, "mesh": _mesh_parts(self.mesh)},
+            out_shardings=self._sharding, compiler_options=COMPILER_OPTIONS,
+        )  # fmt: skip
+        if init is None:  # not in the export cache: traced
+            init = _init_fn(self._sharding, *layout)
+        return init(*args)
+
+    def _exported_advance(self) -> Callable[..., TrainState] | None:
+        """The device call from the export cache (None: traced instead)."""
+        if self._exported is _NOT_YET:
+            args = (self.states, self._order, self._active, self.config, jnp.int32(1))
+            self._exported = _export.compiled(
+                "local", _advance_body(self.mesh, self.block), args, self.config,
+                parts={"block": self.block, "mesh": _mesh_parts(self.mesh)},
+                out_like=self.states, donate_argnums=(0,),
+                compiler_options=COMPILER_OPTIONS,
+            )  # fmt: skip
+        return self._exported
 
     def _refresh(self) -> None:
         """Reads the stop flags and puts each device's running seeds first."""
@@ -284,9 +303,12 @@ class Study:
         """
         start = time.perf_counter()
         if self._compiled is None:
-            self._compiled = self._advance.lower(
-                self.states, self._order, self._active, self.config, jnp.int32(1)
-            ).compile()
+            self._compiled = (
+                self._exported_advance()
+                or self._advance.lower(
+                    self.states, self._order, self._active, self.config, jnp.int32(1)
+                ).compile()
+            )
         return time.perf_counter() - start
 
     @property
@@ -308,7 +330,7 @@ class Study:
             return
         chunks = int(num_chunks) if num_chunks is not None else self._chunks
         start = time.perf_counter()
-        call = self._compiled if self._compiled is not None else self._advance
+        call = self._compiled or self._exported_advance() or self._advance
         self.states = call(
             self.states, self._order, self._active, self.config, jnp.int32(chunks)
         )
@@ -388,7 +410,13 @@ class Study:
 
         Seeds still running are reported as they stand.
         """
-        out = _finalize(self.states, self.config)
+        args = (self.states, self.config)
+        final = _export.compiled(
+            "finalize", _finalize_body, args, self.config,
+            parts={"mesh": _mesh_parts(self.mesh)},
+            compiler_options=COMPILER_OPTIONS,
+        )  # fmt: skip
+        out = (final or _finalize)(*args)
         if self.mesh.is_multi_process:
             # Every process gets the whole result (np.asarray works on it).
             out = _replicate(self.mesh)(out)
@@ -442,11 +470,18 @@ def _raw_keys(states: TrainState) -> TrainState:
     )
 
 
+# Study._exported before the export cache was asked.
+_NOT_YET = object()
+
+
+def _mesh_parts(mesh: Mesh) -> list:
+    """What of a mesh determines a program, for the export cache's key."""
+    return [list(mesh.axis_names), [d.id for d in mesh.devices.flat]]
+
+
 @functools.cache
-def _init_fn(
-    sharding: NamedSharding, record_episodes: bool, num_seeds: int, padded: int
-):
-    """One compiled call: the seeds' keys, padding and initial loop states."""
+def _init_body(record_episodes: bool, num_seeds: int, padded: int):
+    """The seeds' keys, padding and initial loop states (not jitted)."""
 
     def init(key, config):
         keys = jax.random.split(key, num_seeds)
@@ -461,7 +496,19 @@ def _init_fn(
         stopped = jnp.arange(padded) >= num_seeds
         return states._replace(running=states.running._replace(stopped=stopped))
 
-    return jax.jit(init, out_shardings=sharding, compiler_options=COMPILER_OPTIONS)
+    return init
+
+
+@functools.cache
+def _init_fn(
+    sharding: NamedSharding, record_episodes: bool, num_seeds: int, padded: int
+):
+    """One compiled call: the seeds' keys, padding and initial loop states."""
+    return jax.jit(
+        _init_body(record_episodes, num_seeds, padded),
+        out_shardings=sharding,
+        compiler_options=COMPILER_OPTIONS,
+    )
 
 
 @functools.cache
@@ -471,14 +518,26 @@ def _replicate(mesh: Mesh):
 
 
 _episodes_done = jax.jit(jax.vmap(num_episodes_done))
-_finalize = jax.jit(
-    jax.vmap(finalize, in_axes=(0, None)), compiler_options=COMPILER_OPTIONS
-)
+_finalize_body = jax.vmap(finalize, in_axes=(0, None))
+_finalize = jax.jit(_finalize_body, compiler_options=COMPILER_OPTIONS)
 
 
 @functools.cache
 def _compile_advance(mesh: Mesh, block: int):
-    """The jitted device call: each device advances its blocks of running seeds.
+    """The jitted device call (see :func:`_advance_body`)."""
+    # LLVM's optimization level 1 compiles this loop in about half the time of
+    # the default (3) and runs it as fast (benchmarks/bench.py).
+    return jax.jit(
+        _advance_body(mesh, block),
+        donate_argnums=(0,),
+        compiler_options=COMPILER_OPTIONS,
+    )
+
+
+@functools.cache
+def _advance_body(mesh: Mesh, block: int):
+    """The device call, not jitted: each device advances its blocks of running
+    seeds.
 
     The running seeds of a device come first in ``order`` (see
     ``Study._refresh``), so only the first ``ceil(count / block)`` blocks are
@@ -497,15 +556,12 @@ def _compile_advance(mesh: Mesh, block: int):
         count = num_active[0]
         return jax.lax.fori_loop(0, (count + block - 1) // block, visit, states)
 
-    sharded = jax.shard_map(
+    return jax.shard_map(
         local,
         mesh=mesh,
         in_specs=(P("seeds"), P("seeds"), P("seeds"), P(), P()),
         out_specs=P("seeds"),
     )
-    # LLVM's optimization level 1 compiles this loop in about half the time of
-    # the default (3) and runs it as fast (benchmarks/bench.py).
-    return jax.jit(sharded, donate_argnums=(0,), compiler_options=COMPILER_OPTIONS)
 
 
 def study(
