@@ -148,6 +148,29 @@ def worker_startup(num_seeds: int, cache_dir: str, started: float) -> dict:
     }
 
 
+def worker_trace(num_seeds: int) -> dict:
+    """Tracing the study's device call (the transition loop) once, in a warm
+    process's setting: what the export cache spares a later process."""
+    os.environ["QJAX_CACHE_DIR"] = "off"
+    import qjax
+
+    qjax.use_cpu_cores()
+    import jax
+    import jax.numpy as jnp
+
+    study = qjax.Study(jax.random.key(0), qjax.Config(), num_seeds)
+    args = (study.states, study._order, study._active, study.config, jnp.int32(1))
+    start = time.perf_counter()
+    traced = study._advance.trace(*args)
+    trace = time.perf_counter() - start
+    traced.lower()
+    return {
+        "num_seeds": num_seeds,
+        "trace_s": trace,
+        "lower_s": time.perf_counter() - start - trace,
+    }
+
+
 def worker_vmap_train(num_seeds: int) -> dict:
     import jax
 
@@ -317,6 +340,7 @@ def worker_c_loop(num_seeds: int, threads: int) -> dict:
 WORKERS = {
     "study": worker_study,
     "startup": worker_startup,
+    "trace": worker_trace,
     "vmap_train": worker_vmap_train,
     "gymnax_random": worker_gymnax_random,
     "env_random": worker_env_random,
@@ -410,7 +434,7 @@ def main(argv: list[str] | None = None) -> int:
     report: dict = {"machine": _machine(), "config": "qjax.Config()", "study": []}
     if max_episodes is not None:
         report["config"] = f"qjax.Config(max_episodes={max_episodes})"
-    report["startup"] = _startup(startup_seeds, repeats)
+    report["startup"] = _startup(startup_seeds, repeats, 8 if args.smoke else 100)
     print(_startup_lines(report["startup"]), flush=True)
     for n in sizes:
         row = _median_runs(
@@ -495,10 +519,17 @@ def main(argv: list[str] | None = None) -> int:
     return 0
 
 
-def _startup(num_seeds: int, repeats: int) -> dict:
-    """Cold and warm processes side by side: each pair shares a fresh cache."""
-    cold, warm = [], []
+def _startup(num_seeds: int, repeats: int, train_seeds: int = 100) -> dict:
+    """Cold and warm processes side by side: each pair shares a fresh cache.
+
+    A pair of ``num_seeds``-seed study workers, a pair of ``qjax train --seeds
+    train_seeds --out DIR`` commands (the README's quick start, pictures
+    included) and ``python -c "import gymnax"``, the floor every process that
+    trains pays, all from process start to exit; and the tracing of the loop.
+    """
+    cold, warm, train_cold, train_warm, gymnax = [], [], [], [], []
     for _ in range(repeats):
+        gymnax.append(_wall([sys.executable, "-c", "import gymnax"]))
         with tempfile.TemporaryDirectory() as cache:
             for runs in (cold, warm):
                 started = time.time()
@@ -507,15 +538,50 @@ def _startup(num_seeds: int, repeats: int) -> dict:
                 )
                 row["wall_s"] = time.time() - started  # to the process's exit
                 runs.append(row)
+        with tempfile.TemporaryDirectory() as cache:
+            env = dict(os.environ, QJAX_CACHE_DIR=cache)
+            for i, runs in enumerate((train_cold, train_warm)):
+                out = Path(cache) / f"run{i}"
+                command = [sys.executable, "-m", "qjax", "train", "--seeds"]
+                command += [str(train_seeds), "--out", str(out), "--no-progress"]
+                runs.append({"wall_s": _wall(command, env=env)})
     out = {}
-    for name, runs in (("cold", cold), ("warm", warm)):
+    named = (
+        ("cold", cold), ("warm", warm), ("train_cold", train_cold),
+        ("train_warm", train_warm),
+    )  # fmt: skip
+    for name, runs in named:
         keys = [k for k, v in runs[0].items() if isinstance(v, int | float)]
         out[name] = {k: statistics.median(r[k] for r in runs) for k in keys}
         out[name]["runs"] = runs
+    out["train_seeds"] = train_seeds
     out["warm_over_cold"] = statistics.median(
         w["wall_s"] / c["wall_s"] for c, w in zip(cold, warm, strict=True)
     )
+    out["import_gymnax_s"] = statistics.median(gymnax)
+    out["import_gymnax_runs"] = gymnax
+    out["trace"] = _median_runs("trace", repeats, num_seeds=num_seeds)
+    base = out["import_gymnax_s"]
+    out["targets"] = {
+        "train_warm_s": [out["train_warm"]["wall_s"], base + 2.5],
+        "study_warm_s": [out["warm"]["wall_s"], base + 1.0],
+        "study_cold_s": [out["cold"]["wall_s"], 3 * base],
+        # A warm process loads the loop from the export cache instead of
+        # tracing it: its whole compile phase bounds what tracing is left.
+        "warm_loop_s": [out["warm"]["compile_s"], 0.5],
+    }
     return out
+
+
+def _wall(command: list[str], env: dict | None = None) -> float:
+    """Seconds from starting ``command`` to its exit (it must succeed)."""
+    started = time.time()
+    done = subprocess.run(
+        command, cwd=ROOT, env=env, capture_output=True, text=True, check=False
+    )
+    if done.returncode != 0:
+        raise RuntimeError(f"{command} failed:\n{done.stderr}")
+    return time.time() - started
 
 
 def _startup_lines(startup: dict) -> str:
@@ -531,6 +597,21 @@ def _startup_lines(startup: dict) -> str:
             f" {r['wall_s'] - r['to_result_s']:.2f}"
         )
     lines.append(f"warm / cold wall time: {startup['warm_over_cold']:.2f}")
+    seeds = startup["train_seeds"]
+    for name in ("train_cold", "train_warm"):
+        lines.append(
+            f"{name[6:]} `qjax train --seeds {seeds} --out DIR`, start to exit:"
+            f" {startup[name]['wall_s']:.2f} s"
+        )
+    lines.append(f'python -c "import gymnax": {startup["import_gymnax_s"]:.2f} s')
+    trace = startup["trace"]
+    lines.append(
+        f"tracing the loop: {trace['trace_s']:.2f} s (lowering it"
+        f" {trace['lower_s']:.2f} s); a warm process does neither"
+    )
+    for name, (value, bound) in startup["targets"].items():
+        verdict = "met" if value <= bound else "not met"
+        lines.append(f"target {name}: {value:.2f} s <= {bound:.2f} s: {verdict}")
     return "\n".join(lines)
 
 

@@ -11,7 +11,6 @@ value itself.
 
 from __future__ import annotations
 
-import functools
 from collections.abc import Callable
 from typing import Any
 
@@ -39,7 +38,7 @@ def algorithm(value: str | Algorithm, where: str = "algorithm") -> Algorithm:
     if isinstance(value, Algorithm):
         return value
     if isinstance(value, str) and value in ALGORITHMS:
-        return _builtin(value)
+        return ALGORITHMS[value]()
     allowed = ", ".join(ALGORITHMS)
     if isinstance(value, str):
         raise ValueError(f"{where}={value!r} is not supported; allowed: {allowed}")
@@ -49,19 +48,11 @@ def algorithm(value: str | Algorithm, where: str = "algorithm") -> Algorithm:
     )
 
 
-@functools.cache
-def _builtin(name: str) -> Algorithm:
-    # One value per name: every config of a built-in algorithm holds the same
-    # functions, so its programs are the same to JAX's caches and to qjax's
-    # export cache (qjax/runners/_export.py).
-    return ALGORITHMS[name]()
-
-
 def is_builtin_algorithm(value: Any) -> bool:
-    """Whether ``value`` is the built-in algorithm a name stands for, as
-    :func:`algorithm` resolved it (not a user's, nor one built by hand)."""
+    """Whether ``value`` is a built-in algorithm itself (each factory returns
+    one value), not a user's nor a variation of a built-in one."""
     name = getattr(value, "name", None)
-    return isinstance(name, str) and name in ALGORITHMS and value is _builtin(name)
+    return isinstance(name, str) and name in ALGORITHMS and value is ALGORITHMS[name]()
 
 
 def _short(value: Any) -> str:

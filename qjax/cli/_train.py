@@ -108,8 +108,9 @@ def _run(
     try:
         with _interrupts.on_exit(unfinished):
             summary = write_outputs(
-                run_dir, config, info, result, train_seconds, timing, wall_start
-            )
+                run_dir, config, info, result, train_seconds, timing, wall_start,
+                pictures=args.pictures,
+            )  # fmt: skip
     except KeyboardInterrupt:  # main() called in a process of one's own
         print(unfinished, file=sys.stderr)
         return 130

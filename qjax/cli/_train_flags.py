@@ -92,6 +92,13 @@ class TrainOptions:
         ),
     ] = False
     progress: Annotated[bool, arg("show the progress bar on stderr")] = True
+    pictures: Annotated[
+        bool,
+        arg(
+            "draw learning_curve.png, policy.gif and policy.png (--no-pictures:"
+            " none of them, and no matplotlib imported for them)"
+        ),
+    ] = True
 
 
 def _command_class(defaults: Config) -> type:

@@ -38,8 +38,11 @@ def write_outputs(
     train_seconds: float,
     timing: dict[str, float],
     wall_start: float,
+    *,
+    pictures: bool = True,
 ) -> dict[str, Any]:
-    """Writes summary.json, learning_curve.png, policy.gif and policy.png.
+    """Writes summary.json, learning_curve.png, policy.gif and policy.png (the
+    last three only with ``pictures``).
 
     policy.gif needs a task qjax can draw, policy.png a grid task or a
     two-feature Box table (see :func:`_policy_picture`). summary.json also
@@ -56,6 +59,16 @@ def write_outputs(
     exact = _exact_summary(result, config)
     if exact is not None:
         summary = {**summary, "exact": exact}
+    if pictures:
+        _draw(run_dir, config, result, summary, exact)
+    timing["wall_s"] = time.perf_counter() - wall_start
+    summary = {**summary, "timing": timing}
+    _rundir.write_summary(run_dir, summary, config, info)
+    return summary
+
+
+def _draw(run_dir, config, result, summary, exact) -> None:
+    """learning_curve.png, policy.gif and policy.png."""
     ax = plot_learning_curve(
         result,
         env_id=config.env_id,
@@ -75,10 +88,6 @@ def write_outputs(
     picture = _policy_picture(result.q_table[0], config)
     if picture is not None:
         save_figure(picture, run_dir / _rundir.POLICY_MAP_FILE)
-    timing["wall_s"] = time.perf_counter() - wall_start
-    summary = {**summary, "timing": timing}
-    _rundir.write_summary(run_dir, summary, config, info)
-    return summary
 
 
 def _exact_summary(result: Any, config: Config) -> dict[str, Any] | None:

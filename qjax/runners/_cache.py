@@ -18,8 +18,17 @@ to compile, are kept too. Call :func:`disable_compile_cache` to stop using the
 cache in a running process, and :func:`enable_compile_cache` to choose another
 directory. The cache only grows; delete the directory to empty it.
 
+JAX computes an entry's key from the lowered program, so a process must still
+trace and lower it. For a study of a built-in task and algorithm, qjax keeps
+the programs themselves too, exported with ``jax.export``, in ``export/``
+inside the same directory: a later process loads them instead of tracing the
+transition loop (``qjax/runners/_export.py``, which says what their key holds
+and when a program is traced instead).
+
 Reference: JAX, "Persistent compilation cache"
-(https://docs.jax.dev/en/latest/persistent_compilation_cache.html).
+(https://docs.jax.dev/en/latest/persistent_compilation_cache.html), and
+"Exporting and serializing staged-out computations"
+(https://docs.jax.dev/en/latest/export/export.html).
 """
 
 from __future__ import annotations

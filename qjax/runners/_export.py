@@ -160,13 +160,18 @@ def compiled(
 
 # Programs this process has loaded or exported, by key (None: trace instead).
 _LOADED: dict[str, Callable[..., Any] | None] = {}
+# The names of the programs this process read from the cache, in order (for
+# the tests and benchmarks: what was not traced).
+READ: list[str] = []
 
 
 def _read(path: pathlib.Path) -> jax.export.Exported | None:
     try:
-        return jax.export.deserialize(bytearray(path.read_bytes()))
+        exported = jax.export.deserialize(bytearray(path.read_bytes()))
     except Exception:  # noqa: BLE001 - missing, unreadable or corrupt: export anew
         return None
+    READ.append(path.name.split("-")[0])
+    return exported
 
 
 def _export(name, fn, in_tree, leaves, out_shardings, path):

@@ -48,6 +48,20 @@ def test_benchmark_smoke_writes_every_figure(tmp_path):
         assert startup[name]["transitions"] == startup["cold"]["transitions"]
     assert startup["warm_over_cold"] > 0
     assert "warm / cold wall time" in proc.stdout
+    # The quick start's command, cold and warm, next to importing gymnax.
+    for name in ("train_cold", "train_warm"):
+        assert startup[name]["wall_s"] > 0, name
+    assert startup["train_seeds"] == 8
+    assert startup["import_gymnax_s"] > 0
+    assert len(startup["import_gymnax_runs"]) == 1
+    assert startup["trace"]["trace_s"] > 0 and startup["trace"]["lower_s"] > 0
+    assert set(startup["targets"]) == {
+        "train_warm_s", "study_warm_s", "study_cold_s", "warm_loop_s"
+    }  # fmt: skip
+    for value, bound in startup["targets"].values():
+        assert value > 0 and bound > 0
+    assert 'python -c "import gymnax"' in proc.stdout
+    assert "target study_warm_s" in proc.stdout
     # The plain C loop ran, or says why not.
     c_loop = report["c_loop"]
     assert "skipped" in c_loop or c_loop["transitions_per_s"] > 0
