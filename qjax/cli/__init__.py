@@ -40,8 +40,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     from qjax.cli._main import main as run
 
     status = run(argv)
-    if status >= 128 and _interrupts.installed():
-        # Interrupted, with every file written: skip the second or so that
-        # JAX's teardown takes.
+    if _interrupts.installed():
+        # The command has ended (interrupted or not) with every file written
+        # and closed: skip the second or so that the interpreter's teardown of
+        # JAX, gymnax and what gymnax imports takes.
         _interrupts.exit_quietly(status)
     return status
