@@ -39,6 +39,8 @@ import importlib.metadata
 import json
 import os
 import pathlib
+import pickle
+import struct
 from collections.abc import Callable, Sequence
 from typing import Any
 
@@ -55,6 +57,9 @@ from qjax.runners import _cache
 FORMAT = 1
 SUBDIR = "export"
 SUFFIX = ".jaxexport"
+# An entry: MAGIC, the size of the pickled output structure (8 bytes, little
+# endian), that structure, then jax.export's serialized program.
+MAGIC = b"qjax-export-1\n"
 # JAX settings that do not change a program: where caches and logs go.
 _NOT_IN_KEY = ("cache", "log", "dump", "explain", "traceback", "pprint", "timeout")
 
@@ -84,7 +89,6 @@ def compiled(
     config: Config,
     *,
     parts: Any = (),
-    out_like: Any = None,
     out_shardings: jax.sharding.Sharding | None = None,
     donate_argnums: tuple[int, ...] = (),
     compiler_options: dict[str, Any] | None = None,
@@ -98,10 +102,6 @@ def compiled(
       config: the config the program is traced for.
       parts: anything else that determines the program (a block size, flags),
         as JSON-able values.
-      out_like: a pytree with the structure of the output, where the caller
-        knows it (the device call returns its first argument's); None traces
-        the shapes of the output (``jax.eval_shape``, cheap for a small
-        program).
       out_shardings: one sharding for every output, or None.
       donate_argnums, compiler_options: as for ``jax.jit``.
 
@@ -119,16 +119,13 @@ def compiled(
     if key in _LOADED:
         return _LOADED[key]
     path = where / f"{name}-{key}{SUFFIX}"
-    exported = _read(path)
-    if exported is None:
-        exported = _export(name, fn, in_tree, leaves, out_shardings, path)
-        if exported is None:
+    entry = _read(path)
+    if entry is None:
+        entry = _export(name, fn, in_tree, leaves, out_shardings, path)
+        if entry is None:
             _LOADED[key] = None
             return None
-    if out_like is None:
-        out_tree = jax.tree.structure(jax.eval_shape(fn, *args))
-    else:
-        out_tree = jax.tree.structure(out_like)
+    exported, out_tree = entry
     donated = tuple(
         i
         for i, index in enumerate(_leaf_owners(in_tree, len(args)))
@@ -165,28 +162,47 @@ _LOADED: dict[str, Callable[..., Any] | None] = {}
 READ: list[str] = []
 
 
-def _read(path: pathlib.Path) -> jax.export.Exported | None:
+def _read(path: pathlib.Path) -> tuple[jax.export.Exported, Any] | None:
+    """An entry: the exported program and the structure of its output."""
     try:
-        exported = jax.export.deserialize(bytearray(path.read_bytes()))
+        data = path.read_bytes()
+        if not data.startswith(MAGIC):
+            return None
+        start = len(MAGIC) + 8
+        (size,) = struct.unpack("<Q", data[len(MAGIC) : start])
+        # The output's tree structure (qjax's and gymnax's NamedTuples and
+        # dataclasses), pickled: the cache directory is trusted as JAX's
+        # compilation cache in it is.
+        out_tree = pickle.loads(data[start : start + size])
+        exported = jax.export.deserialize(bytearray(data[start + size :]))
     except Exception:  # noqa: BLE001 - missing, unreadable or corrupt: export anew
         return None
+    if not isinstance(out_tree, jax.tree_util.PyTreeDef):
+        return None
+    if out_tree.num_leaves != len(exported.out_avals):
+        return None
     READ.append(path.name.split("-")[0])
-    return exported
+    return exported, out_tree
 
 
 def _export(name, fn, in_tree, leaves, out_shardings, path):
     """Exports ``fn`` over flat leaves and writes it to ``path``; None if JAX
     cannot export or serialize it."""
 
+    out_trees = []
+
     def flat(*flat_args):
-        return tuple(jax.tree.leaves(fn(*jax.tree.unflatten(in_tree, flat_args))))
+        out = fn(*jax.tree.unflatten(in_tree, flat_args))
+        out_trees.append(jax.tree.structure(out))
+        return tuple(jax.tree.leaves(out))
 
     flat.__name__ = flat.__qualname__ = name
     try:
         exported = jax.export.export(jax.jit(flat, out_shardings=out_shardings))(
             *leaves
         )
-        blob = exported.serialize()
+        tree = pickle.dumps(out_trees[-1])
+        blob = MAGIC + struct.pack("<Q", len(tree)) + tree + exported.serialize()
     except Exception:  # noqa: BLE001 - not exportable here: trace as before
         return None
     try:
@@ -195,7 +211,7 @@ def _export(name, fn, in_tree, leaves, out_shardings, path):
             handle.write(blob)
     except OSError:
         pass  # a cache that cannot be written costs the next process a trace
-    return exported
+    return exported, out_trees[-1]
 
 
 def _leaf_owners(in_tree, num_args: int) -> list[int]:

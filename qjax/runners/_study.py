@@ -262,7 +262,7 @@ class Study:
             self._exported = _export.compiled(
                 "local", _advance_body(self.mesh, self.block), args, self.config,
                 parts={"block": self.block, "mesh": _mesh_parts(self.mesh)},
-                out_like=self.states, donate_argnums=(0,),
+                donate_argnums=(0,),
                 compiler_options=COMPILER_OPTIONS,
             )  # fmt: skip
         return self._exported
