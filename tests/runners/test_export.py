@@ -138,7 +138,8 @@ def test_a_corrupt_entry_falls_back_and_is_written_anew(cache_dir):
     assert again == first
     assert _export.READ == []  # nothing usable was read
     for path in _entries(cache_dir):  # exported again, whole
-        jax.export.deserialize(bytearray(path.read_bytes()))
+        assert _export._read(path) is not None
+    del _export.READ[:]
     _export._LOADED.clear()
     assert _leaves(qjax.study(jax.random.key(1), config, 2)) == first
     assert sorted(_export.READ) == ["finalize", "init", "local"]
