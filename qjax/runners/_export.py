@@ -19,8 +19,9 @@ name, and neither schedule a user's function. Anything else is traced as
 before. An entry's key is a hash of everything that determines the program:
 qjax's version and a hash of its own source files; the versions of JAX,
 jaxlib and gymnax; the program's name and the static part of the config; the
-types, shapes and shardings of its inputs; the devices; the study's block
-size and layout; the compiler options, ``XLA_FLAGS`` (which
+types, shapes and shardings of its inputs; the devices (of one process: a
+study under ``jax.distributed`` is traced); the study's block size and
+layout; the compiler options, ``XLA_FLAGS`` (which
 ``qjax/runners/_xla.py`` sets) and JAX's own settings. Entries are written
 atomically (``qjax/_atomic.py``); one that cannot be read or deserialized, or
 a serializer that is missing (``flatbuffers``), falls back to tracing. The
@@ -112,7 +113,9 @@ def compiled(
       caller traces it as before.
     """
     where = export_dir()
-    if where is None or not cacheable(config):
+    # Under jax.distributed every process must run the same program: one
+    # whose export failed while another's loaded could not, so none is cached.
+    if where is None or not cacheable(config) or jax.process_count() > 1:
         return None
     leaves, in_tree = jax.tree.flatten(tuple(args))
     key = _key(name, leaves, args, config, parts, donate_argnums, compiler_options)
