@@ -48,6 +48,13 @@ def algorithm(value: str | Algorithm, where: str = "algorithm") -> Algorithm:
     )
 
 
+def is_builtin_algorithm(value: Any) -> bool:
+    """Whether ``value`` is a built-in algorithm itself (each factory returns
+    one value), not a user's nor a variation of a built-in one."""
+    name = getattr(value, "name", None)
+    return isinstance(name, str) and name in ALGORITHMS and value is ALGORITHMS[name]()
+
+
 def _short(value: Any) -> str:
     text = repr(value)
     return text if len(text) <= 60 else text[:57] + "..."
