@@ -290,7 +290,9 @@ def bucketize_batch(
         offset = (count - 1) * low / width
         scaling = (count - 1) / width
         inside = np.rint(scaling * value - offset).astype(np.int64)
-        out[:, i] = np.where(value <= low, 0, np.where(value >= high, count - 1, inside))
+        out[:, i] = np.where(
+            value <= low, 0, np.where(value >= high, count - 1, inside)
+        )
     return out
 
 
@@ -370,18 +372,27 @@ def run_article_batch(
         time_step += learn
         done = learn & (terminated | truncated)
         # An episode that ended: its streak, its record, the stop rule.
-        streak = np.where(done, np.where(time_step - 1 >= solved_time, streak + 1, 0), streak)
+        streak = np.where(
+            done, np.where(time_step - 1 >= solved_time, streak + 1, 0), streak
+        )
         ended = np.flatnonzero(done)
         episode_length[ended, episode[ended]] = time_step[ended]
         episode_return[ended, episode[ended]] = time_step[ended]  # reward 1 a step
         stop = done & ((streak > streak_to_end) | (episode + 1 >= max_episodes))
         running &= ~stop
         episode = np.where(done & ~stop, episode + 1, episode)
-        explore_rate, learning_rate = np.where(done, rates(episode), (explore_rate, learning_rate))
+        explore_rate, learning_rate = np.where(
+            done, rates(episode), (explore_rate, learning_rate)
+        )
         time_step = np.where(done, 0, time_step)
-        state = tuple(np.where(learn & ~done, n, s) for n, s in zip(next_state, state, strict=True))
+        state = tuple(
+            np.where(learn & ~done, n, s)
+            for n, s in zip(next_state, state, strict=True)
+        )
         # After a reset step the observation is the new episode's first.
-        state = tuple(np.where(restarting, n, s) for n, s in zip(next_state, state, strict=True))
+        state = tuple(
+            np.where(restarting, n, s) for n, s in zip(next_state, state, strict=True)
+        )
         restarting = done
     num_episodes = np.count_nonzero(episode_length, axis=1)
     solved = np.array(
