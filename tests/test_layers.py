@@ -25,7 +25,7 @@ def test_imports_follow_the_layers():
         cwd=ROOT,
         capture_output=True,
         text=True,
-        timeout=300,
+        timeout=1800,  # a guard against a hang (generous: the machine may be loaded)
     )
     assert done.returncode == 0, done.stdout + done.stderr
     assert "0 broken" in done.stdout, done.stdout

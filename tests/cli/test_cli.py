@@ -34,7 +34,9 @@ from qjax.cli._main import main, parse
 from qjax.rundir import _rundir
 
 QJAX = [sys.executable, "-m", "qjax"]
-TIMEOUT = 300
+# A guard against a hang, not a speed check: a machine loaded by other jobs
+# can take many times the usual time, and must not fail the test for it.
+TIMEOUT = 1800
 SMALL = ["--max-episodes", "150", "--seeds", "3"]
 SMALL_CONFIG = qjax.Config(max_episodes=150)
 # Long enough (about a second of device time) to interrupt it reliably; Double
@@ -510,7 +512,7 @@ def test_help_lists_every_config_field(env, in_process):
     script = pathlib.Path(sys.executable).parent / "qjax"
     if script.exists():  # the installed console script
         completed = subprocess.run(
-            [script, "--help"], env=env, capture_output=True, text=True, timeout=60
+            [script, "--help"], env=env, capture_output=True, text=True, timeout=TIMEOUT
         )
         assert completed.returncode == 0
         assert "train" in completed.stdout and "render" in completed.stdout

@@ -29,7 +29,9 @@ from qjax.cli._interrupts import is_the_command
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 QJAX = [sys.executable, "-m", "qjax"]
 # Generous: only a hang should reach it (the subprocesses share loaded cores).
-TIMEOUT = 300
+# A guard against a hang, not a speed check: a machine loaded by other jobs
+# can take many times the usual time, and must not fail the test for it.
+TIMEOUT = 1800
 # Long enough (a few device calls) to be interrupted while training.
 TRAIN = ["train", "--seeds", "2", "--max-episodes", "300"]
 RUN_FILES = {"config.json", "run.json"}

@@ -45,7 +45,8 @@ def _python(code: str, tmp_path: Path, **env_vars: str) -> subprocess.CompletedP
     env.update(env_vars)
     done = subprocess.run(
         [sys.executable, "-c", code], env=env, capture_output=True, text=True,
-        timeout=300, check=False,
+        # A guard against a hang (generous: the machine may be loaded).
+        timeout=1800, check=False,
     )  # fmt: skip
     assert done.returncode == 0, done.stderr[-3000:]
     return done

@@ -94,7 +94,7 @@ def two_processes(tmp_path_factory):
     logs = []
     for proc in procs:
         try:
-            logs.append(proc.communicate(timeout=600)[0])
+            logs.append(proc.communicate(timeout=1800)[0])
         except subprocess.TimeoutExpired:
             for p in procs:
                 p.kill()

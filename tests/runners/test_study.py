@@ -246,7 +246,7 @@ def _study_on_four_devices(how: str) -> None:
         env=env,
         capture_output=True,
         text=True,
-        timeout=300,
+        timeout=1800,  # a guard against a hang (generous: the machine may be loaded)
         check=False,
     )
     assert done.returncode == 0, done.stderr[-3000:]

@@ -29,7 +29,7 @@ def _python(code: str, **env_vars: str) -> subprocess.CompletedProcess:
         env=env,
         capture_output=True,
         text=True,
-        timeout=300,
+        timeout=1800,  # a guard against a hang (generous: the machine may be loaded)
         check=False,
     )
 
