@@ -548,6 +548,12 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--task-seeds", type=int, default=1024, help="seeds of the --tasks studies"
     )
+    parser.add_argument(
+        "--task-ids",
+        default="",
+        help="with --tasks: only these comma-separated env ids (and the C loop and"
+        " Blackjack rows only if FrozenLake-v1 and Blackjack-v1 are among them)",
+    )
     parser.add_argument("--repeats", type=int, default=3, help="runs per figure")
     parser.add_argument("--json", type=Path, default=None, help="where the JSON goes")
     parser.add_argument("--worker", help=argparse.SUPPRESS)
@@ -567,7 +573,8 @@ def main(argv: list[str] | None = None) -> int:
         report = {"machine": _machine()}
         repeats = 1 if args.smoke else args.repeats
         seeds = 8 if args.smoke else args.task_seeds
-        _tasks_section(report, args.smoke, repeats, seeds, {}, args.json)
+        only = tuple(x for x in args.task_ids.split(",") if x)
+        _tasks_section(report, args.smoke, repeats, seeds, {}, args.json, only)
         _write(args.json, report)
         return 0
 
@@ -682,6 +689,7 @@ def _tasks_section(
     num_seeds: int,
     measured: dict,
     path: Path | None = None,
+    only: tuple[str, ...] = (),
 ) -> None:
     """Every built-in task's study (and the other algorithms' on CartPole-v0)
     next to the task stepped at random and the NumPy learner, over the same
@@ -692,6 +700,8 @@ def _tasks_section(
     the report is written there after each row (the section runs long).
     """
     studies = SMOKE_TASKS if smoke else TASK_STUDIES
+    if only:
+        studies = tuple(f for f in studies if f.get("env_id", "CartPole-v0") in only)
     steps = 100 if smoke else 1000
     numpy_seconds = 2.0 if smoke else NUMPY_SECONDS
     rows = []
@@ -738,7 +748,15 @@ def _tasks_section(
             _write(path, report, quiet=True)
     print(_tasks_table(rows), flush=True)
 
-    # FrozenLake-v1's study against the same learner as a plain C loop.
+    ids = {f.get("env_id", "CartPole-v0") for f in studies}
+    if "FrozenLake-v1" in ids:
+        _frozen_lake_c_row(report, rows, repeats, num_seeds)
+    if not only or "Blackjack-v1" in ids:
+        _blackjack_row(report, smoke, repeats)
+
+
+def _frozen_lake_c_row(report: dict, rows: list, repeats: int, num_seeds: int) -> None:
+    """FrozenLake-v1's study against the same learner as a plain C loop."""
     c_kwargs = {
         "num_seeds": num_seeds,
         "threads": os.cpu_count() or 1,
@@ -764,16 +782,21 @@ def _tasks_section(
         )
     report["c_loop_frozenlake"] = c_row
 
-    # Blackjack: a long study of a few seeds against Gymnasium's tutorial loop.
-    seeds, episodes = (2, 200) if smoke else (4, 100_000)
-    python_episodes = 200 if smoke else 5_000
+
+def _blackjack_row(report: dict, smoke: bool, repeats: int) -> None:
+    """Blackjack's study against Gymnasium's tutorial loop, per episode."""
+    # Blackjack: a 100,000-episode study of 64 seeds against Gymnasium's
+    # tutorial loop, per episode (the Python loop runs 4 of the seeds, 5,000
+    # episodes each: it is one seed after the other, so that is its rate).
+    seeds, episodes = (2, 200) if smoke else (64, 100_000)
+    python_seeds, python_episodes = (2, 200) if smoke else (4, 5_000)
     study = _median_runs(
         "study", repeats, num_seeds=seeds, summary_only=False,
         max_episodes=episodes, config={"env_id": "Blackjack-v1"},
     )  # fmt: skip
     python = _median_runs(
-        "blackjack_python", repeats, num_seeds=seeds, num_episodes=python_episodes,
-        schedule_episodes=episodes,
+        "blackjack_python", repeats, num_seeds=python_seeds,
+        num_episodes=python_episodes, schedule_episodes=episodes,
     )  # fmt: skip
     report["blackjack"] = {
         "study": study,
