@@ -150,9 +150,13 @@ def _assert_resumes(run_dir, env, reference) -> None:
         np.testing.assert_allclose(got[name], want, rtol=0, atol=1e-4, err_msg=name)
 
 
-pytestmark = pytest.mark.skipif(
-    not sys.platform.startswith("linux"), reason="reads /proc, sends POSIX signals"
-)
+# Slow: every test starts the command (and JAX) at least once.
+pytestmark = [
+    pytest.mark.slow,
+    pytest.mark.skipif(
+        not sys.platform.startswith("linux"), reason="reads /proc, sends POSIX signals"
+    ),
+]
 
 
 @pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM])

@@ -61,6 +61,7 @@ def _entries(directory: Path) -> list[str]:
     return sorted(p.name for p in directory.iterdir()) if directory.exists() else []
 
 
+@pytest.mark.slow
 def test_default_cache_is_under_xdg_cache_home_and_a_second_process_hits_it(
     tmp_path,
 ):

@@ -43,6 +43,7 @@ def test_bad_schedule_and_devices_are_clear_errors():
         qjax.Study(jax.random.key(0), TINY, 4, devices=[])
 
 
+@pytest.mark.slow
 def test_the_gpu_schedule_on_the_cpu_gives_every_seed_the_same_bits():
     num_seeds = _study.GPU.block_seeds + 3  # one full GPU block and a tail
     key = jax.random.key(8)

@@ -153,6 +153,7 @@ def _ways(fuse: str) -> dict:
     return json.loads(done.stdout.strip().splitlines()[-1])
 
 
+@pytest.mark.slow
 def test_every_way_of_calling_the_loop_gives_the_same_bits_fused_or_not():
     fused, kernel_by_kernel = _ways("1"), _ways("0")
     assert fused["fused"] and not kernel_by_kernel["fused"]
