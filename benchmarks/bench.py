@@ -989,9 +989,9 @@ def _task_line(row: dict) -> str:
 def _tasks_table(rows: list[dict]) -> str:
     """The tasks section as a Markdown table (rates in millions per second)."""
     lines = [
-        "| task | study M/s | random stepping M/s | NumPy M/s | study / random"
-        " | study / NumPy | / Q-learning study | note |",
-        "|---|---|---|---|---|---|---|---|",
+        "| task | study M/s | wasted | random stepping M/s | NumPy M/s"
+        " | study / random | study / NumPy | / Q-learning study | note |",
+        "|---|---|---|---|---|---|---|---|---|",
     ]
     for row in rows:
         fields = row["config"]
@@ -1004,6 +1004,7 @@ def _tasks_table(rows: list[dict]) -> str:
         q_ratio = row.get("over_q_learning")
         lines.append(
             f"| {what} | {row['transitions_per_s'] / 1e6:.2f}"
+            f" | {row['study']['wasted_fraction']:.0%}"
             f" | {row['random_env_steps_per_s'] / 1e6:.2f}"
             f" | {row['numpy']['transitions_per_s'] / 1e6:.2f}"
             f" | {row['over_random_stepping']:.2f}x | {row['over_numpy']:.1f}x"
