@@ -59,3 +59,24 @@ def _release_compiled_programs():
     """
     yield
     jax.clear_caches()
+
+
+def pytest_collection_modifyitems(config, items) -> None:
+    """Files with slow tests, and the notebooks, run first.
+
+    Under ``--dist loadfile`` each of the two workers takes the next whole
+    file when it is free, in collection order. A long file collected last
+    leaves one worker running it alone at the end, so the long ones go first
+    and the many short files fill in around them. (The order within a file is
+    kept, and so is every test.)
+    """
+
+    def weight(item) -> int:
+        if item.get_closest_marker("slow") is not None:
+            return 0
+        if str(item.fspath).endswith(".ipynb"):
+            return 1
+        return 2
+
+    slow_files = {item.fspath for item in items if weight(item) == 0}
+    items.sort(key=lambda item: 0 if item.fspath in slow_files else weight(item))
