@@ -82,7 +82,9 @@ def run_lane_chunk(ts: TrainState, config: Config) -> TrainState:
             lambda i: episode_start(config, ts.reset_key, old.episode + 1 + i)
         )(jnp.arange(size, dtype=jnp.int32))
     begin = old.waiting & ~old.stopped
-    table = QCells(config.num_states, config.num_actions)
+    # A large pool logs its episodes with a scatter, so the loop is not one
+    # kernel and the table is faster as one array (see QCells).
+    table = QCells(config.num_states, config.num_actions, one_kernel=small)
     first = pool[0] if small else jax.tree.map(lambda leaf: leaf[0], pool)
     run = begin_episode(old, first, begin)._replace(
         algorithm_state=_unpack(table, old.algorithm_state),

@@ -15,29 +15,62 @@ import jax.numpy as jnp
 
 from qjax._select import UNROLL_MAX, max_and_argmax, take
 
-__all__ = ["CELLWISE_MAX", "UNROLL_MAX", "QCells", "max_and_argmax", "take"]
+__all__ = [
+    "CELLWISE_MAX",
+    "UNROLL_MAX",
+    "QCells",
+    "cellwise",
+    "max_and_argmax",
+    "take",
+]
 
-# Q-tables of at most this many cells are carried cell by cell (QCells).
+# Q-tables of at most this many cells may be carried cell by cell (QCells).
 CELLWISE_MAX = 64
+
+
+def cellwise(num_states: int, num_actions: int, *, one_kernel: bool) -> bool:
+    """Whether the loop carries a table cell by cell (else as one array).
+
+    Cell by cell pays where XLA compiles the loop as one kernel (see
+    ``qjax.runners._xla``): the cells are then registers of one loop over the
+    seeds, while a table's gather and scatter would split the loop into
+    kernels. A body that has a scatter anyway (``one_kernel`` False: the log
+    of a large pool of episode starts, for tasks with short episodes) runs
+    kernel by kernel, where every cell costs kernels and one array is faster:
+    ``benchmarks/layouts.py`` measured CartPole-v0's 18 x 2 table (also two of
+    them, Double Q-learning's) twice as fast cell by cell, and FrozenLake-v1's
+    16 x 4 three times as fast as one array.
+
+    Args:
+      num_states, num_actions: the table's shape.
+      one_kernel: whether the rest of the body is free of scatters.
+    """
+    cells = num_states * num_actions
+    return cells <= CELLWISE_MAX and (one_kernel or CELLWISE_MAX >= FORCED)
+
+
+# A CELLWISE_MAX this large forces every table cell by cell
+# (``benchmarks/layouts.py`` sets it per process); 0 forces arrays.
+FORCED = 10**9
 
 
 class QCells:
     """A Q-table inside the training loop's body: cell by cell, or one array.
 
-    A table of at most ``CELLWISE_MAX`` cells (CartPole's 18 x 2) is carried
-    as a tuple of per-cell scalars, so that under ``vmap`` each cell is one
-    small array across seeds. A write is then kept pending, as ``(cell,
-    value)``, and applied at the next transition: every cell's new value is a
-    select on the pending pair and only reads carried values, instead of each
-    cell recomputing the whole update. Larger tables (MountainCar's or
-    Pendulum's tilings) stay one ``(num_states, num_actions)`` array, read
-    with a gather and written with a scatter. Both layouts hold the same
-    values.
+    A small table (CartPole's 18 x 2) in a body that XLA compiles as one
+    kernel (see :func:`cellwise`) is carried as a tuple of per-cell scalars,
+    so that under ``vmap`` each cell is one small array across seeds. A write
+    is then kept pending, as ``(cell, value)``, and applied at the next
+    transition: every cell's new value is a select on the pending pair and
+    only reads carried values, instead of each cell recomputing the whole
+    update. Other tables (MountainCar's or Pendulum's tilings, FrozenLake's
+    table) stay one ``(num_states, num_actions)`` array, read with a gather
+    and written with a scatter. Both layouts hold the same values.
     """
 
-    def __init__(self, num_states: int, num_actions: int):
+    def __init__(self, num_states: int, num_actions: int, *, one_kernel: bool = True):
         self.num_states, self.num_actions = num_states, num_actions
-        self.cellwise = num_states * num_actions <= CELLWISE_MAX
+        self.cellwise = cellwise(num_states, num_actions, one_kernel=one_kernel)
 
     def unpack(self, q_table: jax.Array) -> Any:
         """The body's form of a flat ``(num_states, num_actions)`` table."""
