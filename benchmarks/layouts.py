@@ -49,6 +49,7 @@ ROWS = {
 # Rows measured in one layout only unless asked (the rule's layout for them
 # is not in question): Sarsa's and Expected Sarsa's ratios to Q-learning.
 DEFAULT_ONLY = ("CartPole-v0/sarsa", "CartPole-v0/expected_sarsa")
+LAYOUTS = ("cellwise", "array", "default")
 
 
 def worker(layout: str, config: dict) -> dict:
@@ -68,9 +69,14 @@ def worker(layout: str, config: dict) -> dict:
     return row
 
 
-def _run(layout: str, config: dict) -> dict:
+def _run(layout: str, config: dict, limit: float) -> dict:
     cmd = [sys.executable, __file__, "--worker", layout, "--config", json.dumps(config)]
-    out = subprocess.run(cmd, capture_output=True, text=True, cwd=ROOT, check=False)
+    try:
+        out = subprocess.run(
+            cmd, capture_output=True, text=True, cwd=ROOT, check=False, timeout=limit
+        )
+    except subprocess.TimeoutExpired:  # a compile that runs away, recorded
+        return {"layout": layout, "timed_out_s": limit}
     if out.returncode != 0:
         raise RuntimeError(f"layout worker {layout} {config} failed:\n{out.stderr}")
     return json.loads(out.stdout.strip().splitlines()[-1])
@@ -80,18 +86,21 @@ def _median(runs: list[dict], key: str) -> float:
     return statistics.median(r[key] for r in runs)
 
 
+def _cell(runs: list[dict]) -> str:
+    if not runs:
+        return "–"
+    finished = [r for r in runs if "timed_out_s" not in r]
+    if not finished:
+        return f"not done in {runs[0]['timed_out_s']:.0f} s"
+    return (
+        f"{_median(finished, 'compile_s'):.1f} s / {_median(finished, 'run_s'):.2f} s"
+        f" / {_median(finished, 'transitions_per_s') / 1e6:.2f} M"
+    )
+
+
 def _line(label: str, by_layout: dict[str, list[dict]]) -> str:
-    cells = [label]
-    for layout in ("cellwise", "array", "default"):
-        runs = by_layout.get(layout)
-        if not runs:
-            cells.append("–")
-            continue
-        cells.append(
-            f"{_median(runs, 'compile_s'):.1f} s / {_median(runs, 'run_s'):.2f} s / "
-            f"{_median(runs, 'transitions_per_s') / 1e6:.2f} M"
-        )
-    return "| " + " | ".join(cells) + " |"
+    cells = [_cell(by_layout.get(layout, [])) for layout in LAYOUTS]
+    return "| " + " | ".join([label, *cells]) + " |"
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -101,9 +110,12 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--rows", nargs="*", default=list(ROWS), choices=list(ROWS))
     parser.add_argument(
         "--layouts", nargs="*", default=["cellwise", "array"],
-        choices=["cellwise", "array", "default"],
+        choices=list(LAYOUTS),
     )  # fmt: skip
     parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument(
+        "--limit", type=float, default=300.0, help="seconds a run may take at most"
+    )
     parser.add_argument("--out", default=str(ROOT / "benchmarks" / "layouts.json"))
     args = parser.parse_args(argv)
     if args.worker:
@@ -122,7 +134,10 @@ def main(argv: list[str] | None = None) -> int:
     for _ in range(args.repeats):
         for label, layouts in plan.items():
             for layout in layouts:
-                report["rows"][label][layout].append(_run(layout, ROWS[label]))
+                runs = report["rows"][label][layout]
+                if runs and "timed_out_s" in runs[-1]:
+                    continue  # it would only run away again
+                runs.append(_run(layout, ROWS[label], args.limit))
                 Path(args.out).write_text(json.dumps(report, indent=1) + "\n")
     print(
         "| 1,024 seeds: compile / run / learned transitions/s "
