@@ -26,20 +26,28 @@ __all__ = [
 
 # Q-tables of at most this many cells may be carried cell by cell (QCells).
 CELLWISE_MAX = 64
+# A CELLWISE_MAX this large forces every table cell by cell, also in a body of
+# many kernels (``benchmarks/layouts.py`` sets it per process); 0 forces arrays.
+FORCED = 10**9
 
 
 def cellwise(num_states: int, num_actions: int, *, one_kernel: bool) -> bool:
     """Whether the loop carries a table cell by cell (else as one array).
 
-    Cell by cell pays where XLA compiles the loop as one kernel (see
-    ``qjax.runners._xla``): the cells are then registers of one loop over the
-    seeds, while a table's gather and scatter would split the loop into
-    kernels. A body that has a scatter anyway (``one_kernel`` False: the log
-    of a large pool of episode starts, for tasks with short episodes) runs
-    kernel by kernel, where every cell costs kernels and one array is faster:
-    ``benchmarks/layouts.py`` measured CartPole-v0's 18 x 2 table (also two of
-    them, Double Q-learning's) twice as fast cell by cell, and FrozenLake-v1's
-    16 x 4 three times as fast as one array.
+    Cell by cell pays only for a small table in a body that XLA compiles as
+    one kernel (see ``qjax.runners._xla``): the cells are then values of one
+    loop over the seeds, while a gather and a scatter split the loop into
+    kernels. But each cell costs a select per transition and each row read a
+    chain of selects as long as the table, and a body with a scatter anyway
+    (``one_kernel`` False: the log of a large pool of episode starts, for
+    tasks with short episodes) runs kernel by kernel, where every cell costs
+    kernels. ``benchmarks/layouts.py`` (1,024-seed studies) measured cell by
+    cell against one array: CartPole-v0's 18 x 2 table (one kernel) 2.0x as
+    fast, Double Q-learning's two of them 1.2x; FrozenLake-v1's 16 x 4 (pool
+    of 9, kernel by kernel) 0.30x; CliffWalking-v1's 48 x 4 and
+    FrozenLake8x8-v1's 64 x 4 (one kernel) 0.17x and 0.18x, with compiles 5
+    and 6 times as long; Blackjack-v1's 380 x 2 0.20x (compile 87 s against
+    12 s); Acrobot-v1's 324 x 3 did not finish in 150 s (as one array: 17 s).
 
     Args:
       num_states, num_actions: the table's shape.
@@ -47,11 +55,6 @@ def cellwise(num_states: int, num_actions: int, *, one_kernel: bool) -> bool:
     """
     cells = num_states * num_actions
     return cells <= CELLWISE_MAX and (one_kernel or CELLWISE_MAX >= FORCED)
-
-
-# A CELLWISE_MAX this large forces every table cell by cell
-# (``benchmarks/layouts.py`` sets it per process); 0 forces arrays.
-FORCED = 10**9
 
 
 class QCells:
