@@ -71,12 +71,25 @@ def pytest_collection_modifyitems(config, items) -> None:
     kept, and so is every test.)
     """
 
-    def weight(item) -> int:
-        if item.get_closest_marker("slow") is not None:
-            return 0
-        if str(item.fspath).endswith(".ipynb"):
-            return 1
-        return 2
+    slow_files = {
+        item.fspath for item in items if item.get_closest_marker("slow") is not None
+    }
 
-    slow_files = {item.fspath for item in items if weight(item) == 0}
-    items.sort(key=lambda item: 0 if item.fspath in slow_files else weight(item))
+    def rank(item) -> int:
+        if item.fspath.basename in LONGEST:
+            return 0
+        if item.fspath in slow_files:
+            return 1
+        return 2 if str(item.fspath).endswith(".ipynb") else 3
+
+    items.sort(key=rank)
+
+
+# The longest files (each several minutes in `pytest --durations`), started
+# before the other slow ones. Only an order: a file missing here runs all the same.
+LONGEST = (
+    "test_benchmark_smoke.py",
+    "test_golden_kernel_by_kernel.py",
+    "test_article.py",
+    "test_xla.py",
+)
