@@ -15,10 +15,18 @@
   UmbrellaChain-bsuite, DiscountingChain-bsuite, BernoulliBandit-misc,
   GaussianBandit-misc, each with a documented table row); and the ids a
   table cannot hold (MinAtar's images, MemoryChain, ...), refused with why;
+* ``_finite``: :func:`from_mdp`, any finite MDP as a task (a gymnax
+  environment over a table of outcomes);
+* ``_gymnasium``: Gymnasium's toy text read from its own table ``P``
+  (:func:`mdp_of_gymnasium`, :func:`from_gymnasium_toy_text`): Taxi-v3/v4
+  and :func:`frozen_lake` on any map;
+* ``_sutton_barto``: Sutton & Barto's windy gridworld, Dyna maze and the
+  blocking and shortcut mazes;
 * ``_mdp``, ``_tabulate``: a task's exact finite model, :class:`MDP`
   (:func:`make_mdp`), built by tabulating the task's own step function
   (:func:`tabulate`); solved in :mod:`qjax.exact`;
-* ``_grids``: :class:`GridMap`, a grid task's tiles and moves as plain data
+* ``_grids``: :class:`GridMap`, a grid task's tiles and moves, and
+  :class:`TaxiMap`, Taxi's walls and depots, as plain data
   (:mod:`qjax.rendering` draws it; an environment never imports the
   renderer).
 
@@ -33,8 +41,15 @@ from qjax.envs._adapter import (
     Discrete,
     EnvAdapter,
 )
+from qjax.envs._finite import from_mdp, legal_action_table
 from qjax.envs._from_gymnax import from_gymnax
-from qjax.envs._grids import GridMap
+from qjax.envs._grids import GridMap, TaxiMap
+from qjax.envs._gymnasium import (
+    blackjack,
+    from_gymnasium_toy_text,
+    frozen_lake,
+    mdp_of_gymnasium,
+)
 from qjax.envs._mdp import MDP, make_mdp
 from qjax.envs._registry import (
     add_env,
@@ -55,9 +70,16 @@ __all__ = [
     "Discrete",
     "EnvAdapter",
     "GridMap",
+    "TaxiMap",
     "as_adapter",
+    "blackjack",
     "env_adapter",
+    "from_gymnasium_toy_text",
     "from_gymnax",
+    "from_mdp",
+    "frozen_lake",
+    "legal_action_table",
+    "mdp_of_gymnasium",
     "is_registered",
     "make_mdp",
     "add_env",

@@ -1,11 +1,11 @@
 """The tasks qjax registers out of the box, under Gymnasium's ids where it has them.
 
 Each line names a task and the factory of its adapter; the factories live
-with their family (``_classic_control``, ``_toy_text``, ``_misc``) and run on
-first use. Ids of gymnax tasks that a table cannot hold are refused with the
-reason. This module only lists them (:data:`BUILTINS`, :data:`REFUSED`); the
-registry (``_registry``) reads the lists when it is first asked for an id, so
-the import runs one way.
+with their family (``_classic_control``, ``_toy_text``, ``_gymnasium``,
+``_sutton_barto``, ``_misc``) and run on first use. Ids of gymnax tasks that a
+table cannot hold are refused with the reason. This module only lists them
+(:data:`BUILTINS`, :data:`REFUSED`); the registry (``_registry``) reads the
+lists when it is first asked for an id, so the import runs one way.
 """
 
 from __future__ import annotations
@@ -13,7 +13,9 @@ from __future__ import annotations
 from collections.abc import Callable
 
 from qjax.envs import _classic_control as cc
+from qjax.envs import _gymnasium as gym
 from qjax.envs import _misc as misc
+from qjax.envs import _sutton_barto as sb
 from qjax.envs import _toy_text as tt
 from qjax.envs._adapter import EnvAdapter
 
@@ -52,6 +54,16 @@ register_builtin(
 register_builtin("FrozenLake-misc", tt.frozen_lake_misc)
 register_builtin("CliffWalking-v1", tt.cliff_walking)
 register_builtin("Blackjack-v1", tt.blackjack)
+# Gymnasium's Taxi, from its own table P: Taxi-v4 in Gymnasium 1.3, which
+# renamed v3 and changed only options the default task does not use.
+register_builtin("Taxi-v3", lambda: gym.taxi("Taxi-v3"))
+register_builtin("Taxi-v4", lambda: gym.taxi("Taxi-v4"))
+
+# Sutton & Barto's grid worlds (Examples 6.5, 8.1, 8.2 and 8.3).
+register_builtin("WindyGridworld-sutton-barto", sb.windy_gridworld)
+register_builtin("DynaMaze-sutton-barto", sb.dyna_maze)
+register_builtin("BlockingMaze-sutton-barto", sb.blocking_maze)
+register_builtin("ShortcutMaze-sutton-barto", sb.shortcut_maze)
 
 # gymnax's misc and bsuite tasks that a table can hold.
 register_builtin("FourRooms-misc", misc.four_rooms)

@@ -64,3 +64,40 @@ def grid_map(kind: str, tiles: Sequence[str], moves) -> GridMap:
             " (drow, dcol) per action"
         )
     return GridMap(kind, tiles, tuple((int(r), int(c)) for r, c in array))
+
+
+class TaxiMap(NamedTuple):
+    """Taxi's map as plain data (an :class:`~qjax.envs.EnvAdapter`'s ``drawing``).
+
+    The table row is ``((taxi_row * 5 + taxi_col) * 5 + passenger) * 4 +
+    destination`` (Gymnasium's ``TaxiEnv.encode``), with ``passenger`` a
+    depot's index or ``len(depots)`` once in the taxi.
+
+    Attributes:
+      desc: Gymnasium's text map (``TaxiEnv.desc``), one string per line: a
+        border, then one line per grid row whose characters ``2 * col + 1``
+        are the cells and ``2 * col + 2`` a ``|`` where a wall stands between
+        ``col`` and ``col + 1``.
+      depots: each depot's ``(row, col)`` (``TaxiEnv.locs``).
+      colors: each depot's RGB colour, 0-255 (``TaxiEnv.locs_colors``).
+    """
+
+    desc: tuple[str, ...]
+    depots: tuple[tuple[int, int], ...]
+    colors: tuple[tuple[int, int, int], ...]
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        return len(self.desc) - 2, (len(self.desc[0]) - 1) // 2
+
+    def decode(self, row: int) -> tuple[int, int, int, int]:
+        """``(taxi_row, taxi_col, passenger, destination)`` of a table row."""
+        nrow, ncol = self.shape
+        row, destination = divmod(int(row), len(self.depots))
+        row, passenger = divmod(row, len(self.depots) + 1)
+        taxi_row, taxi_col = divmod(row, ncol)
+        return taxi_row, taxi_col, passenger, destination
+
+    def wall_right_of(self, row: int, col: int) -> bool:
+        """Whether a wall stands between ``(row, col)`` and ``(row, col + 1)``."""
+        return self.desc[row + 1][2 * col + 2] == "|"

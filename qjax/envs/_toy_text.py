@@ -21,7 +21,9 @@
   1)) * 2 + a`` with ``s = clip(player sum, 4, 22) - 4`` (22 stands for any
   bust), ``d`` in 1..10 (1 is an ace) and ``a`` the usable-ace flag: 19 * 10
   * 2 = 380 rows. An episode ends when the player sticks or busts; there is no
-  time limit.
+  time limit. Its exact model (an infinite deck over the same rows) is
+  ``_blackjack_model``'s; :func:`blackjack` builds Gymnasium's other rules
+  (``sab``, ``natural``).
 
 :class:`FunctionalEnv` wraps a Gymnasium functional environment
 (``gymnasium.functional.FuncEnv``: ``initial``, ``transition``,
@@ -46,6 +48,7 @@ from flax import struct
 from gymnax.environments import environment, spaces
 
 from qjax.envs._adapter import Discrete, EnvAdapter
+from qjax.envs._blackjack_model import blackjack_mdp
 from qjax.envs._from_gymnax import from_gymnax
 from qjax.envs._grids import grid_map
 from qjax.envs._tabulate import tabulate
@@ -420,20 +423,51 @@ def blackjack_row(obs, env_state=None) -> jax.Array:
     return ((player - BLACKJACK_MIN_SUM) * 10 + dealer) * 2 + ace
 
 
-def blackjack() -> EnvAdapter:
+def blackjack_model(adapter: EnvAdapter):
+    """Blackjack's exact infinite-deck MDP under the adapter's rules
+    (:func:`~qjax.envs._blackjack_model.blackjack_mdp`)."""
+    rules = adapter.env.func_params
+    return blackjack_mdp(sab=rules.sutton_and_barto, natural=rules.natural)
+
+
+# The learner's settings for a Blackjack variant built by blackjack(): those
+# of Blackjack-v1 (BLACKJACK in qjax/_defaults.py, a layer the environments
+# cannot import); Blackjack-v1 itself reads them from that table.
+_BLACKJACK_LEARNER = dict(
+    max_episodes=20_000,
+    max_time_steps=20,
+    streak_to_end=None,
+    bootstrap="textbook",
+    discount=1.0,
+    max_explore_rate=0.5,
+    min_explore_rate=0.05,
+    min_learning_rate=0.01,
+    max_learning_rate=0.1,
+    decay_constant=2000.0,
+)
+
+
+def blackjack(sab: bool = True, natural: bool = False) -> EnvAdapter:
+    """Blackjack under Gymnasium's ``sab`` and ``natural`` rules (the public
+    :func:`qjax.envs.blackjack`, which imports this module on first use)."""
     from gymnasium.envs.tabular.blackjack import BlackjackFunctional, BlackJackParams
 
+    env_id = "Blackjack-v1" if sab else f"Blackjack-v1[sab=False,natural={natural}]"
     env = FunctionalEnv(
         BlackjackFunctional(),
-        # Gymnasium's Blackjack-v1: sab=True, natural=False.
-        BlackJackParams(natural=False, sutton_and_barto=True),
+        BlackJackParams(natural=bool(natural), sutton_and_barto=bool(sab)),
         num_actions=2,
         num_states=None,
         canonical=_blackjack_canonical,
-        name="Blackjack-v1",
+        name=env_id,
+    )
+    rules = (
+        "Sutton & Barto's rules"
+        if sab
+        else ("a natural pays 1.5" if natural else "a natural is an ordinary 21")
     )
     return from_gymnax(
-        "Blackjack-v1",
+        env_id,
         env,
         env.default_params,
         observe=blackjack_row,
@@ -444,7 +478,8 @@ def blackjack() -> EnvAdapter:
         time_limit=None,
         score="return",
         terminated="the player stuck or went bust",
+        defaults=None if sab else _BLACKJACK_LEARNER,
+        model=blackjack_model,
         episode_steps=1.4,  # a hand is one or two decisions
-        description="play Blackjack against the dealer (Sutton & Barto's rules,"
-        " stick 0 / hit 1)",
+        description=f"play Blackjack against the dealer ({rules}, stick 0 / hit 1)",
     )

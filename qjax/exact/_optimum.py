@@ -31,7 +31,7 @@ from jax.typing import ArrayLike
 
 from qjax._float64 import exact
 from qjax.algorithms import epsilon_greedy_probs
-from qjax.envs import MDP, EnvAdapter, as_adapter
+from qjax.envs import MDP, EnvAdapter, as_adapter, legal_action_table
 from qjax.exact._mdp import mdp
 from qjax.exact._value_iteration import Solution, policy_value, value_iteration
 from qjax.training._rollout import flat_q_table
@@ -116,11 +116,14 @@ def greedy_policy(q_table: ArrayLike, config: Any) -> np.ndarray | jax.Array:
 
     Ties are split as the config's ``tie_break`` breaks them when the policy
     acts: all on the first maximizer (``"first"``) or evenly among the
-    maximizers (``"random"``); only legal actions are chosen where the task
-    has a legal-action mask in its states (not part of an MDP).
+    maximizers (``"random"``). Where the task's legal actions are a table of
+    its rows (a finite task's, such as Taxi's ``action_mask``:
+    :func:`qjax.envs.legal_action_table`), only legal actions are chosen, as
+    the loop chooses them; a mask carried in other states is not part of an
+    MDP and is not applied.
 
     Args:
-      q_table: float ``config.buckets + (num_actions,)`` (one seed's
+      q_table: float ``config.table_shape`` (one seed's
         ``TrainResult.q_table``).
       config: the :class:`~qjax.Config` it was trained with.
 
@@ -129,11 +132,18 @@ def greedy_policy(q_table: ArrayLike, config: Any) -> np.ndarray | jax.Array:
       eagerly, a JAX value under ``jit``/``vmap``).
     """
     table = flat_q_table(q_table, config)
-    probs = jax.vmap(lambda q: epsilon_greedy_probs(q, 0.0, tie_break=config.tie_break))
+    legal = legal_action_table(config.env)
+    if legal is None:
+        legal = np.ones(table.shape, bool)
+    # A row with no legal action (a terminal one) is never acted in.
+    legal = legal | ~legal.any(axis=1, keepdims=True)
+    probs = jax.vmap(
+        lambda q, ok: epsilon_greedy_probs(q, 0.0, ok, tie_break=config.tie_break)
+    )
     # Without exploration the policy is uniform over its support (the first
     # maximizer, or all the tied ones): spread in float64, a three-way tie is
     # exactly 1/3, not float32's 0.33333334.
-    support = (probs(table) > 0).astype(jnp.float64)
+    support = (probs(table, legal) > 0).astype(jnp.float64)
     return support / jnp.sum(support, axis=1, keepdims=True)
 
 
@@ -151,7 +161,7 @@ def greedy_value(
     the one a million evaluation episodes would estimate.
 
     Args:
-      q_table: one seed's table (``config.buckets + (num_actions,)``) or a
+      q_table: one seed's table (``config.table_shape``) or a
         batch of them (a leading seed axis, as a study returns).
       config: the :class:`~qjax.Config` it was trained with.
       discount: None for the task's undiscounted score, else a discount.
@@ -173,7 +183,7 @@ def greedy_value(
     model = mdp(config.env)
     discount, horizon = _measure(config.env, discount, horizon)
     table = jnp.asarray(q_table, jnp.float32)
-    one_shape = config.buckets + (config.num_actions,)
+    one_shape = config.table_shape
     if table.shape == one_shape:
         return _greedy_values(model, table[None], config, discount, horizon)[0]
     if table.ndim == len(one_shape) + 1 and table.shape[1:] == one_shape:

@@ -9,7 +9,10 @@ One idea a module, drawn with matplotlib on the Agg canvas:
   scenes' moves, the heat maps' ink), the lowest module here;
 - ``_classic_control``: Gym's renderers of CartPole, MountainCar, Acrobot and
   Pendulum, with their sizes and colours;
-- ``_grids``: the grid worlds' maps (FrozenLake, CliffWalking, FourRooms);
+- ``_grids``: the grid worlds' maps (FrozenLake, CliffWalking, FourRooms,
+  Sutton & Barto's windy gridworld and mazes);
+- ``_taxi``: Taxi's grid, walls and depots, with the taxi, the passenger and
+  the destination;
 - ``_animation``: the engine that draws a scene once and blits its moving
   artists frame by frame;
 - ``_writers``: the GIF and MP4 writers, atomic;
@@ -17,10 +20,11 @@ One idea a module, drawn with matplotlib on the Agg canvas:
   (:func:`plot_policy_map`);
 - ``_q_table``: a Box task's Q-table as heat maps (:func:`plot_q_table`).
 
-The renderer owns the drawings: an :class:`~qjax.envs.EnvAdapter` carries only
-plain data on how its task is drawn (a drawing's key, or a
-:class:`~qjax.envs.GridMap`), and :func:`drawing_of` picks the
-:class:`Drawing` by it. An environment never imports the renderer.
+The renderer owns the drawings: an :class:`~qjax.envs.EnvAdapter` carries
+only plain data on how its task is drawn (a drawing's key, a
+:class:`~qjax.envs.GridMap` or a :class:`~qjax.envs.TaxiMap`), and
+:func:`drawing_of` picks the :class:`Drawing` by it. An environment never
+imports the renderer.
 """
 
 from qjax.rendering._drawing import Drawing, fit_limits

@@ -1,4 +1,5 @@
-"""Pictures of grid worlds: FrozenLake, CliffWalking and FourRooms.
+"""Pictures of grid worlds: FrozenLake, CliffWalking, FourRooms, Sutton &
+Barto's windy gridworld and mazes.
 
 A grid task's feature row is ``[cell]``, the table row as a float, with
 ``cell = row * ncol + col``. The grid is drawn in cell units, row 0 at the
@@ -57,6 +58,8 @@ _KINDS = {
     "frozen_lake": ("FrozenLake {nrow}x{ncol}", 4.0),
     "cliff_walking": ("CliffWalking", 4.0),
     "four_rooms": ("FourRooms", 8.0),
+    "windy_gridworld": ("WindyGridworld {nrow}x{ncol}", 4.0),
+    "maze": ("Maze {nrow}x{ncol}", 8.0),
 }
 
 

@@ -10,6 +10,12 @@ out as :func:`~qjax.training.state_index` lays them out (row-major over the buck
 so cell ``(i, j)`` of a panel is the row of the bucket tuple with ``i`` and
 ``j`` in those two dimensions and 0 in the others. Only the Agg canvas is used
 (no pyplot, no display), and matplotlib is imported when first needed.
+
+A tile-coded table (``Config.tilings > 1``) has no cells to draw: its values
+are sums over overlapping tilings. It is drawn the same way over a fine grid
+of the first two features with more than one tile (the others at the middle
+of their bounds): the linear value ``q(s, a)`` of each grid point, as Sutton
+& Barto's Figure 10.1 draws Mountain Car's cost-to-go (``-max_a q``).
 """
 
 from __future__ import annotations
@@ -62,11 +68,13 @@ def plot_q_table(
 
     Args:
       q_table: float ``(num_states, num_actions)`` (rows as
-        :func:`~qjax.training.state_index` numbers them) or ``buckets +
-        (num_actions,)``: a ``TrainResult.q_table`` of one seed.
+        :func:`~qjax.training.state_index` numbers them) or
+        ``config.table_shape``: a ``TrainResult.q_table`` of one seed.
       config: the :class:`~qjax.Config` it was trained with; None:
         ``qjax.Config()``. Its buckets must have exactly two dimensions with
-        more than one bucket.
+        more than one bucket; a tile-coded config's (``tilings > 1``), at
+        least two, and the panels are then a grid of the first two's values
+        (see the module docstring).
       ax: ``num_actions + 1`` Axes to draw on (the action panels, then the
         greedy panel), all of one figure; None makes a new figure.
 
@@ -95,20 +103,40 @@ def plot_q_table(
     first, second = dims
     num_actions = int(config.num_actions)
     q = _q_rows(q_table, config, num_actions)
-    # Row-major over the buckets (state_index): the other dimensions hold 1
-    # bucket each, so reshaping to the buckets and dropping them is exact.
-    cells = q.reshape(config.buckets[first], config.buckets[second], num_actions)
-    nrow, ncol = cells.shape[:2]
-    axes = _axes(ax, num_actions, nrow, ncol)
-    figure = axes[0].figure
     names = config.env.features.names
-    extent = (-0.5, ncol - 0.5, -0.5, nrow - 0.5)
+    if config.tiled:
+        cells = _tiled_cells(q, config, first, second)
+        nrow, ncol = cells.shape[:2]
+        axes = _axes(ax, num_actions, min(nrow, 6), min(ncol, 6))
+        extent = tuple(
+            float(bound[dim])
+            for dim in (second, first)
+            for bound in (config.obs_low, config.obs_high)
+        )
+
+        def label(panel: Axes, ylabel: bool) -> None:
+            panel.set_xlabel(names[second])
+            if ylabel:
+                panel.set_ylabel(names[first])
+
+    else:
+        # Row-major over the buckets (state_index): the other dimensions hold 1
+        # bucket each, so reshaping to the buckets and dropping them is exact.
+        cells = q.reshape(config.buckets[first], config.buckets[second], num_actions)
+        nrow, ncol = cells.shape[:2]
+        axes = _axes(ax, num_actions, nrow, ncol)
+        extent = (-0.5, ncol - 0.5, -0.5, nrow - 0.5)
+
+        def label(panel: Axes, ylabel: bool) -> None:
+            _label_axes(panel, config, first, second, names, ylabel=ylabel)
+
+    figure = axes[0].figure
 
     from matplotlib.colors import ListedColormap, Normalize
 
     norm = Normalize(float(cells.min()), float(cells.max()))
     images = []
-    write = nrow * ncol <= _MAX_TEXT_CELLS
+    write = nrow * ncol <= _MAX_TEXT_CELLS and not config.tiled
     for action in range(num_actions):
         panel = axes[action]
         image = panel.imshow(
@@ -137,7 +165,7 @@ def plot_q_table(
                         gid=Q_TEXT_GID,
                     )
         panel.set_title(f"Q(s, action {action})")
-        _label_axes(panel, config, first, second, names, ylabel=action == 0)
+        label(panel, action == 0)
     figure.colorbar(images[0], ax=list(axes[:num_actions]), label="Q value")
 
     greedy = cells.argmax(axis=2)
@@ -177,8 +205,14 @@ def plot_q_table(
         fontsize="small",
     )
     panel.set_title("greedy action")
-    _label_axes(panel, config, first, second, names, ylabel=False)
-    figure.suptitle(f"{config.env_id}: Q-table ({config.algorithm})")
+    label(panel, False)
+    what = "Q-table"
+    if config.tiled:
+        what = (
+            f"linear values of {config.tilings} tilings of"
+            f" {' x '.join(map(str, config.buckets))} tiles"
+        )
+    figure.suptitle(f"{config.env_id}: {what} ({config.algorithm})")
     return figure
 
 
@@ -195,7 +229,41 @@ def _heat_dims(config: Config) -> tuple[int, int] | None:
     if config.discrete:
         return None
     dims = [i for i, n in enumerate(config.buckets) if n > 1]
+    if config.tiled:  # a grid over two of the features, the others fixed
+        return (dims[0], dims[1]) if len(dims) >= 2 else None
     return (dims[0], dims[1]) if len(dims) == 2 else None
+
+
+# Points per side of the grid a tile-coded table is drawn over.
+TILED_GRID = 60
+
+
+def _tiled_cells(q: np.ndarray, config: Config, first: int, second: int) -> np.ndarray:
+    """A tile-coded table's linear values over a :data:`TILED_GRID` square
+    grid of features ``first`` (rows) and ``second`` (columns), the other
+    features at the middle of their bounds: float ``(n, n, num_actions)``."""
+    import jax
+    import jax.numpy as jnp
+
+    from qjax.training import table_row
+    from qjax.training._rollout import state_values
+
+    low = np.asarray([float(v) for v in config.obs_low])
+    high = np.asarray([float(v) for v in config.obs_high])
+    # Cell centres, so that every point lies inside the box.
+    fractions = (np.arange(TILED_GRID) + 0.5) / TILED_GRID
+    points = np.broadcast_to((low + high) / 2, (TILED_GRID, TILED_GRID, len(low)))
+    points = points.copy()
+    points[:, :, first] = (low[first] + fractions * (high[first] - low[first]))[:, None]
+    points[:, :, second] = low[second] + fractions * (high[second] - low[second])
+    flat = jnp.asarray(q, jnp.float32)
+
+    def values(point):
+        return state_values(flat, table_row(point, config))
+
+    grid = jnp.asarray(points.reshape(-1, len(low)), jnp.float32)
+    cells = jax.jit(jax.vmap(values))(grid)
+    return np.asarray(cells).reshape(TILED_GRID, TILED_GRID, -1)
 
 
 def _refusal(config: Config) -> str:
@@ -215,14 +283,14 @@ def _refusal(config: Config) -> str:
 def _q_rows(q_table: ArrayLike, config: Config, num_actions: int) -> np.ndarray:
     """``q_table`` as float ``(num_states, num_actions)``, checked."""
     rows = (config.num_states, num_actions)
-    full = (*config.buckets, num_actions)
+    full = config.table_shape
     q = check_array(
         _WHERE,
         "q_table",
         q_table,
         shape=[rows, full],
-        expected=f"{rows} (num_states, num_actions) or {full} (buckets +"
-        f" num_actions) for {config.env_id}",
+        expected=f"{rows} (num_states, num_actions) or {full}"
+        f" (config.table_shape) for {config.env_id}",
     )
     return q.reshape(rows)
 

@@ -7,11 +7,11 @@ as a GIF or an MP4, and :func:`drawing_of` picks a task's :class:`Drawing`.
 Each public function resolves its ``env_id`` once, here, to a
 :class:`Drawing`, checks its arguments, and hands the drawing on: the
 classic-control drawings live in ``_classic_control``, the grid tasks' in
-``_grids``, the engine that draws and blits a scene in ``_animation``, and
-the GIF and MP4 writers in ``_writers``. An adapter carries only plain data on
-how its task is drawn (its ``drawing``: a key of one of the classic-control
-drawings, or a grid map), and :func:`drawing_of` picks the :class:`Drawing`
-by it.
+``_grids``, Taxi's in ``_taxi``, the engine that draws and blits a scene in
+``_animation``, and the GIF and MP4 writers in ``_writers``. An adapter
+carries only plain data on how its task is drawn (its ``drawing``: a key of
+one of the classic-control drawings, a grid map or Taxi's map), and
+:func:`drawing_of` picks the :class:`Drawing` by it.
 
 Only the Agg canvas is used (no pyplot, no display). matplotlib and Pillow are
 imported when a function first needs them, so ``import qjax`` works without
@@ -28,7 +28,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from qjax._checks import as_real, check_array, check_suffix
-from qjax.envs import EnvAdapter, GridMap, env_adapter, registered_envs
+from qjax.envs import EnvAdapter, GridMap, TaxiMap, env_adapter, registered_envs
 from qjax.rendering._animation import (
     draw_scene,
     iter_frames,
@@ -38,6 +38,7 @@ from qjax.rendering._animation import (
 from qjax.rendering._classic_control import CARTPOLE, DRAWINGS
 from qjax.rendering._drawing import Drawing
 from qjax.rendering._grids import grid_drawing
+from qjax.rendering._taxi import taxi_drawing
 from qjax.rendering._writers import SUFFIXES, write_animation
 
 if TYPE_CHECKING:
@@ -52,6 +53,7 @@ def drawing_of(adapter: EnvAdapter) -> Drawing | None:
     An adapter's ``drawing`` is a key of one of the classic-control drawings
     (``"cartpole"``, ``"mountain_car"``, ``"acrobot"``, ``"pendulum"``), a
     :class:`~qjax.envs.GridMap` (drawn as a grid of its tiles), a
+    :class:`~qjax.envs.TaxiMap` (Taxi's grid, taxi and passenger), a
     :class:`Drawing` of the user's own (returned as it is), or None.
 
     Raises:
@@ -60,6 +62,8 @@ def drawing_of(adapter: EnvAdapter) -> Drawing | None:
     drawing = adapter.drawing
     if isinstance(drawing, GridMap):
         return grid_drawing(drawing)
+    if isinstance(drawing, TaxiMap):
+        return taxi_drawing(drawing)
     if isinstance(drawing, str):
         if drawing not in DRAWINGS:
             raise ValueError(

@@ -1,0 +1,148 @@
+"""The gymnax environment of a finite table of outcomes (see ``_finite``).
+
+Imported on first use: gymnax and flax start JAX's backend.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+from flax import struct
+from gymnax.environments import environment, spaces
+
+
+@struct.dataclass
+class FiniteState(environment.EnvState):
+    """The row of a finite task and gymnax's step counter ``time``."""
+
+    row: jax.Array  # int32 ()
+
+
+@struct.dataclass
+class MaskedFiniteState(FiniteState):
+    """A finite task's state with the legal actions of its row."""
+
+    legal_action_mask: jax.Array  # bool (A,)
+
+
+@struct.dataclass
+class FiniteParams:
+    """A finite task's table: its outcomes in float32/int32, one set per phase
+    (gymnax's ``EnvParams`` fields, and the table's)."""
+
+    cumulative: jax.Array  # float32 (P, S, A, K): cumulative probabilities
+    last: jax.Array  # int32 (P, S, A): the last outcome with probability > 0
+    next_row: jax.Array  # int32 (P, S, A, K)
+    reward: jax.Array  # float32 (P, S, A, K)
+    done: jax.Array  # bool (P, S, A, K)
+    initial: jax.Array  # float32 (S,): cumulative start probabilities
+    phase_starts: jax.Array  # int32 (P,): the step each phase is used from
+    legal: jax.Array | None = None  # bool (S, A), or None: every action
+    max_steps_in_episode: int = 1_000_000
+
+
+def _draw(key: jax.Array, cumulative: jax.Array, last: jax.Array) -> jax.Array:
+    """The first index whose cumulative probability exceeds a uniform draw.
+
+    Gymnasium's ``categorical_sample``; clipped to ``last`` so that a float32
+    sum a few ulps below 1 never picks an unused slot.
+    """
+    u = jax.random.uniform(key, (), jnp.float32)
+    index = jnp.sum(cumulative <= u).astype(jnp.int32)
+    return jnp.minimum(index, last)
+
+
+class FiniteEnv(environment.Environment):
+    """A finite table of outcomes as a gymnax ``Environment``.
+
+    The observation is the row (``spaces.Discrete(S)``); the parameters
+    (:class:`FiniteParams`, from :func:`finite_params`) hold the table.
+
+    Args:
+      num_states, num_actions: ``S`` and ``A``.
+      masked: whether the state carries ``legal_action_mask`` (the params
+        then hold ``legal``).
+      name: the id reported by ``name``.
+    """
+
+    def __init__(self, num_states: int, num_actions: int, *, masked: bool, name: str):
+        super().__init__()
+        self.num_states = int(num_states)
+        self.n_actions = int(num_actions)
+        self.masked = bool(masked)
+        self._name = name
+
+    @property
+    def name(self) -> str:
+        return self._name
+
+    @property
+    def num_actions(self) -> int:
+        return self.n_actions
+
+    def _state(self, row: jax.Array, time: jax.Array, params: FiniteParams):
+        if self.masked:
+            return MaskedFiniteState(
+                time=time, row=row, legal_action_mask=params.legal[row]
+            )
+        return FiniteState(time=time, row=row)
+
+    def reset_env(self, key: jax.Array, params: FiniteParams):
+        last = jnp.int32(self.num_states - 1)
+        row = _draw(key, params.initial, last)
+        return row, self._state(row, jnp.int32(0), params)
+
+    def step_env(self, key, state, action, params: FiniteParams):
+        action = jnp.asarray(action, jnp.int32).reshape(())
+        phase = jnp.sum(state.time >= params.phase_starts) - 1
+        at = (phase, state.row, action)
+        k = _draw(key, params.cumulative[at], params.last[at])
+        row = params.next_row[at][k]
+        reward = params.reward[at][k]
+        done = params.done[at][k]
+        return row, self._state(row, state.time + 1, params), reward, done, {}
+
+    def is_terminated(self, state, params) -> jax.Array:
+        del state, params
+        return jnp.bool_(False)  # the step says when an episode ends
+
+    def action_space(self, params=None) -> spaces.Discrete:
+        return spaces.Discrete(self.n_actions)
+
+    def observation_space(self, params) -> spaces.Discrete:
+        return spaces.Discrete(self.num_states)
+
+
+def finite_params(
+    phases: Sequence[Any],
+    initial: np.ndarray,
+    *,
+    phase_starts: Sequence[int] = (0,),
+    legal: np.ndarray | None = None,
+) -> FiniteParams:
+    """The :class:`FiniteParams` of checked outcome tables (``_finite.Outcomes``,
+    one per phase)."""
+    width = max(p.prob.shape[-1] for p in phases)
+
+    def pad(array, value):
+        extra = width - array.shape[-1]
+        return np.pad(array, ((0, 0), (0, 0), (0, extra)), constant_values=value)
+
+    prob = np.stack([pad(p.prob, 0.0) for p in phases])
+    used = prob > 0
+    # The last used slot (0 where none is: a row that cannot be stood in).
+    last = np.where(used.any(-1), width - 1 - np.argmax(used[..., ::-1], -1), 0)
+    return FiniteParams(
+        cumulative=jnp.asarray(np.cumsum(prob, axis=-1), jnp.float32),
+        last=jnp.asarray(last, jnp.int32),
+        next_row=jnp.asarray(np.stack([pad(p.next_row, 0) for p in phases]), jnp.int32),
+        reward=jnp.asarray(np.stack([pad(p.reward, 0.0) for p in phases]), jnp.float32),
+        done=jnp.asarray(np.stack([pad(p.done, True) for p in phases]), jnp.bool_),
+        initial=jnp.asarray(np.cumsum(initial), jnp.float32),
+        phase_starts=jnp.asarray(phase_starts, jnp.int32),
+        legal=None if legal is None else jnp.asarray(legal, jnp.bool_),
+    )
