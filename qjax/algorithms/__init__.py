@@ -8,7 +8,11 @@
 * one file per algorithm, each with its TD error for one transition in rlax's
   conventions: ``_q_learning`` (:func:`q_learning`, the article's, with its
   table update :func:`q_update`), ``_sarsa``, ``_expected_sarsa``,
-  ``_double_q_learning``;
+  ``_double_q_learning``; beyond one-step TD: ``_n_step_sarsa`` (section
+  7.2), ``_sarsa_lambda`` and ``_watkins_q_lambda`` (eligibility traces,
+  sections 12.7 and 12.10), ``_dyna_q`` and ``_dyna_q_plus`` (planning with
+  a learned model, sections 8.2 and 8.3), whose static structure (n, the
+  kind of trace, the planning steps) is an argument of the factory;
 * ``_policy``: greedy and epsilon-greedy selection, with legal-action masks
   and random tie-breaks;
 * ``_names``: the built-in algorithms by name (``ALGORITHMS``,
@@ -31,7 +35,10 @@ from qjax.algorithms._algorithm import (
     zeros_table,
 )
 from qjax.algorithms._double_q_learning import double_q_learning, double_q_td_error
+from qjax.algorithms._dyna_q import dyna_q
+from qjax.algorithms._dyna_q_plus import dyna_q_plus
 from qjax.algorithms._expected_sarsa import expected_sarsa, expected_sarsa_td_error
+from qjax.algorithms._n_step_sarsa import n_step_sarsa
 from qjax.algorithms._names import ALGORITHMS, algorithm
 from qjax.algorithms._policy import (
     TIE_BREAKS,
@@ -43,10 +50,13 @@ from qjax.algorithms._policy import (
 )
 from qjax.algorithms._q_learning import q_learning, q_update, td_error
 from qjax.algorithms._sarsa import sarsa, sarsa_td_error
+from qjax.algorithms._sarsa_lambda import TRACES, sarsa_lambda
+from qjax.algorithms._watkins_q_lambda import watkins_q_lambda
 
 __all__ = [
     "ALGORITHMS",
     "TIE_BREAKS",
+    "TRACES",
     "Algorithm",
     "ArrayTables",
     "Decision",
@@ -56,6 +66,8 @@ __all__ = [
     "bootstrapped_td",
     "double_q_learning",
     "double_q_td_error",
+    "dyna_q",
+    "dyna_q_plus",
     "epsilon_greedy",
     "epsilon_greedy_act",
     "epsilon_greedy_from_bits",
@@ -64,13 +76,16 @@ __all__ = [
     "expected_sarsa_td_error",
     "greedy",
     "max_value",
+    "n_step_sarsa",
     "one_table",
     "q_learning",
     "q_update",
     "sarsa",
+    "sarsa_lambda",
     "sarsa_td_error",
     "table_row",
     "td_error",
     "td_step",
+    "watkins_q_lambda",
     "zeros_table",
 ]

@@ -12,10 +12,18 @@ built-in ones: ``qjax.Config(algorithm=my_algorithm)``.
 
 Tables go through a :class:`Tables` accessor that the loop hands in: every
 ``(num_states, num_actions)`` leaf of the state is a table, read with
-``tables.row``, written with ``tables.set`` and changed whole with
-``tables.map`` (the loop may carry a small table cell by cell, see
-``qjax.training._tables``). :class:`ArrayTables`
+``tables.row``, written with ``tables.set`` (or ``tables.set_each``) and
+changed whole with ``tables.map`` (the loop may carry a small table cell by
+cell, see ``qjax.training._tables``). :class:`ArrayTables`
 is the same accessor over plain arrays, for calling an algorithm directly.
+
+With tile coding (``Config.tilings > 1``; Sutton & Barto, 2nd ed., sections
+9.5.4 and 10.1) a state is int32 ``(tilings,)`` rows, one per tiling, and
+the accessor makes the table a linear function of binary features: ``row``
+sums the active rows, ``set`` moves each active weight by ``1 / tilings`` of
+the change. So an update written for a table, ``Q[s, a] += alpha * delta``,
+is the book's linear semi-gradient update ``w_i += (alpha / tilings) *
+delta`` with no change to the algorithm.
 
 >>> import jax, qjax
 >>> from qjax.algorithms import ArrayTables, Transition, q_learning
@@ -36,20 +44,35 @@ import jax
 import jax.numpy as jnp
 from jax.typing import ArrayLike
 
-from qjax._select import take
+from qjax._checks import is_int
+from qjax._select import linear_row, linear_set, linear_set_each, take
 from qjax.algorithms._policy import epsilon_greedy_from_bits
 
 
 class Tables(Protocol):
     """How an algorithm reads and writes the ``(num_states, num_actions)``
-    tables of its state (the loop's accessor, or :class:`ArrayTables`)."""
+    tables of its state (the loop's accessor, or :class:`ArrayTables`).
+
+    ``state`` is an int32 row, or int32 ``(k,)`` rows of a tile-coded state
+    (one per tiling, distinct); then ``table[state]`` below means the linear
+    value ``sum_i table[state[i]]``.
+    """
 
     def row(self, table: Any, state: jax.Array) -> jax.Array:
         """``table[state]``, shape ``(num_actions,)``."""
         ...
 
     def set(self, table: Any, state: jax.Array, action: jax.Array, value) -> Any:
-        """``table.at[state, action].set(value)``."""
+        """``table.at[state, action].set(value)``; tile coded, each of the
+        ``k`` active cells moves by ``(value - row(table, state)[action]) / k``
+        (Sutton & Barto, section 10.1: step size ``alpha / k`` per weight)."""
+        ...
+
+    def set_each(self, table: Any, state: jax.Array, action: jax.Array, value) -> Any:
+        """Each active cell of ``(state, action)`` set to ``value / k``: a
+        replacing trace's ``z_i = 1`` per active feature (Sutton & Barto,
+        section 12.7) in the units of :meth:`set`. For one row (``k = 1``),
+        :meth:`set`."""
         ...
 
     def set_where(
@@ -65,18 +88,30 @@ class Tables(Protocol):
 
 
 class ArrayTables:
-    """:class:`Tables` over plain ``(num_states, num_actions)`` arrays."""
+    """:class:`Tables` over plain ``(num_states, num_actions)`` arrays (a
+    state of ``(k,)`` rows reads and writes them tile coded)."""
 
     def row(self, table: jax.Array, state: jax.Array) -> jax.Array:
+        if jnp.ndim(state) == 1:
+            return linear_row(table, state)
         return table[state]
 
     def set(self, table: jax.Array, state, action, value) -> jax.Array:
+        if jnp.ndim(state) == 1:
+            return linear_set(table, state, action, value)
         return table.at[state, action].set(value)
 
     def set_where(self, table: jax.Array, state, action, value, enabled):
+        if jnp.ndim(state) == 1:
+            return linear_set(table, state, action, value, enabled)
         return table.at[state, action].set(
             jnp.where(enabled, value, table[state, action])
         )
+
+    def set_each(self, table: jax.Array, state, action, value) -> jax.Array:
+        if jnp.ndim(state) == 1:
+            return linear_set_each(table, state, action, value)
+        return self.set(table, state, action, value)
 
     def map(self, fn: Callable[..., jax.Array], *tables: jax.Array) -> jax.Array:
         return fn(*tables)
@@ -86,7 +121,7 @@ class Decision(NamedTuple):
     """What the loop hands ``act`` for one state of one seed.
 
     Attributes:
-      s: int32, the table row of the state.
+      s: int32, the table row of the state (tile coded: int32 ``(tilings,)``).
       epsilon: float32, the episode's exploration rate.
       legal: bool ``(num_actions,)`` of the legal actions, or None (all).
       bits: uint32 ``(2,)``, random words for this choice (the first decides
@@ -112,7 +147,8 @@ class Transition(NamedTuple):
     the next one).
 
     Attributes:
-      s_tm1: int32, table row of the state the action was taken in.
+      s_tm1: int32, table row of the state the action was taken in (tile
+        coded: int32 ``(tilings,)`` rows, as ``s_t``).
       a_tm1: int32, the action taken.
       r_t: float32, the reward.
       discount_t: float32, the discount on the next state's value (0 after a
@@ -134,6 +170,13 @@ class Transition(NamedTuple):
       tie_break: ``"first"`` or ``"random"`` (static).
       tie_bits: uint32, a random word for a random tie-break.
       coin: uint32, a random word of this transition (Double Q's table).
+      last: bool, the episode is over after this transition: ``done``, or the
+        loop's ``max_time_steps`` ran out; always False where ``active`` is
+        False (traces and n-step buffers are cleared or flushed on it).
+      trace_decay: float32, lambda of eligibility traces
+        (``Config.trace_decay``).
+      exploration_bonus: float32, kappa of Dyna-Q+'s bonus
+        (``Config.exploration_bonus``).
     """
 
     s_tm1: jax.Array
@@ -151,11 +194,15 @@ class Transition(NamedTuple):
     tie_break: str
     tie_bits: jax.Array
     coin: jax.Array
+    last: jax.Array
+    trace_decay: jax.Array
+    exploration_bonus: jax.Array
 
     @classmethod
     def of(cls, **fields: Any) -> Transition:
         """A transition from the given fields; the rest take neutral values
-        (active, no next action, no mask, exploration 0, ties to the first)."""
+        (active, no next action, no mask, exploration 0, ties to the first,
+        ``last`` as ``done``, lambda 0, no bonus)."""
         defaults = dict(
             a_t=None,
             learning_rate=1.0,
@@ -167,15 +214,18 @@ class Transition(NamedTuple):
             tie_break="first",
             tie_bits=0,
             coin=0,
+            trace_decay=0.0,
+            exploration_bonus=0.0,
         )
         defaults.update(fields)
+        defaults.setdefault("last", defaults["done"])
         values = {}
         for name, value in defaults.items():
             if name == "tie_break" or value is None:
                 values[name] = value
             elif name in ("s_tm1", "a_tm1", "s_t", "a_t"):
                 values[name] = jnp.asarray(value, jnp.int32)
-            elif name in ("active", "terminated", "done"):
+            elif name in ("active", "terminated", "done", "last"):
                 values[name] = jnp.asarray(value, jnp.bool_)
             elif name in ("tie_bits", "coin"):
                 values[name] = jnp.asarray(value, jnp.uint32)
@@ -202,6 +252,17 @@ class Algorithm(NamedTuple):
         taken (Sarsa): the loop passes it as ``Transition.a_t``.
       result_tables: ``state -> tuple of tables`` reported as
         ``TrainResult.q_tables`` (Double Q-learning's two), or None.
+      hyperparameters: the Config leaves it reads beyond the rates and the
+        discount (``("trace_decay",)`` for Sarsa(lambda)); the command
+        refuses the flags of the others.
+      td_error: ``(tables, state, Transition) -> float32``: the TD error the
+        update of that transition uses, computed from the state before it
+        (``Config.record_td_error`` records its per-episode mean); None if
+        the algorithm has none to report.
+      tiles: whether it learns on a tile-coded state (``Config.tilings >
+        1``: int32 ``(k,)`` rows, read and written only through ``tables``).
+        An algorithm that keeps states of its own (n-step Sarsa's buffer,
+        Dyna's model) sets False, and the config refuses the pair.
     """
 
     name: str
@@ -211,6 +272,9 @@ class Algorithm(NamedTuple):
     greedy_table: Callable[[Any], jax.Array]
     needs_next_action: bool = False
     result_tables: Callable[[Any], tuple] | None = None
+    hyperparameters: tuple[str, ...] = ()
+    tiles: bool = True
+    td_error: Callable[[Any, Any, Transition], jax.Array] | None = None
 
     def __repr__(self) -> str:
         return f"Algorithm({self.name!r})"
@@ -288,6 +352,7 @@ def one_table(
     update: Callable[[Any, Any, Transition], Any],
     *,
     needs_next_action: bool = False,
+    td_error: Callable[[Any, Any, Transition], jax.Array] | None = None,
 ) -> Algorithm:
     """An algorithm whose state is one table of zeros, acting epsilon-greedy on
     it and greedy on the table itself: Q-learning, Sarsa, Expected Sarsa."""
@@ -298,4 +363,48 @@ def one_table(
         update=update,
         greedy_table=lambda table: table,
         needs_next_action=needs_next_action,
+        td_error=td_error,
     )
+
+
+def rows_td(
+    td: Callable[[jax.Array, jax.Array, Transition], jax.Array],
+) -> Callable[[Any, Any, Transition], jax.Array]:
+    """An ``Algorithm.td_error`` from ``td(q_tm1, q_t, x)`` of the rows of one
+    table (the state itself, or its ``q`` field)."""
+
+    def td_error(tables: Any, state: Any, x: Transition) -> jax.Array:
+        q = getattr(state, "q", state)
+        return td(tables.row(q, x.s_tm1), tables.row(q, x.s_t), x)
+
+    return td_error
+
+
+def spec_name(base: str, options: dict[str, Any], defaults: dict[str, Any]) -> str:
+    """The name of a built-in algorithm built with static ``options``:
+    ``base`` at the factory's defaults, else ``base(key=value, ...)`` with
+    the options that differ (``"n_step_sarsa(n=8)"``), which
+    ``qjax.algorithms.algorithm`` resolves back to the same value."""
+    changed = [f"{k}={v}" for k, v in options.items() if v != defaults[k]]
+    return base if not changed else f"{base}({', '.join(changed)})"
+
+
+def check_static_int(where: str, name: str, value: Any, low: int) -> int:
+    """``value`` as an int, if it is an integer (not a bool) ``>= low``.
+
+    Raises:
+      ValueError: naming ``where``, the argument and what is allowed.
+    """
+    if not is_int(value) or value < low:
+        raise ValueError(f"{where}: {name}={value!r} must be an integer >= {low}")
+    return int(value)
+
+
+def unless_inactive(active: jax.Array, new: Any, old: Any) -> Any:
+    """``new`` where the transition is active, else ``old``, leaf by leaf.
+
+    Any layout of the tables (plain arrays, or the loop's cell-by-cell form)
+    is a pytree of the same structure on both sides, so a select per leaf
+    keeps a stopped seed's state bit for bit.
+    """
+    return jax.tree.map(lambda n, o: jnp.where(active, n, o), new, old)

@@ -70,6 +70,26 @@ def _sum_of_rows(tables, q, s):
     return tables.row(q[0], s) + tables.row(q[1], s)
 
 
+def _coin_td(tables, q, x):
+    """The rows of ``s_tm1``, the table the coin picks (0 or 1) and its TD
+    error: that table selects the next action, the other evaluates it."""
+    rows_tm1 = tuple(tables.row(t, x.s_tm1) for t in q)
+    rows_t = tuple(tables.row(t, x.s_t) for t in q)
+    which = (x.coin & jnp.uint32(1)).astype(jnp.int32)
+    pick_b = which == 1
+    selector = jnp.where(pick_b, rows_t[1], rows_t[0])
+    value = jnp.where(pick_b, rows_t[0], rows_t[1])
+    q_tm1 = jnp.where(pick_b, rows_tm1[1], rows_tm1[0])
+    a_star = greedy(selector, x.legal_t, tie_break=x.tie_break, tie_bits=x.tie_bits)
+    td = double_q_td_error(q_tm1, x.a_tm1, x.r_t, x.discount_t, value, selector, a_star)
+    if x.legal_t is not None:  # no legal action: nothing to bootstrap from
+        nothing = bootstrapped_td(
+            rows_tm1[0], x.a_tm1, x.r_t, x.discount_t, 0.0 * x.r_t
+        )
+        td = jnp.where(jnp.any(x.legal_t), td, nothing)
+    return rows_tm1, which, td
+
+
 @functools.cache
 def double_q_learning() -> Algorithm:
     """Double Q-learning (van Hasselt, 2010; Sutton & Barto, 2nd ed., section
@@ -82,22 +102,7 @@ def double_q_learning() -> Algorithm:
     """
 
     def update(tables, q, x):
-        rows_tm1 = tuple(tables.row(t, x.s_tm1) for t in q)
-        rows_t = tuple(tables.row(t, x.s_t) for t in q)
-        which = (x.coin & jnp.uint32(1)).astype(jnp.int32)
-        pick_b = which == 1
-        selector = jnp.where(pick_b, rows_t[1], rows_t[0])
-        value = jnp.where(pick_b, rows_t[0], rows_t[1])
-        q_tm1 = jnp.where(pick_b, rows_tm1[1], rows_tm1[0])
-        a_star = greedy(selector, x.legal_t, tie_break=x.tie_break, tie_bits=x.tie_bits)
-        td = double_q_td_error(
-            q_tm1, x.a_tm1, x.r_t, x.discount_t, value, selector, a_star
-        )
-        if x.legal_t is not None:  # no legal action: nothing to bootstrap from
-            nothing = bootstrapped_td(
-                rows_tm1[0], x.a_tm1, x.r_t, x.discount_t, 0.0 * x.r_t
-            )
-            td = jnp.where(jnp.any(x.legal_t), td, nothing)
+        rows_tm1, which, td = _coin_td(tables, q, x)
         step = jax.lax.optimization_barrier(x.learning_rate * td)
         return tuple(
             tables.set_where(
@@ -109,6 +114,9 @@ def double_q_learning() -> Algorithm:
     def init(num_states: int, num_actions: int):
         return (zeros_table(num_states, num_actions),) * 2
 
+    def td_error(tables, q, x):
+        return _coin_td(tables, q, x)[2]
+
     return Algorithm(
         name="double_q_learning",
         init=init,
@@ -116,4 +124,5 @@ def double_q_learning() -> Algorithm:
         update=update,
         greedy_table=lambda q: (q[0] + q[1]) / 2,
         result_tables=lambda q: q,
+        td_error=td_error,
     )

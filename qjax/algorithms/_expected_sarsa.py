@@ -12,8 +12,10 @@ from jax.typing import ArrayLike
 from qjax._checks import check_rank
 from qjax.algorithms._algorithm import (
     Algorithm,
+    Transition,
     bootstrapped_td,
     one_table,
+    rows_td,
     td_step,
 )
 from qjax.algorithms._policy import epsilon_greedy_probs
@@ -71,8 +73,13 @@ def expected_sarsa() -> Algorithm:
 
     def update(tables, q, x):
         q_tm1, q_t = tables.row(q, x.s_tm1), tables.row(q, x.s_t)
-        probs = epsilon_greedy_probs(q_t, x.epsilon_t, x.legal_t, tie_break=x.tie_break)
-        td = expected_sarsa_td_error(q_tm1, x.a_tm1, x.r_t, x.discount_t, q_t, probs)
-        return td_step(tables, q, x, q_tm1, td)
+        return td_step(tables, q, x, q_tm1, _td(q_tm1, q_t, x))
 
-    return one_table("expected_sarsa", update)
+    return one_table("expected_sarsa", update, td_error=rows_td(_td))
+
+
+def _td(q_tm1: jax.Array, q_t: jax.Array, x: Transition) -> jax.Array:
+    """Expected Sarsa's TD error of ``x``, under the epsilon-greedy policy at
+    the next state."""
+    probs = epsilon_greedy_probs(q_t, x.epsilon_t, x.legal_t, tie_break=x.tie_break)
+    return expected_sarsa_td_error(q_tm1, x.a_tm1, x.r_t, x.discount_t, q_t, probs)

@@ -2,7 +2,10 @@
 
 ``Config(algorithm="sarsa")`` and the command's ``--algorithm sarsa`` resolve
 a name here once; everything past the config holds the :class:`Algorithm`
-value itself.
+value itself. A name may give a factory's static arguments,
+``"n_step_sarsa(n=8)"``: the name the algorithm itself carries (its
+factory's defaults left out), so that a run file resolves back to the same
+value.
 
 >>> import qjax
 >>> qjax.algorithms.algorithm("double_q_learning").name
@@ -11,21 +14,69 @@ value itself.
 
 from __future__ import annotations
 
+import inspect
+import re
 from collections.abc import Callable
 from typing import Any
 
 from qjax.algorithms._algorithm import Algorithm
 from qjax.algorithms._double_q_learning import double_q_learning
+from qjax.algorithms._dyna_q import dyna_q
+from qjax.algorithms._dyna_q_plus import dyna_q_plus
 from qjax.algorithms._expected_sarsa import expected_sarsa
+from qjax.algorithms._n_step_sarsa import n_step_sarsa
 from qjax.algorithms._q_learning import q_learning
 from qjax.algorithms._sarsa import sarsa
+from qjax.algorithms._sarsa_lambda import sarsa_lambda
+from qjax.algorithms._watkins_q_lambda import watkins_q_lambda
 
-ALGORITHMS: dict[str, Callable[[], Algorithm]] = {
+# Each factory builds its algorithm from keyword arguments with defaults (the
+# static structure: n, planning steps, the kind of trace).
+ALGORITHMS: dict[str, Callable[..., Algorithm]] = {
     "q_learning": q_learning,
     "sarsa": sarsa,
     "expected_sarsa": expected_sarsa,
     "double_q_learning": double_q_learning,
+    "n_step_sarsa": n_step_sarsa,
+    "sarsa_lambda": sarsa_lambda,
+    "watkins_q_lambda": watkins_q_lambda,
+    "dyna_q": dyna_q,
+    "dyna_q_plus": dyna_q_plus,
 }
+
+_CALL = re.compile(r"^(\w+)\((.*)\)$")
+_OPTION = re.compile(r"^\s*(\w+)\s*=\s*'?(\w+)'?\s*$")
+
+
+def options(name: str) -> dict[str, Any]:
+    """The static arguments a built-in algorithm's factory takes, with their
+    defaults (``{"n": 4}`` for ``n_step_sarsa``; ``{}`` for Q-learning)."""
+    factory = ALGORITHMS[name]
+    return {
+        p.name: p.default
+        for p in inspect.signature(factory).parameters.values()
+        if p.default is not inspect.Parameter.empty
+    }
+
+
+def parse_name(text: str) -> tuple[str, dict[str, Any]]:
+    """``"n_step_sarsa(n=8)"`` -> ``("n_step_sarsa", {"n": 8})``: a built-in
+    name and the static arguments it gives (integers or words).
+
+    Raises:
+      ValueError: for text that is not ``name`` or ``name(key=value, ...)``.
+    """
+    call = _CALL.match(text)
+    if call is None:
+        return text, {}
+    kwargs: dict[str, Any] = {}
+    for part in filter(str.strip, call.group(2).split(",")):
+        option = _OPTION.match(part)
+        if option is None:
+            raise ValueError(f"{part.strip()!r} is not key=value")
+        key, value = option.groups()
+        kwargs[key] = int(value) if value.isdigit() else value
+    return call.group(1), kwargs
 
 
 def algorithm(value: str | Algorithm, where: str = "algorithm") -> Algorithm:
@@ -37,11 +88,24 @@ def algorithm(value: str | Algorithm, where: str = "algorithm") -> Algorithm:
     """
     if isinstance(value, Algorithm):
         return value
-    if isinstance(value, str) and value in ALGORITHMS:
-        return ALGORITHMS[value]()
     allowed = ", ".join(ALGORITHMS)
     if isinstance(value, str):
-        raise ValueError(f"{where}={value!r} is not supported; allowed: {allowed}")
+        try:
+            name, kwargs = parse_name(value)
+        except ValueError as error:
+            raise ValueError(f"{where}={value!r}: {error}") from None
+        if name not in ALGORITHMS:
+            raise ValueError(f"{where}={value!r} is not supported; allowed: {allowed}")
+        unknown = sorted(set(kwargs) - set(options(name)))
+        if unknown:
+            takes = ", ".join(options(name)) or "no arguments"
+            raise ValueError(
+                f"{where}={value!r}: {name} takes {takes}, not {', '.join(unknown)}"
+            )
+        try:
+            return ALGORITHMS[name](**kwargs)
+        except ValueError as error:
+            raise ValueError(f"{where}={value!r}: {error}") from None
     raise ValueError(
         f"{where}={_short(value)} must be a qjax.algorithms.Algorithm or one of"
         f" the names {allowed}"
@@ -50,9 +114,15 @@ def algorithm(value: str | Algorithm, where: str = "algorithm") -> Algorithm:
 
 def is_builtin_algorithm(value: Any) -> bool:
     """Whether ``value`` is a built-in algorithm itself (each factory returns
-    one value), not a user's nor a variation of a built-in one."""
+    one value per argument, named after them), not a user's nor a variation
+    of a built-in one."""
     name = getattr(value, "name", None)
-    return isinstance(name, str) and name in ALGORITHMS and value is ALGORITHMS[name]()
+    if not isinstance(name, str):
+        return False
+    try:
+        return algorithm(name) is value
+    except (ValueError, TypeError):
+        return False
 
 
 def _short(value: Any) -> str:

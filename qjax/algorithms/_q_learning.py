@@ -13,8 +13,10 @@ from qjax._checks import check_rank
 from qjax._select import max_and_argmax
 from qjax.algorithms._algorithm import (
     Algorithm,
+    Transition,
     bootstrapped_td,
     one_table,
+    rows_td,
     td_step,
 )
 from qjax.algorithms._policy import max_value
@@ -97,11 +99,16 @@ def q_learning() -> Algorithm:
 
     def update(tables, q, x):
         q_tm1, q_t = tables.row(q, x.s_tm1), tables.row(q, x.s_t)
-        if x.legal_t is None:
-            td = td_error(q_tm1, x.a_tm1, x.r_t, x.discount_t, q_t)
-        else:
-            value = max_value(q_t, x.legal_t)
-            td = bootstrapped_td(q_tm1, x.a_tm1, x.r_t, x.discount_t, value)
-        return td_step(tables, q, x, q_tm1, td)
+        return td_step(tables, q, x, q_tm1, q_learning_td(q_tm1, q_t, x))
 
-    return one_table("q_learning", update)
+    return one_table("q_learning", update, td_error=rows_td(q_learning_td))
+
+
+def q_learning_td(q_tm1: jax.Array, q_t: jax.Array, x: Transition) -> jax.Array:
+    """Q-learning's TD error of the transition ``x`` from the rows ``q_tm1``
+    (of ``s_tm1``) and ``q_t`` (of ``s_t``): the max over the legal actions
+    where the task has a mask."""
+    if x.legal_t is None:
+        return td_error(q_tm1, x.a_tm1, x.r_t, x.discount_t, q_t)
+    value = max_value(q_t, x.legal_t)
+    return bootstrapped_td(q_tm1, x.a_tm1, x.r_t, x.discount_t, value)

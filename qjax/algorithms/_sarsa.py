@@ -12,8 +12,10 @@ from qjax._checks import check_rank
 from qjax._select import take
 from qjax.algorithms._algorithm import (
     Algorithm,
+    Transition,
     bootstrapped_td,
     one_table,
+    rows_td,
     td_step,
 )
 
@@ -70,7 +72,14 @@ def sarsa() -> Algorithm:
 
     def update(tables, q, x):
         q_tm1, q_t = tables.row(q, x.s_tm1), tables.row(q, x.s_t)
-        td = sarsa_td_error(q_tm1, x.a_tm1, x.r_t, x.discount_t, q_t, x.a_t)
-        return td_step(tables, q, x, q_tm1, td)
+        return td_step(tables, q, x, q_tm1, sarsa_td(q_tm1, q_t, x))
 
-    return one_table("sarsa", update, needs_next_action=True)
+    return one_table(
+        "sarsa", update, needs_next_action=True, td_error=rows_td(sarsa_td)
+    )
+
+
+def sarsa_td(q_tm1: jax.Array, q_t: jax.Array, x: Transition) -> jax.Array:
+    """Sarsa's TD error of the transition ``x`` (its next action ``x.a_t``)
+    from the rows of ``s_tm1`` and ``s_t``."""
+    return sarsa_td_error(q_tm1, x.a_tm1, x.r_t, x.discount_t, q_t, x.a_t)

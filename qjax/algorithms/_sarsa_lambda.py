@@ -1,0 +1,123 @@
+"""Sarsa(lambda): Sarsa with an eligibility trace, and the trace step that
+Watkins's Q(lambda) shares."""
+
+from __future__ import annotations
+
+import functools
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+
+from qjax._select import take
+from qjax.algorithms._algorithm import (
+    Algorithm,
+    Transition,
+    epsilon_greedy_act,
+    rows_td,
+    spec_name,
+    zeros_table,
+)
+from qjax.algorithms._sarsa import sarsa_td
+
+TRACES = ("accumulating", "replacing")
+
+
+class TraceState(NamedTuple):
+    """The state of Sarsa(lambda) and Watkins's Q(lambda)."""
+
+    q: jax.Array  # float32 (num_states, num_actions): the action values
+    e: jax.Array  # float32 (num_states, num_actions): the eligibility trace
+
+
+def trace_init(num_states: int, num_actions: int) -> TraceState:
+    """Zero values and a zero trace."""
+    return TraceState(
+        zeros_table(num_states, num_actions), zeros_table(num_states, num_actions)
+    )
+
+
+def trace_step(
+    tables, state: TraceState, x: Transition, td: jax.Array, decay: jax.Array, *,
+    replacing: bool = False,
+) -> TraceState:  # fmt: skip
+    """One step of a tabular trace method, for the TD error ``td`` of ``x``.
+
+    ``e(s, a) += 1`` (accumulating) or ``= 1`` (replacing), then
+    ``Q += alpha * td * e`` over the whole table, then ``e *= decay``; the
+    trace is cleared when the episode is over (``x.last``). An inactive
+    transition leaves both tables as they were, bit for bit.
+    """
+    if replacing:  # z = 1 for each active feature (tile coded: each of k cells)
+        e = tables.set_each(state.e, x.s_tm1, x.a_tm1, jnp.float32(1.0))
+    else:  # z += 1: through set, 1 / k to each of k active cells
+        e_sa = take(tables.row(state.e, x.s_tm1), x.a_tm1)
+        e = tables.set(state.e, x.s_tm1, x.a_tm1, e_sa + 1.0)
+    # Rounded as written in every compilation (see bootstrapped_td).
+    step = jax.lax.optimization_barrier(x.learning_rate * td)
+    decay = jnp.where(x.last, jnp.zeros_like(decay), decay)
+    active = x.active
+
+    def learn(q_old, e_now):
+        return jnp.where(
+            active, q_old + jax.lax.optimization_barrier(step * e_now), q_old
+        )
+
+    def fade(e_now, e_old):
+        return jnp.where(active, e_now * decay, e_old)
+
+    return TraceState(tables.map(learn, state.q, e), tables.map(fade, e, state.e))
+
+
+@functools.cache
+def _sarsa_lambda(traces: str) -> Algorithm:
+    replacing = traces == "replacing"
+
+    def update(tables, state, x):
+        q_tm1, q_t = tables.row(state.q, x.s_tm1), tables.row(state.q, x.s_t)
+        td = sarsa_td(q_tm1, q_t, x)
+        decay = x.discount_t * x.trace_decay
+        return trace_step(tables, state, x, td, decay, replacing=replacing)
+
+    return Algorithm(
+        name=spec_name("sarsa_lambda", {"traces": traces}, {"traces": TRACES[0]}),
+        init=trace_init,
+        act=epsilon_greedy_act(lambda tables, state, s: tables.row(state.q, s)),
+        update=update,
+        greedy_table=lambda state: state.q,
+        needs_next_action=True,
+        hyperparameters=("trace_decay",),
+        td_error=rows_td(sarsa_td),
+    )
+
+
+def sarsa_lambda(*, traces: str = "accumulating") -> Algorithm:
+    """Sarsa(lambda), tabular (Sutton & Barto, 2nd ed., section 12.7).
+
+    Per transition ``delta = r + gamma Q(s', a') - Q(s, a)`` for the next
+    action ``a'`` (chosen before the update and then taken); the trace of
+    ``(s, a)`` grows, ``e(s, a) += 1`` (``traces="accumulating"``) or is set,
+    ``e(s, a) = 1`` (``"replacing"``, Singh & Sutton, 1996); then every cell
+    learns, ``Q += alpha delta e``, and the trace fades, ``e *= gamma lambda``
+    with the transition's discount (0 after a termination under the textbook
+    rule) and ``lambda = Config.trace_decay``. The trace is cleared when the
+    episode is over, by the task or by ``max_time_steps``. Its state is
+    :class:`TraceState` ``(q, e)``; it acts epsilon-greedy on ``q``.
+
+    Args:
+      traces: ``"accumulating"`` or ``"replacing"`` (static: part of the value).
+
+    Returns:
+      The :class:`Algorithm`; one value per argument.
+
+    Example:
+      >>> import qjax
+      >>> qjax.algorithms.sarsa_lambda(traces="replacing").name
+      'sarsa_lambda(traces=replacing)'
+    """
+    if traces not in TRACES:
+        raise ValueError(
+            f"sarsa_lambda: traces={traces!r} is not supported; allowed:"
+            f" {', '.join(repr(t) for t in TRACES)}"
+        )
+    return _sarsa_lambda(traces)
