@@ -24,7 +24,7 @@ from qjax._memory import INT32_MAX, format_bytes, memory_limit
 from qjax.algorithms import TIE_BREAKS, Algorithm
 from qjax.algorithms import algorithm as _algorithm
 from qjax.envs import Discrete, EnvAdapter, env_adapter
-from qjax.features import edges_for
+from qjax.features import edges_for, tiles_per_tiling
 
 BOOTSTRAP_MODES = ("article", "textbook")
 
@@ -126,8 +126,10 @@ class Config:
     algorithm: Algorithm = _static(
         "q_learning",
         "the algorithm: a qjax.algorithms.Algorithm, or the name of a built-in"
-        " one: q_learning (the article's), sarsa, expected_sarsa or"
-        " double_q_learning",
+        " one: q_learning (the article's), sarsa, expected_sarsa,"
+        " double_q_learning, n_step_sarsa, sarsa_lambda, watkins_q_lambda, dyna_q"
+        " or dyna_q_plus (a name may give the factory's static arguments:"
+        " 'n_step_sarsa(n=4)')",
     )
     tie_break: str = _static(
         "first",
@@ -138,8 +140,26 @@ class Config:
         (1, 1, 6, 3),
         "number of buckets per feature of a Box task; a Discrete task's is (n,)",
     )
+    tilings: int = _static(
+        1,
+        "number of tilings of a Box task (Sutton & Barto, section 9.5.4): 1 is"
+        " the article's one grid of buckets; n > 1 lays n offset grids of"
+        " buckets tiles (per dimension) over [obs_low, obs_high] and learns a"
+        " linear value, the sum of one row per tiling (section 10.1, step size"
+        " learning_rate / n per weight)",
+    )
     max_episodes: int = _static(1000, "episodes to train at most")
-    max_time_steps: int = _static(250, "steps per episode at most")
+    max_time_steps: int | None = _static(
+        250,
+        "steps per episode at most; None: no limit of its own (the task's time"
+        " limit, or max_total_steps, bounds an episode)",
+    )
+    max_total_steps: int | None = _static(
+        None,
+        "stop after this many transitions in all, as the book's runs of N time"
+        " steps (Example 6.5: episodes completed after 8,000 steps); an episode"
+        " the bound cuts is not counted; None: no bound",
+    )
     streak_to_end: int | None = _static(
         120,
         "stop once more than this many consecutive episodes reach solved_time"
@@ -157,6 +177,12 @@ class Config:
         None,
         "number of discrete actions; None: the task's own (a continuous action,"
         " as Pendulum-v1's torque, accepts any count >= 2, evenly spaced)",
+    )
+    record_td_error: bool = _static(
+        False,
+        "also record each episode's mean TD error and mean absolute TD error"
+        " (TrainResult.td_error, td_error_abs): the training error of"
+        " Gymnasium's tutorials",
     )
     streak_return: float | None = _static(
         None,
@@ -183,6 +209,16 @@ class Config:
     max_learning_rate: float = _leaf(0.5, "upper clip of the learning rate")
     decay_constant: float = _leaf(
         25.0, "the 25 in 1 - log10((episode + 1) / 25); must be > 0"
+    )
+    trace_decay: float = _leaf(
+        0.9,
+        "lambda of eligibility traces, in [0, 1] (sarsa_lambda, watkins_q_lambda;"
+        " other algorithms ignore it)",
+    )
+    exploration_bonus: float = _leaf(
+        1e-3,
+        "kappa of Dyna-Q+'s planning bonus kappa sqrt(tau), >= 0 (dyna_q_plus;"
+        " other algorithms ignore it)",
     )
     obs_low: tuple[float, ...] | None = _leaf(
         None,
@@ -261,15 +297,36 @@ class Config:
         return isinstance(self.env.features, Discrete)
 
     @property
+    def tiled(self) -> bool:
+        """Whether the table is tile coded (``tilings > 1``): a state is then
+        ``tilings`` rows, one per tiling, and its value the sum of theirs."""
+        return self.tilings > 1
+
+    @property
     def num_states(self) -> int:
-        """Number of table rows: the product of ``buckets``."""
+        """Number of table rows: the product of ``buckets``; tile coded,
+        ``tilings * prod(b + 1 for b in buckets)`` (a displaced tiling needs
+        one tile more per dimension)."""
+        if self.tiled:
+            return self.tilings * tiles_per_tiling(self.buckets)
         return math.prod(self.buckets)
 
     @property
+    def table_shape(self) -> tuple[int, ...]:
+        """The shape of ``TrainResult.q_table``: ``buckets + (num_actions,)``;
+        tile coded, ``(tilings,) + tuple(b + 1 for b in buckets) +
+        (num_actions,)`` (tiling, tile per dimension, action)."""
+        if self.tiled:
+            tiles = tuple(b + 1 for b in self.buckets)
+            return (self.tilings, *tiles, self.num_actions)
+        return (*self.buckets, self.num_actions)
+
+    @property
     def horizon(self) -> int:
-        """The longest possible episode: ``min(max_time_steps, env time limit)``."""
-        limit = self.env.time_limit
-        return self.max_time_steps if limit is None else min(self.max_time_steps, limit)
+        """The longest possible episode: the least of ``max_time_steps``, the
+        task's time limit and ``max_total_steps`` (those that are set)."""
+        bounds = (self.max_time_steps, self.env.time_limit, self.max_total_steps)
+        return min(b for b in bounds if b is not None)
 
     def replace(self, **changes: Any) -> Config:
         """Returns a copy with ``changes`` applied (and validated).
@@ -456,16 +513,48 @@ def _validate_static(config: Config, spec: EnvAdapter) -> None:
     if any(b < 1 for b in buckets):
         raise ValueError(f"Config.buckets={buckets!r}: every bucket count must be >= 1")
     object.__setattr__(config, "buckets", tuple(int(b) for b in buckets))
+    tilings = config.tilings
+    if not _is_int(tilings) or tilings < 1:
+        raise ValueError(
+            f"Config.tilings={tilings!r} must be an integer >= 1 (1: the"
+            " article's one grid of buckets)"
+        )
+    object.__setattr__(config, "tilings", int(tilings))
+    if tilings > 1 and isinstance(spec.features, Discrete):
+        raise ValueError(
+            f"Config.tilings={tilings!r}: {config.env_id} is Discrete (its states"
+            " are the table rows); tile coding needs a Box task; leave tilings at 1"
+        )
+    if tilings > 1 and not config.algorithm.tiles:
+        raise ValueError(
+            f"Config.tilings={tilings!r}: {config.algorithm.name} keeps table rows"
+            " of its own and cannot learn on tile-coded states; allowed: tilings=1,"
+            " or an algorithm for tiles (q_learning, sarsa, expected_sarsa,"
+            " double_q_learning, sarsa_lambda, watkins_q_lambda)"
+        )
 
-    for name in ("max_episodes", "max_time_steps"):
+    for name in ("max_episodes", "max_time_steps", "max_total_steps"):
         value = getattr(config, name)
+        if value is None and name != "max_episodes":
+            continue
         if not _is_int(value) or value < 1:
-            raise ValueError(f"Config.{name}={value!r} must be an integer >= 1")
+            optional = "" if name == "max_episodes" else " or None"
+            raise ValueError(
+                f"Config.{name}={value!r} must be an integer >= 1{optional}"
+            )
         if value > INT32_MAX:
             raise ValueError(
                 f"Config.{name}={value!r} must be at most {INT32_MAX:,} (the loop"
                 " counts episodes and steps in int32)"
             )
+    if config.max_time_steps is None and (
+        config.max_total_steps is None and spec.time_limit is None
+    ):
+        raise ValueError(
+            f"Config.max_time_steps=None: {config.env_id} has no time limit, so an"
+            " episode could run forever; set max_time_steps, or bound the run with"
+            " max_total_steps"
+        )
     if config.streak_to_end is not None and (
         not _is_int(config.streak_to_end) or config.streak_to_end < 0
     ):
@@ -499,6 +588,16 @@ def _validate_static(config: Config, spec: EnvAdapter) -> None:
             f" {config.env_id}; allowed: {allowed}"
         )
     object.__setattr__(config, "num_actions", int(config.num_actions))
+    if not isinstance(config.record_td_error, bool | np.bool_):
+        raise ValueError(
+            f"Config.record_td_error={config.record_td_error!r} must be True or False"
+        )
+    object.__setattr__(config, "record_td_error", bool(config.record_td_error))
+    if config.record_td_error and config.algorithm.td_error is None:
+        raise ValueError(
+            f"Config.record_td_error=True: {config.algorithm.name} reports no TD"
+            " error (Algorithm.td_error is None); allowed: False"
+        )
     if config.streak_return is not None:
         value = as_real(config.streak_return)
         if value is None or not math.isfinite(value):
@@ -600,6 +699,8 @@ def _float_fields(config: Config) -> list[tuple[str, Any]]:
             "min_learning_rate",
             "max_learning_rate",
             "decay_constant",
+            "trace_decay",
+            "exploration_bonus",
         )
     ]
     for side in ("obs_low", "obs_high"):
@@ -691,6 +792,10 @@ def _validate_leaves(config: Config) -> None:
                 f"Config.{lo_name}={_show(lo)} must not exceed {hi_name}={_show(hi)}"
             )
     check("decay_constant", config.decay_constant, lambda v: v > 0, "a float > 0")
+    check("trace_decay", config.trace_decay, lambda v: (v >= 0) & (v <= 1), "in [0, 1]")
+    check(
+        "exploration_bonus", config.exploration_bonus, lambda v: v >= 0, "a float >= 0"
+    )
     for i, (lo, hi) in enumerate(zip(config.obs_low, config.obs_high, strict=True)):
         check(f"obs_low[{i}]", lo, lambda v: v == v, "a finite float")
         check(f"obs_high[{i}]", hi, lambda v: v == v, "a finite float")

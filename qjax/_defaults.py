@@ -92,7 +92,7 @@ PENDULUM = dict(
 # FrozenLake-v1: 1,000 episodes, discount 0.99, exploration 1 -> 0.01 and
 # learning 0.5 -> 0.05 (decay constant 100), textbook bootstrap, no early
 # stop; tie_break="random" so that an all-zero row does not always walk left.
-# The 8x8 lake: 4,000 episodes and discount 0.995 (the stationary policy that
+# The 8x8 lake: 6,000 episodes and discount 0.995 (the stationary policy that
 # is optimal for 0.99 succeeds less often within the 200 steps). These are the
 # "frozenlake-4x4"/"frozenlake-8x8" presets; benchmarks/presets.py measures
 # them against the exact optimum.
@@ -108,14 +108,19 @@ FROZEN_LAKE = dict(
     tie_break="random",
 )
 FROZEN_LAKE_8X8 = dict(
-    max_episodes=4000,
+    # 4,000 episodes (decay 400, learning rate down to 0.05) were tuned on
+    # jax.random.key(0) and reached 90% of the optimum on 82 of 96 seeds of
+    # fresh keys 1-3; 6,000 episodes with decay 600 and a learning rate down
+    # to 0.01 reach it on 189 of 192 seeds of keys 1-6 (median 0.972 of the
+    # optimum), each policy measured exactly (qjax.greedy_value).
+    max_episodes=6000,
     max_time_steps=200,
     streak_to_end=None,
     bootstrap="textbook",
     discount=0.995,
-    min_learning_rate=0.05,
+    min_learning_rate=0.01,
     max_learning_rate=0.5,
-    decay_constant=400.0,
+    decay_constant=600.0,
     tie_break="random",
 )
 
@@ -148,6 +153,78 @@ BLACKJACK = dict(
     max_learning_rate=0.1,
     decay_constant=2000.0,
 )
+
+# Taxi-v3/v4: Q-learning with the textbook bootstrap, discount 0.99, a constant
+# learning rate of 0.5 and exploration 1 -> 0.01 (decay constant 100: epsilon
+# reaches 0.01 by episode 1,000), 2,000 episodes of at most 200 steps; the
+# loop explores and maximizes over Gymnasium's action mask. Measured in the
+# README: the greedy policies reach 99.4-99.9% of the optimum's 7.93 (8 seeds).
+TAXI = dict(
+    max_episodes=2000,
+    max_time_steps=200,
+    streak_to_end=None,
+    bootstrap="textbook",
+    discount=0.99,
+    max_explore_rate=1.0,
+    min_explore_rate=0.01,
+    min_learning_rate=0.5,
+    max_learning_rate=0.5,
+    decay_constant=100.0,
+)
+
+# --- Sutton & Barto's grid worlds -----------------------------------------------------
+
+# WindyGridworld-sutton-barto: the book's Example 6.5 learner's rates (epsilon
+# 0.1 and alpha 0.5, constant; undiscounted) with Q-learning, 200 episodes cut
+# at 1,000 steps (the first ones wander). Measured in the README: every greedy
+# policy of 8 seeds takes the optimal 15 steps.
+WINDY_GRIDWORLD = dict(
+    max_episodes=200,
+    max_time_steps=1000,
+    streak_to_end=None,
+    bootstrap="textbook",
+    discount=1.0,
+    max_explore_rate=0.1,
+    min_explore_rate=0.1,
+    min_learning_rate=0.5,
+    max_learning_rate=0.5,
+)
+
+# DynaMaze-sutton-barto: the book's discount 0.95; exploration 1 -> 0.01
+# (decay constant 100), alpha 0.5, random tie-breaks (the all-zero table
+# would always walk up), 1,000 episodes cut at 2,000 steps. Measured in the
+# README: every greedy policy of 8 seeds takes the shortest path (14 steps).
+DYNA_MAZE = dict(
+    max_episodes=1000,
+    max_time_steps=2000,
+    streak_to_end=None,
+    bootstrap="textbook",
+    discount=0.95,
+    max_explore_rate=1.0,
+    min_explore_rate=0.01,
+    decay_constant=100.0,
+    min_learning_rate=0.5,
+    max_learning_rate=0.5,
+    tie_break="random",
+)
+
+# The blocking and shortcut mazes: one episode is one run of the book's
+# experiment (3,000 and 6,000 steps, the goal sending the agent back to the
+# start); the book's epsilon 0.1, alpha 1 (the moves are deterministic) and
+# discount 0.95, five runs carrying the table over.
+BLOCKING_MAZE = dict(
+    max_episodes=5,
+    max_time_steps=3000,
+    streak_to_end=None,
+    bootstrap="textbook",
+    discount=0.95,
+    max_explore_rate=0.1,
+    min_explore_rate=0.1,
+    min_learning_rate=1.0,
+    max_learning_rate=1.0,
+    tie_break="random",
+)
+SHORTCUT_MAZE = dict(BLOCKING_MAZE, max_time_steps=6000)
 
 # --- gymnax's misc and bsuite tasks ---------------------------------------------------
 
@@ -248,6 +325,12 @@ TASK_DEFAULTS: dict[str, dict[str, Any]] = {
     "FrozenLake-misc": FROZEN_LAKE,
     "CliffWalking-v1": CLIFF_WALKING,
     "Blackjack-v1": BLACKJACK,
+    "Taxi-v3": TAXI,
+    "Taxi-v4": TAXI,
+    "WindyGridworld-sutton-barto": WINDY_GRIDWORLD,
+    "DynaMaze-sutton-barto": DYNA_MAZE,
+    "BlockingMaze-sutton-barto": BLOCKING_MAZE,
+    "ShortcutMaze-sutton-barto": SHORTCUT_MAZE,
     "FourRooms-misc": FOUR_ROOMS,
     "DeepSea-bsuite": DEEP_SEA,
     "Catch-bsuite": CATCH,

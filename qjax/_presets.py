@@ -60,7 +60,74 @@ _PRESETS: dict[str, Callable[[], Config]] = {
     "cliffwalking-sarsa": lambda: _cliff_walking("sarsa"),
     "cliffwalking-q-learning": lambda: _cliff_walking("q_learning"),
     "cliffwalking-expected-sarsa": lambda: _cliff_walking("expected_sarsa"),
+    # Blackjack-v1 (sab=True), against its exact infinite-deck model: Q-learning,
+    # undiscounted, 500,000 hands; exploration 1 -> 0.3 and learning rate 0.1 ->
+    # 0.003, both at their floors from about hand 50,000 (decay constant 5,000),
+    # so most of the run averages each cell over many hands at a small constant
+    # step while a wide epsilon keeps trying both actions. (The task's defaults,
+    # 20,000 hands, stop a median 0.022 per hand short of the optimum.)
+    # benchmarks/presets.py, 32 seeds of key 0: the median greedy policy
+    # returns -0.0452 per hand (optimum -0.0431), the worst -0.0469, every
+    # seed within 0.01 of the optimum; keys 1 and 2: see the README.
+    "blackjack": lambda: Config(
+        env_id="Blackjack-v1",
+        max_episodes=500_000,
+        discount=1.0,
+        max_explore_rate=1.0,
+        min_explore_rate=0.3,
+        min_learning_rate=0.003,
+        max_learning_rate=0.1,
+        decay_constant=5000.0,
+    ),
+    # --- tile coding (Config.tilings; Sutton & Barto, sections 9.5.4 and
+    # 10.1): semi-gradient Sarsa on a linear value over offset tilings,
+    # step size learning_rate / tilings per weight, epsilon 0 (the zero
+    # table is optimistic: every step costs), textbook bootstrap, at most
+    # 1,000 episodes. Measured on 32 seeds in the README ("Tile coding").
+    # MountainCar-v0: the book's 8 tilings of 8 x 8 reach Gym's -110 on too
+    # few seeds in 1,000 episodes; 16 tilings of 12 x 12 at the book's
+    # alpha = 0.5 (0.5 / 16 per weight), undiscounted.
+    "mountaincar-tiles": lambda: _tiles(
+        "MountainCar-v0", buckets=(12, 12), tilings=16, discount=1.0
+    ),
+    # Acrobot-v1 (after Sutton, 1996): 32 tilings of 6 x 6 x 6 x 6 over the
+    # joint angles and velocities, alpha 0.5, undiscounted.
+    "acrobot-tiles": lambda: _tiles(
+        "Acrobot-v1",
+        buckets=(6, 6, 6, 6),
+        tilings=32,
+        discount=1.0,
+        streak_return=None,
+    ),
+    # MountainCarContinuous-v0: forces -1 and +1 (each step costs 0.1, so
+    # the zero table explores), 8 tilings of 8 x 8, discount 0.99, the log
+    # decay with constant 100 of alpha 0.5 -> 0.05 and of epsilon 0.1 -> 0
+    # (with epsilon 0 throughout, 22 of 32 seeds reach +90).
+    "mountaincarcontinuous-tiles": lambda: _tiles(
+        "MountainCarContinuous-v0",
+        buckets=(8, 8),
+        tilings=8,
+        num_actions=2,
+        discount=0.99,
+        max_explore_rate=0.1,
+        min_learning_rate=0.05,
+        decay_constant=100.0,
+    ),
 }
+
+
+def _tiles(env_id: str, **fields) -> Config:
+    settings = dict(
+        algorithm="sarsa",
+        max_episodes=1000,
+        streak_to_end=None,
+        bootstrap="textbook",
+        min_explore_rate=0.0,
+        max_explore_rate=0.0,
+        min_learning_rate=0.5,
+        max_learning_rate=0.5,
+    )
+    return Config(env_id=env_id, **{**settings, **fields})
 
 
 def _cliff_walking(algorithm: str) -> Config:

@@ -7,6 +7,9 @@ into chains of ``select``s, which fuse with the surrounding arithmetic; past
 ``UNROLL_MAX`` entries they fall back to ordinary reductions and indexing. Both
 paths return identical values.
 
+:func:`linear_row` and :func:`linear_set` read and write a tile-coded table
+(a state is several rows, its value their sum) in a fixed order.
+
 A leaf module (rlax's ``_src`` style): the TD rules, the policies and the
 training loop all read their tables through it, and it imports nothing of qjax.
 """
@@ -40,3 +43,61 @@ def max_and_argmax(values: jax.Array) -> tuple[jax.Array, jax.Array]:
         best = jnp.where(better, values[i], best)
         best_index = jnp.where(better, jnp.int32(i), best_index)
     return best, best_index
+
+
+def sum_in_order(values: jax.Array) -> jax.Array:
+    """``values[0] + values[1] + ...`` along the leading axis, added one after
+    another in this order (never a tree reduction whose order XLA may choose
+    by batch size), so a single seed and a batch of seeds give the same bits."""
+    total = values[0]
+    for i in range(1, values.shape[0]):
+        total = total + values[i]
+    return total
+
+
+def linear_row(values: jax.Array, rows: jax.Array) -> jax.Array:
+    """``sum_i values[rows[i]]``: the action values of binary features.
+
+    With tile coding (Sutton & Barto, 2nd ed., sections 9.5.4 and 10.1) a
+    state activates one row per tiling and its action values are
+    ``q(s, a, w) = sum_i w[rows[i], a]``, summed by :func:`sum_in_order`.
+
+    Args:
+      values: float ``(num_rows, num_actions)``, the weights.
+      rows: int ``(k,)``, the active rows (``k >= 1``).
+
+    Returns:
+      ``(num_actions,)``, the sum of the ``k`` rows.
+    """
+    return sum_in_order(values[rows])
+
+
+def linear_set(
+    values: jax.Array, rows: jax.Array, action: jax.Array, value, enabled=None
+) -> jax.Array:
+    """Moves the linear value of ``(rows, action)`` to ``value``, evenly.
+
+    Each active weight changes by ``(value - q(s, a)) / k``, ``k`` the number
+    of rows: a tabular update ``Q[s, a] <- Q[s, a] + alpha * delta`` becomes
+    the linear semi-gradient one, ``w_i += (alpha / k) * delta`` for each
+    active feature (Sutton & Barto, 2nd ed., section 10.1, step size
+    ``alpha / k`` for ``k`` tilings). The rows must be distinct (one per
+    tiling). Where ``enabled`` is False (if given) nothing changes.
+    """
+    old = values[rows, action]
+    step = (value - sum_in_order(old)) / rows.shape[0]
+    new = old + step
+    if enabled is not None:
+        new = jnp.where(enabled, new, old)
+    return values.at[rows, action].set(new)
+
+
+def linear_set_each(
+    values: jax.Array, rows: jax.Array, action: jax.Array, value
+) -> jax.Array:
+    """Sets each active weight of ``(rows, action)`` to ``value / k``, so that
+    their linear value is ``value``: a replacing trace's ``z_i = 1`` for each
+    active feature (Sutton & Barto, 2nd ed., section 12.7) in the units of
+    :func:`linear_set`'s ``alpha / k`` step."""
+    share = jnp.asarray(value, values.dtype) / rows.shape[0]
+    return values.at[rows, action].set(jnp.broadcast_to(share, rows.shape))

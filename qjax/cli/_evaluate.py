@@ -10,7 +10,7 @@ import jax
 import numpy as np
 import tyro
 
-from qjax.cli._flags import MAX_SEED, arg, check_int
+from qjax.cli._flags import MAX_SEED, UsageError, arg, check_int
 from qjax.cli._render import check_seed_index
 from qjax.exact import exact_scores
 from qjax.rundir import _rundir
@@ -21,6 +21,8 @@ from qjax.training._rollout import evaluate_summary, evaluation_batch
 # batches too (qjax.training._rollout.evaluate_summary), so memory stays
 # bounded for any --episodes.
 SEED_BATCH = 16
+# The most --start-seeds one command takes (a list the size of its episodes).
+MAX_START_SEEDS = 1 << 20
 
 
 @dataclasses.dataclass(frozen=True)
@@ -47,15 +49,60 @@ class Evaluate:
     seed_index: Annotated[
         int | None, arg("evaluate only this trained seed (default: every seed)", "I")
     ] = None
+    start_seeds: Annotated[
+        str | None,
+        arg(
+            "fixed start seeds instead of --seed and --episodes: episode j starts"
+            " from jax.random.key(S_j), as qjax.evaluate(seeds=...); a list of"
+            " ints and A:B ranges (B excluded), e.g. 0:100 or 3,7,42",
+            "S",
+        ),
+    ] = None
 
 
 def parser_class(tokens: list[str]) -> type:
     return Evaluate
 
 
+def parse_start_seeds(text: str) -> list[int]:
+    """``--start-seeds``: ints and ``A:B`` ranges, separated by commas."""
+    seeds: list[int] = []
+    allowed = (
+        f"a comma-separated list of ints in [0, {MAX_SEED}] and A:B ranges"
+        " (B excluded), e.g. 0:100 or 3,7,42"
+    )
+    for item in text.split(","):
+        bounds = item.strip().split(":")
+        try:
+            values = [int(b) for b in bounds]
+        except ValueError:
+            values = []
+        if len(values) == 2 and values[0] < values[1]:
+            values = list(range(values[0], values[1]))
+        elif len(values) != 1:
+            values = []
+        if not values or min(values) < 0 or max(values) > MAX_SEED:
+            raise UsageError(f"--start-seeds {text!r}: {item!r} is not {allowed}")
+        seeds.extend(values)
+    if len(seeds) > MAX_START_SEEDS:
+        raise UsageError(
+            f"--start-seeds {text!r}: {len(seeds):,} seeds; at most"
+            f" {MAX_START_SEEDS:,} (use --episodes and --seed for more)"
+        )
+    return seeds
+
+
 def run(args: Evaluate, argv: list[str], given: dict[str, list[str]]) -> int:
     check_int("episodes", args.episodes, 1)
     check_int("seed", args.seed, 0, MAX_SEED)
+    seeds = None
+    if args.start_seeds is not None:
+        for name in ("episodes", "seed"):
+            if name in given:
+                raise UsageError(
+                    f"--start-seeds sets the episodes and their starts; drop --{name}"
+                )
+        seeds = parse_start_seeds(args.start_seeds)
     config, info = _rundir.read_run(args.run_dir)
     if args.seed_index is not None:
         check_seed_index(args.seed_index, info)
@@ -65,8 +112,8 @@ def run(args: Evaluate, argv: list[str], given: dict[str, list[str]]) -> int:
         if args.seed_index is not None
         else list(range(info.num_seeds))
     )
-    key = jax.random.key(args.seed)
-    n = args.episodes
+    key = jax.random.key(args.seed) if seeds is None else None
+    n = args.episodes if seeds is None else len(seeds)
     q_tables = result.q_table[np.asarray(indices)]
     bad = ~np.isfinite(q_tables)
     if bad.any():
@@ -79,14 +126,24 @@ def run(args: Evaluate, argv: list[str], given: dict[str, list[str]]) -> int:
     batch = max(2, evaluation_batch(config, n) // SEED_BATCH)
 
     def one(q_table):
+        if seeds is not None:
+            return evaluate_summary(
+                None, q_table, config, seeds=seeds, batch_size=batch
+            )
         return evaluate_summary(key, q_table, config, n, batch_size=batch)
 
     summaries = jax.jit(lambda q: jax.lax.map(one, q, batch_size=SEED_BATCH))(q_tables)
     summaries = jax.tree.map(lambda x: np.asarray(x, np.float64), summaries)
     success = config.env.score == "success"
+    starts = (
+        f"starts from jax.random.key({args.seed})"
+        if seeds is None
+        else "episode j starts from jax.random.key(S_j),"
+        f" --start-seeds {args.start_seeds}"
+    )
     print(
         f"greedy policy of {config.env_id} Q-tables, {n} episode"
-        f"{'s' if n != 1 else ''} each (starts from jax.random.key({args.seed})):"
+        f"{'s' if n != 1 else ''} each ({starts}):"
     )
     header = f"{'seed':>6} {'mean length':>12} {'min length':>11}"
     header += f" {'mean return':>12} {'min return':>11}"

@@ -29,6 +29,7 @@ import tyro
 from qjax._checks import is_int
 from qjax._config import BOOTSTRAP_MODES, Config
 from qjax.algorithms import ALGORITHMS, TIE_BREAKS
+from qjax.algorithms._names import parse_name
 from qjax.envs import registered_envs
 from qjax.rundir import _rundir
 
@@ -120,7 +121,8 @@ def config_flags_class(defaults: Config) -> type:
 
 def _flag_default(config: Config, name: str) -> Any:
     value = getattr(config, name)
-    return value.name if name == "algorithm" else value
+    # The name without static arguments: those have flags of their own.
+    return parse_name(value.name)[0] if name == "algorithm" else value
 
 
 def flag_values(flags: Any) -> dict[str, Any]:

@@ -15,8 +15,16 @@ import tyro
 from qjax._config import Config
 from qjax._presets import preset as make_preset
 from qjax._presets import preset_names
+from qjax.algorithms import ALGORITHMS, TRACES, Algorithm
+from qjax.algorithms._names import options
 from qjax.cli import _flags
-from qjax.cli._flags import UsageError, arg
+from qjax.cli._flags import UsageError, arg, flag
+
+# The flags of the built-in algorithms' static arguments, by the factory
+# argument each one gives.
+STATIC_FLAGS = {"n_steps": "n", "planning_steps": "planning_steps", "traces": "traces"}
+# Config leaves that only some algorithms read (Algorithm.hyperparameters).
+ALGORITHM_LEAVES = ("trace_decay", "exploration_bonus")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -92,6 +100,30 @@ class TrainOptions:
         ),
     ] = False
     progress: Annotated[bool, arg("show the progress bar on stderr")] = True
+    n_steps: Annotated[
+        int | None,
+        arg(
+            "n of --algorithm n_step_sarsa: the rewards per update; None: the"
+            f" factory's {options('n_step_sarsa')['n']}",
+            "N",
+        ),
+    ] = None
+    planning_steps: Annotated[
+        int | None,
+        arg(
+            "simulated updates per real one of --algorithm dyna_q or dyna_q_plus"
+            f"; None: the factory's {options('dyna_q')['planning_steps']}",
+            "N",
+        ),
+    ] = None
+    traces: Annotated[
+        Literal[TRACES] | None,
+        arg(
+            "eligibility traces of --algorithm sarsa_lambda; None: the"
+            f" factory's {options('sarsa_lambda')['traces']}",
+            "KIND",
+        ),
+    ] = None
     pictures: Annotated[
         bool,
         arg(
@@ -156,6 +188,50 @@ def parser_class(tokens: list[str]) -> type:
     return _command_class(base_config(preset, env_id))
 
 
-def config_from_flags(args: Any) -> Config:
-    """The Config of a parsed command line (its Config flags, checked)."""
-    return _flags.build_config(**_flags.flag_values(args.config))
+def algorithm_from_flags(args: Any) -> Algorithm:
+    """The algorithm of ``--algorithm`` with its static flags (``--n-steps``,
+    ``--planning-steps``, ``--traces``).
+
+    Raises:
+      UsageError: for a static flag the algorithm does not take, or a bad value.
+    """
+    name = args.config.algorithm
+    takes = options(name)
+    kwargs = {}
+    for field, option in STATIC_FLAGS.items():
+        value = getattr(args, field)
+        if value is None:
+            continue
+        if option not in takes:
+            users = " or ".join(n for n in ALGORITHMS if option in options(n))
+            raise UsageError(
+                f"{flag(field)} {value} applies to --algorithm {users}, not {name}"
+            )
+        kwargs[option] = value
+    try:
+        return ALGORITHMS[name](**kwargs)
+    except ValueError as error:
+        fields = {v: k for k, v in STATIC_FLAGS.items()}
+        given = " ".join(f"{flag(fields[k])} {v}" for k, v in kwargs.items())
+        raise UsageError(f"{given}: {error}") from None
+
+
+def config_from_flags(args: Any, given: Any = ()) -> Config:
+    """The Config of a parsed command line (its Config flags, checked).
+
+    Raises:
+      UsageError: for a bad value, and for a flag given (in ``given``) that
+        the algorithm does not read (``--trace-decay`` with q_learning).
+    """
+    rule = algorithm_from_flags(args)
+    for name in ALGORITHM_LEAVES:
+        if name in given and name not in rule.hyperparameters:
+            users = " or ".join(
+                n for n in ALGORITHMS if name in ALGORITHMS[n]().hyperparameters
+            )
+            raise UsageError(
+                f"{flag(name)} {given[name][0]} applies to --algorithm {users},"
+                f" not {args.config.algorithm}"
+            )
+    values = _flags.flag_values(args.config) | {"algorithm": rule}
+    return _flags.build_config(**values)

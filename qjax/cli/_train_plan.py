@@ -21,8 +21,9 @@ from typing import Any, Literal
 import numpy as np
 
 from qjax._config import Config
+from qjax.algorithms._names import parse_name
 from qjax.cli._flags import CONFIG_FLAG_NAMES, UsageError, flag
-from qjax.cli._train_flags import config_from_flags
+from qjax.cli._train_flags import STATIC_FLAGS, algorithm_from_flags, config_from_flags
 from qjax.rundir import _rundir
 from qjax.rundir._rundir import RunDirError, RunInfo
 from qjax.training._sizes import SizeError, check_training_size
@@ -84,7 +85,7 @@ def _plan(args: Any, given: dict[str, list[str]]) -> Plan:
             return Plan(run_dir, config, info, "finish")
         return Plan(run_dir, config, info, "resume", checkpoint=_checkpoint(run_dir))
 
-    config = config_from_flags(args)
+    config = config_from_flags(args, given)
     info = RunInfo(num_seeds=args.seeds, seed=args.seed)
     try:
         _rundir.config_to_json(config)
@@ -185,6 +186,19 @@ def _check_resume_flags(
     else:
         names = tuple(n for n in CONFIG_FLAG_NAMES if n in given)
         ours = args.config
+        if any(n in given for n in ("algorithm", *STATIC_FLAGS)):
+            if "algorithm" not in given:  # a static flag of the run's algorithm
+                name = parse_name(config.algorithm.name)[0]
+                flags = dataclasses.replace(args.config, algorithm=name)
+                args = dataclasses.replace(args, config=flags)
+            rule = algorithm_from_flags(args)
+            if rule is not config.algorithm:
+                raise UsageError(
+                    f"--algorithm {rule} differs from the resumed run's"
+                    f" {config.algorithm} ({run_dir / _rundir.CONFIG_FILE}); a"
+                    " resumed run keeps its config"
+                )
+            names = tuple(n for n in names if n != "algorithm")
     for name in names:
         value = getattr(ours, name)
         if value != getattr(config, name):

@@ -53,6 +53,7 @@ from qjax._checks import is_int
 from qjax._config import Config
 from qjax._version import __version__
 from qjax.algorithms import ALGORITHMS, Algorithm
+from qjax.algorithms._names import is_builtin_algorithm
 from qjax.training import TrainResult
 
 CONFIG_FILE = "config.json"
@@ -90,6 +91,8 @@ _PER_EPISODE = {
     "learning_rate": np.float32,
     "streak": np.int32,
 }
+# Per-episode TD errors, with Config.record_td_error.
+_TD_ERRORS = ("td_error", "td_error_abs")
 _PER_SEED = {
     "num_episodes": np.int32,
     "num_steps": np.int32,
@@ -171,6 +174,10 @@ def _first_line(error: BaseException) -> str:
 # --- config.json and run.json ------------------------------------------------------
 
 
+# Config fields that run files written before them lack (their defaults hold).
+ADDED_FIELDS = ("trace_decay", "exploration_bonus")
+
+
 def config_fields() -> tuple[dataclasses.Field, ...]:
     """The :class:`~qjax.Config` fields a run file records: those a config is
     built from (``init=True``) but for ``env``, the task's value, which
@@ -214,7 +221,7 @@ def _short(digest: str) -> str:
 
 
 def _algorithm_name(rule: Algorithm) -> str:
-    if ALGORITHMS.get(rule.name, lambda: None)() is not rule:
+    if not is_builtin_algorithm(rule):
         raise ValueError(
             f"Config.algorithm={rule!r} is not a built-in algorithm; a run"
             f" directory records one by name ({', '.join(ALGORITHMS)})"
@@ -231,7 +238,8 @@ def config_from_json(data: Any, where: str) -> Config:
     if not isinstance(data, dict):
         raise RunDirError(f"{where} must hold a JSON object of Config fields")
     names = [f.name for f in config_fields()]
-    missing = [n for n in names if n not in data]
+    # Fields added since runs were first written take their defaults.
+    missing = [n for n in names if n not in data and n not in ADDED_FIELDS]
     unknown = sorted(set(data) - set(names))
     if missing or unknown:
         parts = []
@@ -465,13 +473,15 @@ def read_results(
     arrays = read_npz(path)
     _check_made_for(path, arrays, config, info)
     n, episodes = info.num_seeds, config.max_episodes
-    expected = {"q_table": ((n, *config.buckets, config.num_actions), np.float32)}
+    expected = {"q_table": ((n, *config.table_shape), np.float32)}
     expected.update({k: ((n, episodes), t) for k, t in _PER_EPISODE.items()})
     expected.update({k: ((n,), t) for k, t in _PER_SEED.items()})
+    if config.record_td_error:
+        expected.update({k: ((n, episodes), np.float32) for k in _TD_ERRORS})
     expected["seed"] = ((), np.int64)
     num_tables = _num_tables(config)
     if num_tables:
-        shape = (n, num_tables, *config.buckets, config.num_actions)
+        shape = (n, num_tables, *config.table_shape)
         expected["q_tables"] = (shape, np.float32)
     elif "q_tables" in arrays:
         raise RunDirError(
@@ -494,10 +504,17 @@ def read_results(
         )
     result = TrainResult(**{name: arrays.get(name) for name in TrainResult._fields})
     lengths = result.episode_length.astype(np.int64)
+    steps = lengths.sum(axis=1)
+    if config.max_total_steps is None:
+        fewest, steps_agree = 1, np.all(steps == result.num_steps)
+    else:  # the episode the bound cut holds steps no record counts
+        bound = config.max_total_steps
+        fewest = 0
+        steps_agree = np.all((steps <= result.num_steps) & (result.num_steps <= bound))
     if (
-        np.any(result.num_episodes < 1)
+        np.any(result.num_episodes < fewest)
         or np.any(result.num_episodes > episodes)
-        or np.any(lengths.sum(axis=1) != result.num_steps)
+        or not steps_agree
         or not np.all(np.isfinite(result.q_table))
         or (result.q_tables is not None and not np.all(np.isfinite(result.q_tables)))
     ):

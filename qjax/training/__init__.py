@@ -12,7 +12,8 @@
 * ``_transition``: one transition, composed at trace time from the config's
   task and algorithm;
 * ``_rows``: a config's table row (``discretize``, ``state_index``,
-  ``table_row``: :mod:`qjax.features` read from a :class:`~qjax.Config`);
+  ``table_row``: :mod:`qjax.features` read from a :class:`~qjax.Config`;
+  one row per tiling for a tile-coded config);
 * ``_tables``: how a small table is carried through the loop body (``QCells``);
 * ``_random``: per-transition random bits (JAX's threefry, written out);
 * ``_keys``: typed and legacy PRNG keys;

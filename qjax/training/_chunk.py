@@ -84,7 +84,12 @@ def run_lane_chunk(ts: TrainState, config: Config) -> TrainState:
     begin = old.waiting & ~old.stopped
     # A large pool logs its episodes with a scatter, so the loop is not one
     # kernel and the table is faster as one array (see QCells).
-    table = QCells(config.num_states, config.num_actions, one_kernel=small)
+    table = QCells(
+        config.num_states,
+        config.num_actions,
+        one_kernel=small,
+        tilings=config.tilings,
+    )
     first = pool[0] if small else jax.tree.map(lambda leaf: leaf[0], pool)
     run = begin_episode(old, first, begin)._replace(
         algorithm_state=_unpack(table, old.algorithm_state),
@@ -102,6 +107,8 @@ def run_lane_chunk(ts: TrainState, config: Config) -> TrainState:
         log_length=empty(old.time_step),
         log_return=empty(old.episode_return),
         log_streak=empty(old.streak),
+        log_td=None if old.td_sum is None else empty(old.td_sum),
+        log_td_abs=None if old.td_sum is None else empty(old.td_sum),
     )
     # The random bits of transition n are key_data(fold_in(act_key, n)).
     if _random.is_threefry(ts.act_key):
@@ -173,8 +180,14 @@ def _record(ts: TrainState, chunk: Chunk, was_stopped, config: Config) -> TrainS
         values = jnp.stack(values) if isinstance(values, tuple) else values
         return buffer.at[index].set(values, mode="drop")
 
-    return ts._replace(
+    ts = ts._replace(
         episode_length=write(ts.episode_length, chunk.log_length),
         episode_returns=write(ts.episode_returns, chunk.log_return),
         episode_streak=write(ts.episode_streak, chunk.log_streak),
+    )
+    if ts.episode_td_error is None:
+        return ts
+    return ts._replace(
+        episode_td_error=write(ts.episode_td_error, chunk.log_td),
+        episode_td_abs=write(ts.episode_td_abs, chunk.log_td_abs),
     )

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 import operator
+from collections.abc import Sequence
 from typing import Any, NamedTuple
 
 import jax
@@ -14,6 +15,7 @@ from jax.typing import ArrayLike
 from qjax._checks import check_finite
 from qjax._config import Config
 from qjax._memory import INT32_MAX, format_bytes, memory_limit
+from qjax._select import linear_row
 from qjax.algorithms._policy import epsilon_greedy
 from qjax.training._keys import as_key
 from qjax.training._random import is_threefry
@@ -22,6 +24,8 @@ from qjax.training._rows import table_row
 # The memory one batch of evaluation episodes may take (their trajectories);
 # evaluate picks the batch size from it.
 EVAL_BATCH_BYTES = 32 * 2**20
+# The largest start seed (jax.random.key of a uint32).
+SEED_MAX = 2**32 - 1
 
 
 class Trajectory(NamedTuple):
@@ -35,7 +39,8 @@ class Trajectory(NamedTuple):
       reward: float32 ``(T,)``; 0 after the episode's end.
       done: bool ``(T,)``; True from the step that ended the episode on.
       length: int32 scalar, number of steps the episode lasted.
-      state: int32 ``(T + 1,)``, the Q-table row before each step.
+      state: int32 ``(T + 1,)``, the Q-table row before each step (tile
+        coded: ``(T + 1, tilings)``, one row per tiling).
       terminated: bool scalar: the task ended the episode (not a time limit).
     """
 
@@ -58,15 +63,18 @@ def rollout(
     """Runs one episode with the (epsilon-)greedy policy of ``q_table``.
 
     The episode ends when the environment terminates or truncates it, or after
-    ``config.max_time_steps`` steps, whichever comes first. The initial state
+    ``config.horizon`` steps (``max_time_steps``, or ``max_total_steps`` where
+    that is all that bounds it), whichever comes first. The initial state
     comes from ``key``; step ``t`` draws from ``jax.random.fold_in(key, t + 1)``
     (the environment's randomness and any exploration), so a stochastic task
-    gets a fresh draw each step. Greedy ties go to the lowest action, and
-    only legal actions are taken where the task has a mask.
+    gets a fresh draw each step. Greedy ties are broken as the config's
+    ``tie_break`` says (the lowest action, or uniformly among the tied ones,
+    as in training), and only legal actions are taken where the task has a
+    mask.
 
     Args:
       key: PRNG key of the episode.
-      q_table: float ``buckets + (num_actions,)`` (as in ``TrainResult.q_table``);
+      q_table: float ``config.table_shape`` (as in ``TrainResult.q_table``);
         None for a uniformly random policy (then ``epsilon`` must be 1).
       config: the :class:`~qjax.Config` the table was trained with.
       epsilon: the probability of a uniformly random (legal) action per step;
@@ -82,7 +90,7 @@ def rollout(
     if q_table is None:
         if value is not None and value != 1.0:
             raise ValueError("rollout: q_table=None needs epsilon=1 (random actions)")
-        q_table = jnp.zeros(config.buckets + (config.num_actions,), jnp.float32)
+        q_table = jnp.zeros(config.table_shape, jnp.float32)
     q_flat = flat_q_table(q_table, config)
     key = as_key(key)
     features0, env_state = spec.reset(key)
@@ -93,13 +101,15 @@ def rollout(
         act_key, env_key = jax.random.split(step_key)
         state = table_row(features, config)
         legal = None if spec.legal_actions is None else spec.legal_actions(env_state)
+        values = state_values(q_flat, state)
         action = epsilon_greedy(
-            act_key, q_flat[state], jnp.asarray(epsilon, jnp.float32), legal
-        )
+            act_key, values, jnp.asarray(epsilon, jnp.float32), legal,
+            tie_break=config.tie_break,
+        )  # fmt: skip
         next_features, next_env_state, reward, terminated, truncated = spec.step(
             env_key, env_state, action, config.num_actions
         )
-        cut = t + 1 >= config.max_time_steps
+        cut = t + 1 >= config.horizon
         now_done = terminated | truncated | cut
 
         def keep(new, old):
@@ -216,20 +226,32 @@ def batched_keys(key: jax.Array) -> bool:
     return is_threefry(key) and bool(jax.config.jax_threefry_partitionable)
 
 
-def _episode_batches(key, q_table, config, num_episodes, batch_size, reduce):
+def _episode_batches(key, q_table, config, num_episodes, batch_size, reduce, seeds):
     """``reduce(returns, lengths, valid)`` of each batch of episodes, stacked.
 
-    Episode ``i`` runs :func:`rollout` with ``jax.random.split(key, n)[i]``;
-    batches are run one after another (``lax.map``), so memory holds one
-    batch's trajectories. ``valid`` masks the padding of the last batch.
+    Episode ``i`` runs :func:`rollout` with ``jax.random.split(key, n)[i]``,
+    or with ``jax.random.key(seeds[i])`` when ``seeds`` (int ``(n,)``) is
+    given; batches are run one after another (``lax.map``), so memory holds
+    one batch's trajectories. ``valid`` masks the padding of the last batch.
     """
-    key = as_key(key)
-    batch = min(batch_size, num_episodes) if batched_keys(key) else num_episodes
+    if seeds is None:
+        key = as_key(key)
+        one_go = not batched_keys(key)
+    else:
+        one_go = not batched_keys(jax.random.key(0))
+    batch = num_episodes if one_go else min(batch_size, num_episodes)
     num_batches = -(-num_episodes // batch)
+    if seeds is not None:  # padded with the last seed, masked by ``valid``
+        padding = num_batches * batch - num_episodes
+        seeds = jnp.concatenate([seeds, jnp.broadcast_to(seeds[-1:], (padding,))])
 
     def one_batch(b):
         first = b * batch
-        if num_batches == 1:
+        if seeds is not None:
+            keys = jax.vmap(jax.random.key)(
+                jax.lax.dynamic_slice(seeds, (first,), (batch,))
+            )
+        elif num_batches == 1:
             keys = jax.random.split(key, num_episodes)
         else:
             keys = _episode_keys(key, first.astype(jnp.uint32), batch)
@@ -241,14 +263,64 @@ def _episode_batches(key, q_table, config, num_episodes, batch_size, reduce):
     return jax.lax.map(one_batch, jnp.arange(num_batches, dtype=jnp.int32))
 
 
+def _seeds(
+    where: str, key: Any, seeds: Any, num_episodes: Any
+) -> tuple[jax.Array | None, int]:
+    """``seeds`` as int ``(n,)`` (None if not given) and the episode count.
+
+    Fixed start seeds replace the key: episode ``i`` starts from
+    ``jax.random.key(seeds[i])``, whatever policy is evaluated, so that
+    policies (and runs) are compared on the same episodes.
+    """
+    if seeds is None:
+        if key is None:
+            raise ValueError(f"{where}: key=None needs seeds= (fixed start seeds)")
+        return None, _num_episodes(100 if num_episodes is None else num_episodes, where)
+    if key is not None:
+        raise ValueError(
+            f"{where}: give key or seeds, not both (with seeds=, episode i starts"
+            " from jax.random.key(seeds[i]); pass key=None)"
+        )
+    allowed = f"a non-empty sequence of ints in [0, {SEED_MAX:,}]"
+    if isinstance(seeds, jax.core.Tracer):
+        if seeds.ndim != 1 or not jnp.issubdtype(seeds.dtype, jnp.integer):
+            raise ValueError(
+                f"{where}: seeds is a traced {seeds.dtype} array of shape"
+                f" {seeds.shape}; allowed: {allowed}"
+            )
+        array = seeds
+    else:
+        try:
+            values = np.asarray(seeds)
+        except (TypeError, ValueError):
+            values = np.asarray([], object)
+        if (
+            values.ndim != 1
+            or values.size == 0
+            or values.dtype.kind not in "iu"
+            or values.min() < 0
+            or values.max() > SEED_MAX
+        ):
+            raise ValueError(f"{where}: seeds={seeds!r}; allowed: {allowed}")
+        array = jnp.asarray(values, jnp.uint32)
+    n = array.shape[0]
+    if num_episodes is not None and _num_episodes(num_episodes, where) != n:
+        raise ValueError(
+            f"{where}: num_episodes={num_episodes!r} but {n} seeds were given;"
+            " leave num_episodes out (it is the number of seeds)"
+        )
+    return array, _num_episodes(n, where)
+
+
 def evaluate(
-    key: ArrayLike,
+    key: ArrayLike | None,
     q_table: ArrayLike,
     config: Config,
-    num_episodes: int = 100,
+    num_episodes: int | None = None,
     *,
     return_lengths: bool = False,
     batch_size: int | None = None,
+    seeds: Sequence[int] | ArrayLike | None = None,
 ) -> jax.Array | tuple[jax.Array, jax.Array]:
     """Returns of the greedy policy of ``q_table`` over ``num_episodes`` episodes.
 
@@ -260,18 +332,26 @@ def evaluate(
     :func:`evaluate_summary`. Episode ``i`` is the same however the episodes
     are batched.
 
+    Greedy ties are broken as ``config.tie_break`` says, as in training.
+
     Args:
       key: PRNG key; episode ``i`` runs :func:`rollout` with
-        ``jax.random.split(key, n)[i]``.
-      q_table: float ``buckets + (num_actions,)``; it must be finite (a NaN
+        ``jax.random.split(key, n)[i]``. None with ``seeds``.
+      q_table: float ``config.table_shape``; it must be finite (a NaN
         cell would make every greedy choice the first action). Under ``jit``
         it cannot be checked: a non-finite table gives NaN returns.
       config: the :class:`~qjax.Config` the table was trained with.
       num_episodes: number of evaluation episodes (>= 1): a Python, NumPy or
         concrete JAX int; static under ``jit``, as it sets the result's shape.
+        None: 100, or the number of ``seeds``.
       return_lengths: also return each episode's length.
       batch_size: episodes per batch; None: as many as fit in
         ``EVAL_BATCH_BYTES`` (32 MiB) of trajectories.
+      seeds: fixed start seeds instead of ``key``, like the ``eval_seed``
+        list of the Hugging Face Deep RL course: episode ``i`` runs
+        :func:`rollout` with ``jax.random.key(seeds[i])``, so every policy
+        (and every run) is evaluated on the same episodes. Ints in
+        ``[0, 2**32 - 1]``.
 
     Returns:
       float32 ``(num_episodes,)`` episode returns; with ``return_lengths``,
@@ -279,10 +359,17 @@ def evaluate(
 
     Raises:
       ValueError: for a bad ``num_episodes`` (or one whose result would not
-        fit in memory), or a non-finite concrete ``q_table`` (naming its
-        first non-finite cell).
+        fit in memory), bad ``seeds`` (or both ``key`` and ``seeds``), or a
+        non-finite concrete ``q_table`` (naming its first non-finite cell).
+
+    Example:
+      >>> import jax.numpy as jnp, qjax
+      >>> config = qjax.Config(env_id="FrozenLake-v1")
+      >>> table = jnp.zeros(config.table_shape)
+      >>> qjax.evaluate(None, table, config, seeds=[0, 1, 2]).shape
+      (3,)
     """
-    n = _num_episodes(num_episodes, "evaluate")
+    seed_array, n = _seeds("evaluate", key, seeds, num_episodes)
     batch = _batch_size(batch_size, config, n)
     finite = _finite_table(q_table, "evaluate")
     out_bytes = n * (8 if return_lengths else 4)
@@ -293,15 +380,21 @@ def evaluate(
             f" every episode's return; {limit.text}; use evaluate_summary or fewer"
             " episodes"
         )
-    key = as_key(key)
-    if n <= batch or not batched_keys(key):  # one batch, as a single vmap
-        keys = jax.random.split(key, n)
+    if seed_array is not None:
+        keys = jax.vmap(jax.random.key)(seed_array)
+        one_go = n <= batch or not batched_keys(jax.random.key(0))
+    else:
+        key = as_key(key)
+        one_go = n <= batch or not batched_keys(key)
+        keys = jax.random.split(key, n) if one_go else None
+    if one_go:  # one batch, as a single vmap
         trajectories = jax.vmap(rollout, in_axes=(0, None, None))(keys, q_table, config)
         returns, lengths = jnp.sum(trajectories.reward, axis=-1), trajectories.length
     else:
         returns, lengths = _episode_batches(
-            key, q_table, config, n, batch, lambda r, length, _: (r, length)
-        )
+            key, q_table, config, n, batch, lambda r, length, _: (r, length),
+            seed_array,
+        )  # fmt: skip
         returns, lengths = returns.reshape(-1)[:n], lengths.reshape(-1)[:n]
     if finite is not None:
         returns = jnp.where(finite, returns, jnp.nan)
@@ -346,12 +439,13 @@ def _kahan(total, x):
 
 
 def evaluate_summary(
-    key: ArrayLike,
+    key: ArrayLike | None,
     q_table: ArrayLike,
     config: Config,
-    num_episodes: int = 100,
+    num_episodes: int | None = None,
     *,
     batch_size: int | None = None,
+    seeds: Sequence[int] | ArrayLike | None = None,
 ) -> EvalSummary:
     """:func:`evaluate`'s episodes reduced to summaries, in bounded memory.
 
@@ -363,13 +457,14 @@ def evaluate_summary(
     (Kahan), divided by ``num_episodes``.
 
     Args:
-      key, q_table, config, num_episodes, batch_size: as :func:`evaluate`
-        (a non-finite traced table gives NaN returns, a concrete one raises).
+      key, q_table, config, num_episodes, batch_size, seeds: as
+        :func:`evaluate` (a non-finite traced table gives NaN returns, a
+        concrete one raises).
 
     Returns:
       An :class:`EvalSummary`.
     """
-    n = _num_episodes(num_episodes, "evaluate_summary")
+    seed_array, n = _seeds("evaluate_summary", key, seeds, num_episodes)
     batch = _batch_size(batch_size, config, n)
     finite = _finite_table(q_table, "evaluate_summary")
     big = jnp.finfo(jnp.float32).max
@@ -385,7 +480,7 @@ def evaluate_summary(
         )
 
     sums, mins, length_sums, length_mins, wins = _episode_batches(
-        key, q_table, config, n, batch, reduce
+        key, q_table, config, n, batch, reduce, seed_array
     )
     zero = (jnp.float32(0), jnp.float32(0))
     return_total = jax.lax.scan(lambda t, x: (_kahan(t, x), None), zero, sums)[0][0]
@@ -406,16 +501,26 @@ def evaluate_summary(
 
 
 def flat_q_table(q_table: ArrayLike, config: Config) -> jax.Array:
-    """A ``config.buckets + (num_actions,)`` table as ``(num_states, num_actions)``.
+    """A ``config.table_shape`` table as ``(num_states, num_actions)``.
 
     Raises:
       ValueError: for a table of another shape (the message names the one needed).
     """
     q_table = jnp.asarray(q_table, jnp.float32)
-    expected = config.buckets + (config.num_actions,)
+    expected = config.table_shape
     if q_table.shape != expected:
+        tiles = f" and tilings={config.tilings}" if config.tiled else ""
         raise ValueError(
-            f"q_table has shape {q_table.shape}; config.buckets={config.buckets} with"
-            f" {config.num_actions} actions needs {expected}"
+            f"q_table has shape {q_table.shape}; config.buckets={config.buckets}"
+            f"{tiles} with {config.num_actions} actions needs {expected}"
         )
     return q_table.reshape(config.num_states, config.num_actions)
+
+
+def state_values(q_flat: jax.Array, state: jax.Array) -> jax.Array:
+    """The action values of a state in a flat table: ``q_flat[state]``, or for
+    a tile-coded state (int ``(tilings,)`` rows) their sum, added as the
+    training loop adds them (``qjax._select.linear_row``)."""
+    if jnp.ndim(state) == 1:
+        return linear_row(q_flat, state)
+    return q_flat[state]

@@ -9,10 +9,11 @@ call (``qjax.training.discretize``, ``qjax.training.state_index``,
 from __future__ import annotations
 
 import jax
+import jax.numpy as jnp
 from jax.typing import ArrayLike
 
 from qjax._config import Config, check_config
-from qjax.features import bucketize, discrete_row, flat_index
+from qjax.features import bucketize, discrete_row, flat_index, tile_rows
 
 
 def discretize(obs: ArrayLike, config: Config) -> jax.Array:
@@ -86,15 +87,31 @@ def table_row(features: ArrayLike, config: Config) -> jax.Array:
     """The Q-table row of one task's features (see :class:`~qjax.envs.EnvAdapter`).
 
     A Box task's features go through :func:`discretize` and
-    :func:`state_index`; a Discrete task's features are the row already.
+    :func:`state_index`; a Discrete task's features are the row already. A
+    tile-coded config (``tilings > 1``) gives one row per tiling instead:
+    :func:`qjax.features.tile_rows` with ``buckets`` tiles per dimension over
+    ``[obs_low, obs_high]`` (Sutton & Barto, 2nd ed., section 9.5.4); the
+    state's values are the sum of those rows.
 
     Args:
       features: what the adapter's ``reset``/``step`` return for one state.
       config: the :class:`~qjax.Config`.
 
     Returns:
-      int32 scalar in ``[0, config.num_states)``.
+      int32 scalar in ``[0, config.num_states)``; tile coded, int32
+      ``(tilings,)``, tiling ``j``'s row in ``[j * P, (j + 1) * P)``,
+      ``P = num_states / tilings``.
+
+    Example:
+      >>> import qjax, jax.numpy as jnp
+      >>> config = qjax.Config(env_id="MountainCar-v0", buckets=(8, 8), tilings=8)
+      >>> qjax.training.table_row(jnp.array([-0.5, 0.0]), config).shape
+      (8,)
     """
     if config.discrete:
         return discrete_row(features, config.num_states)
+    if config.tiled:
+        low = jnp.stack([jnp.asarray(v, jnp.float32) for v in config.obs_low])
+        high = jnp.stack([jnp.asarray(v, jnp.float32) for v in config.obs_high])
+        return tile_rows(features, config.buckets, low, high, config.tilings)
     return state_index(discretize(features, config), config)

@@ -30,7 +30,8 @@ class Running(NamedTuple):
         algorithm keeps (counts, traces, a model). Inside a chunk its tables
         are in the body's form (``qjax.training._tables.QCells``).
       env_state: the environment state of the running episode.
-      state: int32, table row of the current observation.
+      state: int32, table row of the current observation (tile coded:
+        int32 ``(tilings,)``, one row per tiling).
       explore_rate: float32, epsilon of the running episode.
       learning_rate: float32, alpha of the running episode.
       episode: int32, index of the running episode (or of the one that just
@@ -44,6 +45,10 @@ class Running(NamedTuple):
         chunk.
       next_action: int32, the action chosen for the current state before the
         last update (Sarsa); None for other algorithms.
+      unfinished: bool, ``Config.max_total_steps`` stopped the seed inside an
+        episode (that episode is not counted); None without that bound.
+      td_sum, td_abs_sum: float32, the running episode's sums of the TD error
+        and of its magnitude (``Config.record_td_error``); None otherwise.
     """
 
     algorithm_state: Any
@@ -59,6 +64,9 @@ class Running(NamedTuple):
     stopped: jax.Array
     waiting: jax.Array
     next_action: jax.Array | None
+    unfinished: jax.Array | None = None
+    td_sum: jax.Array | None = None
+    td_abs_sum: jax.Array | None = None
 
 
 class TrainState(NamedTuple):
@@ -73,6 +81,9 @@ class TrainState(NamedTuple):
       episode_length: int32 ``(max_episodes,)`` or None (summary-only runs).
       episode_returns: float32 ``(max_episodes,)`` or None.
       episode_streak: int32 ``(max_episodes,)`` or None.
+      episode_td_error, episode_td_abs: float32 ``(max_episodes,)``, each
+        episode's mean TD error and mean absolute TD error; None unless
+        ``Config.record_td_error`` (and per-episode records are kept).
     """
 
     running: Running
@@ -83,14 +94,18 @@ class TrainState(NamedTuple):
     episode_length: jax.Array | None
     episode_returns: jax.Array | None
     episode_streak: jax.Array | None
+    episode_td_error: jax.Array | None = None
+    episode_td_abs: jax.Array | None = None
 
 
 class TrainResult(NamedTuple):
     """The outcome of :func:`train` for one seed (add a leading axis per vmap).
 
     Attributes:
-      q_table: float32 ``buckets + (num_actions,)``: the table the greedy
-        policy acts on (for Double Q-learning, the mean of its two tables).
+      q_table: float32 ``config.table_shape`` (``buckets + (num_actions,)``;
+        tile coded, ``(tilings, *(b + 1 for b in buckets), num_actions)``):
+        the table the greedy policy acts on (for Double Q-learning, the mean
+        of its two tables).
       episode_length: int32 ``(max_episodes,)``, steps per episode, 0 if not run.
       episode_return: float32 ``(max_episodes,)``, return per episode, 0 if not run.
       explore_rate: float32 ``(max_episodes,)``, epsilon used, 0 if not run.
@@ -101,11 +116,16 @@ class TrainResult(NamedTuple):
       solved_episode: int32 scalar, Gym's "episodes before solve": the first
         episode ``e`` such that episodes ``e .. e + 99`` average at least the
         task's threshold (195 for CartPole-v0); -1 if never.
-      q_tables: float32 ``(num_tables,) + buckets + (num_actions,)``, the
+      q_tables: float32 ``(num_tables,) + config.table_shape``, the
         tables the algorithm reports (``Algorithm.result_tables``: Double
         Q-learning's two); None otherwise.
 
-    In a summary-only study the five per-episode fields are None.
+      td_error: float32 ``(max_episodes,)``, each episode's mean TD error
+        over its transitions (the signed "training error" of Gymnasium's
+        tutorials), 0 if not run; None unless ``Config.record_td_error``.
+      td_error_abs: float32 ``(max_episodes,)``, the mean of its magnitude.
+
+    In a summary-only study the per-episode fields are None.
     """
 
     q_table: jax.Array
@@ -118,6 +138,8 @@ class TrainResult(NamedTuple):
     num_steps: jax.Array
     solved_episode: jax.Array
     q_tables: jax.Array | None = None
+    td_error: jax.Array | None = None
+    td_error_abs: jax.Array | None = None
 
 
 class EpisodeStart(NamedTuple):
@@ -174,7 +196,11 @@ def init_state(
         stopped=jnp.bool_(False),
         waiting=jnp.bool_(False),
         next_action=jnp.int32(0) if rule.needs_next_action else None,
+        unfinished=None if config.max_total_steps is None else jnp.bool_(False),
+        td_sum=jnp.float32(0.0) if config.record_td_error else None,
+        td_abs_sum=jnp.float32(0.0) if config.record_td_error else None,
     )
+    td_records = record_episodes and config.record_td_error
     return TrainState(
         running=running,
         act_key=act_key,
@@ -184,4 +210,6 @@ def init_state(
         episode_length=per_episode(jnp.int32),
         episode_returns=per_episode(jnp.float32),
         episode_streak=per_episode(jnp.int32),
+        episode_td_error=per_episode(jnp.float32) if td_records else None,
+        episode_td_abs=per_episode(jnp.float32) if td_records else None,
     )

@@ -13,7 +13,14 @@ from typing import Any
 import jax
 import jax.numpy as jnp
 
-from qjax._select import UNROLL_MAX, max_and_argmax, take
+from qjax._select import (
+    UNROLL_MAX,
+    linear_row,
+    linear_set,
+    linear_set_each,
+    max_and_argmax,
+    take,
+)
 
 __all__ = [
     "CELLWISE_MAX",
@@ -69,11 +76,29 @@ class QCells:
     update. Other tables (MountainCar's or Pendulum's tilings, FrozenLake's
     table) stay one ``(num_states, num_actions)`` array, read with a gather
     and written with a scatter. Both layouts hold the same values.
+
+    A tile-coded table (``tilings > 1``, Sutton & Barto, 2nd ed., sections
+    9.5.4 and 10.1) is always one array, and a state is then int32
+    ``(tilings,)`` rows, one per tiling: :meth:`row` is their linear value
+    ``sum_i q[s_i]`` (added in a fixed order, ``qjax._select.linear_row``)
+    and :meth:`set` spreads a change over the active rows evenly, so the
+    tabular TD updates become linear semi-gradient ones with step size
+    ``alpha / tilings`` per weight.
     """
 
-    def __init__(self, num_states: int, num_actions: int, *, one_kernel: bool = True):
+    def __init__(
+        self,
+        num_states: int,
+        num_actions: int,
+        *,
+        one_kernel: bool = True,
+        tilings: int = 1,
+    ):
         self.num_states, self.num_actions = num_states, num_actions
-        self.cellwise = cellwise(num_states, num_actions, one_kernel=one_kernel)
+        self.tilings = tilings
+        self.cellwise = tilings == 1 and cellwise(
+            num_states, num_actions, one_kernel=one_kernel
+        )
 
     def unpack(self, q_table: jax.Array) -> Any:
         """The body's form of a flat ``(num_states, num_actions)`` table."""
@@ -95,7 +120,10 @@ class QCells:
         return jnp.stack(self._applied(q)).reshape(self.num_states, self.num_actions)
 
     def row(self, q: Any, state: jax.Array) -> jax.Array:
-        """``q_table[state]``, shape ``(num_actions,)``."""
+        """``q_table[state]``, shape ``(num_actions,)``; tile coded, the sum
+        of the rows ``state`` (int ``(tilings,)``)."""
+        if jnp.ndim(state) == 1:
+            return linear_row(q, state)
         if not self.cellwise:
             return q[state]
         cells = self._applied(q)
@@ -106,7 +134,10 @@ class QCells:
         )
 
     def set(self, q: Any, state: jax.Array, action: jax.Array, value) -> Any:
-        """``q_table.at[state, action].set(value)``."""
+        """``q_table.at[state, action].set(value)``; tile coded, each active
+        cell moves by ``(value - row(q, state)[action]) / tilings``."""
+        if jnp.ndim(state) == 1:
+            return linear_set(q, state, action, value)
         if not self.cellwise:
             return q.at[state, action].set(value)
         return self._applied(q), state * self.num_actions + action, value
@@ -115,11 +146,21 @@ class QCells:
         self, q: Any, state: jax.Array, action: jax.Array, value, enabled
     ) -> Any:
         """:meth:`set` where ``enabled``, the table unchanged elsewhere."""
+        if jnp.ndim(state) == 1:
+            return linear_set(q, state, action, value, enabled)
         if not self.cellwise:
             old = q[state, action]
             return q.at[state, action].set(jnp.where(enabled, value, old))
         cell = jnp.where(enabled, state * self.num_actions + action, -1)
         return self._applied(q), cell, value
+
+    def set_each(self, q: Any, state: jax.Array, action: jax.Array, value) -> Any:
+        """Each active cell of ``(state, action)`` set to ``value / tilings``
+        (a replacing trace, Sutton & Barto section 12.7); :meth:`set` for a
+        table that is not tile coded."""
+        if jnp.ndim(state) == 1:
+            return linear_set_each(q, state, action, value)
+        return self.set(q, state, action, value)
 
     def map(self, fn: Any, *qs: Any) -> Any:
         """``fn(*tables)`` over whole tables, cell by cell: ``fn`` must be

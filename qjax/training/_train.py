@@ -41,15 +41,19 @@ def run_until_stopped(ts: TrainState, config: Config) -> TrainState:
 
 
 def num_episodes_done(ts: TrainState) -> jax.Array:
-    """Episodes completed so far (all episodes run, once the seed has stopped)."""
+    """Episodes completed so far (all episodes run, once the seed has stopped,
+    but one that ``Config.max_total_steps`` cut short)."""
     run = ts.running
-    return (run.episode + (run.stopped | run.waiting)).astype(jnp.int32)
+    ended = run.stopped | run.waiting
+    if run.unfinished is not None:
+        ended = run.waiting | (run.stopped & ~run.unfinished)
+    return (run.episode + ended).astype(jnp.int32)
 
 
 def finalize(ts: TrainState, config: Config) -> TrainResult:
     """Turns the loop state of one seed into its :class:`TrainResult`."""
     num_episodes = num_episodes_done(ts)
-    shape = config.buckets + (config.num_actions,)
+    shape = config.table_shape
     rule = config.algorithm
     q_table = rule.greedy_table(ts.running.algorithm_state).reshape(shape)
     q_tables = None
@@ -79,6 +83,12 @@ def finalize(ts: TrainState, config: Config) -> TrainResult:
         num_steps=ts.running.num_steps,
         solved_episode=ts.solved_episode,
         q_tables=q_tables,
+        td_error=None
+        if ts.episode_td_error is None
+        else per_episode(ts.episode_td_error, jnp.float32),
+        td_error_abs=None
+        if ts.episode_td_abs is None
+        else per_episode(ts.episode_td_abs, jnp.float32),
     )
 
 

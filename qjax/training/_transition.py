@@ -46,7 +46,7 @@ def reset_pool(config: Config, chunk_steps: int) -> int:
     task's (``config.env.episode_steps``) or as its step limits allow.
     """
     spec = config.env
-    lengths = [config.max_time_steps, spec.time_limit, spec.episode_steps]
+    lengths = [config.horizon, spec.episode_steps]
     shortest = min(float(x) for x in lengths if x is not None)
     wanted = math.ceil(chunk_steps / max(shortest, 1.0))
     return int(min(chunk_steps, max(RESET_POOL, wanted)))
@@ -66,6 +66,8 @@ class Chunk(NamedTuple):
     log_length: Any  # pool + 1 int32: episodes ended in the chunk
     log_return: Any  # pool + 1 float32
     log_streak: Any  # pool + 1 int32
+    log_td: Any = None  # pool + 1 float32: mean TD error (record_td_error)
+    log_td_abs: Any = None  # pool + 1 float32: mean absolute TD error
 
 
 def pool_size(pool: Any) -> int:
@@ -100,6 +102,8 @@ def begin_episode(run: Running, fresh: EpisodeStart, begin: jax.Array) -> Runnin
         episode=run.episode + begin,
         time_step=start(0, run.time_step),
         episode_return=start(0.0, run.episode_return),
+        td_sum=None if run.td_sum is None else start(0.0, run.td_sum),
+        td_abs_sum=None if run.td_abs_sum is None else start(0.0, run.td_abs_sum),
     )
 
 
@@ -161,24 +165,32 @@ def transition(config: Config, table: QCells, pool: tuple, carry, bits):
         next_bits = jnp.stack(_random.more_bits(bits, 3))
         next_tie = _random.more_bits(bits, 4)[0]
         next_action = act(next_state, legal_t, next_bits, next_tie)
-    algorithm_state = rule.update(
-        table,
-        run.algorithm_state,
-        Transition(
-            s_tm1=run.state, a_tm1=action, r_t=reward, discount_t=discount,
-            s_t=next_state, a_t=next_action,
-            learning_rate=jnp.where(active, run.learning_rate, 0.0),
-            epsilon_t=run.explore_rate, legal_t=legal_t, active=active,
-            terminated=terminated, done=done, tie_break=config.tie_break,
-            tie_bits=tie_bits, coin=coin,
-        ),
-    )  # fmt: skip
-
     length = run.time_step + 1
-    episode_return = run.episode_return + reward
     # The episode ends when the env says done, or when the article's loop over
     # max_time_steps runs out (then the streak is left as it was).
-    over = active & (done | (length >= config.max_time_steps))
+    ends = (
+        done
+        if config.max_time_steps is None
+        else done | (length >= config.max_time_steps)
+    )
+    over = active & ends
+    x = Transition(
+        s_tm1=run.state, a_tm1=action, r_t=reward, discount_t=discount,
+        s_t=next_state, a_t=next_action,
+        learning_rate=jnp.where(active, run.learning_rate, 0.0),
+        epsilon_t=run.explore_rate, legal_t=legal_t, active=active,
+        terminated=terminated, done=done, tie_break=config.tie_break,
+        tie_bits=tie_bits, coin=coin, last=over,
+        trace_decay=jnp.asarray(config.trace_decay, jnp.float32),
+        exploration_bonus=jnp.asarray(config.exploration_bonus, jnp.float32),
+    )  # fmt: skip
+    td_sum, td_abs_sum = run.td_sum, run.td_abs_sum
+    if config.record_td_error:  # before the update, of the state it changes
+        td = jnp.where(active, rule.td_error(table, run.algorithm_state, x), 0.0)
+        td_sum, td_abs_sum = td_sum + td, td_abs_sum + jnp.abs(td)
+    algorithm_state = rule.update(table, run.algorithm_state, x)
+
+    episode_return = run.episode_return + reward
     if config.streak_return is None:  # the article: the episode lasted long
         counts = run.time_step >= config.solved_time
     else:
@@ -187,6 +199,14 @@ def transition(config: Config, table: QCells, pool: tuple, carry, bits):
     last = run.episode + 1 >= config.max_episodes
     if config.streak_to_end is not None:
         last = last | (streak > config.streak_to_end)
+
+    num_steps = run.num_steps + active
+    stopped = run.stopped | (over & last)
+    unfinished = run.unfinished
+    if config.max_total_steps is not None:  # the run's own bound, in transitions
+        bound = active & (num_steps >= config.max_total_steps)
+        stopped = stopped | bound
+        unfinished = unfinished | (bound & ~over)
 
     def advance(new, old):  # the running episode goes on
         return jnp.where(active, new, old)
@@ -201,12 +221,15 @@ def transition(config: Config, table: QCells, pool: tuple, carry, bits):
         time_step=advance(length, run.time_step),
         episode_return=advance(episode_return, run.episode_return),
         streak=streak,
-        num_steps=run.num_steps + active,
-        stopped=run.stopped | (over & last),
+        num_steps=num_steps,
+        stopped=stopped,
         waiting=run.waiting | over,
         next_action=None
         if next_action is None
         else jnp.where(active, next_action, run.next_action),
+        unfinished=unfinished,
+        td_sum=td_sum,
+        td_abs_sum=td_abs_sum,
     )
     return run, chunk
 
@@ -227,10 +250,17 @@ def log_ended(run: Running, chunk: Chunk) -> Chunk:
             for i, old in enumerate(buffer)
         )
 
-    return chunk._replace(
+    chunk = chunk._replace(
         log_length=log(chunk.log_length, run.time_step),
         log_return=log(chunk.log_return, run.episode_return),
         log_streak=log(chunk.log_streak, run.streak),
+    )
+    if chunk.log_td is None:
+        return chunk
+    steps = jnp.maximum(run.time_step, 1).astype(jnp.float32)
+    return chunk._replace(
+        log_td=log(chunk.log_td, run.td_sum / steps),
+        log_td_abs=log(chunk.log_td_abs, run.td_abs_sum / steps),
     )
 
 

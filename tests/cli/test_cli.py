@@ -328,6 +328,30 @@ def test_evaluate_one_seed_and_a_bad_index(trained, in_process):
     assert_one_line_error(bad, 2, "--seed-index", "0..2")
 
 
+def test_evaluate_on_fixed_start_seeds(trained, in_process):
+    """--start-seeds runs qjax.evaluate(seeds=...): the same episodes for every
+    trained seed, episode j from jax.random.key(S_j)."""
+    run_dir, _ = trained
+    done = in_process(
+        ["evaluate", run_dir, "--start-seeds", "3:6,40", "--seed-index", "2"]
+    )
+    assert done.returncode == 0, done.stderr
+    assert "4 episodes each" in done.stdout
+    result, _ = load_result(run_dir)
+    returns = qjax.evaluate(None, result.q_table[2], SMALL_CONFIG, seeds=[3, 4, 5, 40])
+    assert _table(done.stdout)["2"][2] == pytest.approx(
+        float(returns.mean()), abs=0.005
+    )
+    for flags, message in [
+        (["--start-seeds", "0:5", "--episodes", "5"], "drop --episodes"),
+        (["--start-seeds", "0:5", "--seed", "1"], "drop --seed"),
+        (["--start-seeds", "5:5"], "'5:5' is not a comma-separated list"),
+        (["--start-seeds", "1,x"], "'x' is not"),
+        (["--start-seeds", "-1"], "'-1' is not"),
+    ]:
+        assert_one_line_error(in_process(["evaluate", run_dir, *flags]), 2, message)
+
+
 # --- qjax render ---------------------------------------------------------------------
 
 
@@ -470,6 +494,27 @@ MORE_BAD_INPUT = {
     "bootstrap": (["train", "--bootstrap", "x"], "--bootstrap", "textbook"),
     "no value": (["train", "--discount"], "--discount", "FLOAT"),
     "switch value": (["train", "--force=1"], "--force"),
+    "n steps": (["train", "--n-steps", "3"], "--n-steps", "n_step_sarsa", "q_learning"),
+    "trace decay": (["train", "--trace-decay", "0.5"], "--trace-decay", "sarsa_lambda"),
+    "bonus": (
+        ["train", "--algorithm", "dyna_q", "--exploration-bonus", "0.1"],
+        "--exploration-bonus",
+        "dyna_q_plus",
+    ),
+    "bad n": (
+        ["train", "--algorithm", "n_step_sarsa", "--n-steps", "0"],
+        "--n-steps 0",
+    ),
+    "planning": (
+        ["train", "--algorithm", "dyna_q", "--planning-steps", "-1"],
+        "--planning-steps -1",
+    ),
+    "traces": (["train", "--algorithm", "sarsa_lambda", "--traces", "x"], "--traces"),
+    "lambda": (
+        ["train", "--algorithm", "sarsa_lambda", "--trace-decay", "2"],
+        "--trace-decay",
+        "[0, 1]",
+    ),
 }
 
 
@@ -618,7 +663,8 @@ def test_help_shows_the_tasks_defaults(in_process):
     text = " ".join(completed.stdout.split())
     assert f"(default: {mountain_car.max_episodes})" in text
     assert "(default: " + " ".join(map(str, mountain_car.buckets)) + ")" in text
-    assert "--algorithm {q_learning,sarsa,expected_sarsa,double_q_learning}" in text
+    names = ",".join(qjax.algorithms.ALGORITHMS)  # every built-in, wrapped or not
+    assert "--algorithm{" + names + "}" in "".join(completed.stdout.split())
     assert "--tie-break {first,random}" in text
     assert "--preset" in text
 
@@ -667,6 +713,26 @@ def test_task_run_with_another_algorithm(in_process, tmp_path):
     assert_one_line_error(rerun, 2, "--algorithm", "sarsa")
     again = in_process(["train", "--resume", "mc", "--algorithm", "sarsa"])
     assert again.returncode == 0, again.stderr
+
+
+def test_an_algorithm_with_static_flags_and_its_hyperparameter(in_process, tmp_path):
+    """--traces is part of the algorithm value, --trace-decay a Config leaf;
+    the run file records both, and a resumed run must keep them."""
+    args = ["train", "--env-id", "FrozenLake-v1", "--max-episodes", "3"]
+    args += ["--algorithm", "sarsa_lambda", "--traces", "replacing"]
+    args += ["--trace-decay", "0.8", "--no-pictures", "--no-progress"]
+    completed = in_process([*args, "--out", "lake"])
+    assert completed.returncode == 0, completed.stderr
+    data = json.loads((tmp_path / "lake" / "config.json").read_text())
+    assert data["algorithm"] == "sarsa_lambda(traces=replacing)"
+    assert data["trace_decay"] == pytest.approx(0.8)
+    want = qjax.Config(
+        env_id="FrozenLake-v1", max_episodes=3, trace_decay=0.8,
+        algorithm=qjax.algorithms.sarsa_lambda(traces="replacing"),
+    )  # fmt: skip
+    assert qjax.Config(**data) == want
+    rerun = in_process(["train", "--resume", "lake", "--traces", "accumulating"])
+    assert_one_line_error(rerun, 2, "--algorithm", "sarsa_lambda(traces=replacing)")
 
 
 def test_a_task_without_drawing_skips_policy_gif(in_process, tmp_path):

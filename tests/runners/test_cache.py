@@ -26,7 +26,11 @@ _PROBE = textwrap.dedent(
         if name == "/jax/compilation_cache/cache_hits" else None
     )
     import qjax
-    result = qjax.study(jax.random.key(3), qjax.Config(max_episodes=30), 4)
+    config = qjax.Config(max_episodes=30)
+    if STUDY:
+        result = qjax.study(jax.random.key(3), config, 4)
+    else:  # one program: enough to see where the cache is written, or not
+        result = jax.jit(qjax.train)(jax.random.key(3), config)
     where = qjax.compile_cache_dir()
     print(json.dumps({
         "dir": None if where is None else str(where),
@@ -52,8 +56,10 @@ def _python(code: str, tmp_path: Path, **env_vars: str) -> subprocess.CompletedP
     return done
 
 
-def _probe(tmp_path: Path, **env_vars: str) -> dict:
-    done = _python(_PROBE, tmp_path, **env_vars)
+def _probe(tmp_path: Path, study: bool = False, **env_vars: str) -> dict:
+    """The probe in a fresh process: a study (its three programs), or one
+    jitted train (cheaper, for where the cache goes)."""
+    done = _python(f"STUDY = {study}\n" + _PROBE, tmp_path, **env_vars)
     return json.loads(done.stdout.strip().splitlines()[-1])
 
 
@@ -65,14 +71,14 @@ def _entries(directory: Path) -> list[str]:
 def test_default_cache_is_under_xdg_cache_home_and_a_second_process_hits_it(
     tmp_path,
 ):
-    cold = _probe(tmp_path)
+    cold = _probe(tmp_path, study=True)
     where = tmp_path / "xdg" / "qjax"
     assert cold["dir"] == str(where)
     names = _entries(where)
     # The study's setup, device call and result programs are all kept.
     for program in ("jit_init", "jit_local", "jit_finalize"):
         assert any(name.startswith(program) for name in names), names
-    warm = _probe(tmp_path)
+    warm = _probe(tmp_path, study=True)
     assert warm["hits"] >= 3  # the three programs came from the cache
     assert warm["steps"] == cold["steps"] and warm["q"] == cold["q"]
     # The cold process compiled them itself. (On a loaded machine a small
@@ -90,11 +96,26 @@ def test_qjax_cache_dir_moves_the_cache(tmp_path):
     assert not (tmp_path / "xdg" / "qjax").exists()
 
 
-@pytest.mark.parametrize("off", ["off", "0", "none", "OFF"])
-def test_qjax_cache_dir_off_turns_the_cache_off(tmp_path, off):
-    report = _probe(tmp_path, QJAX_CACHE_DIR=off)
+def test_qjax_cache_dir_off_turns_the_cache_off(tmp_path):
+    report = _probe(tmp_path, QJAX_CACHE_DIR="off")
     assert report["dir"] is None
     assert report["hits"] == 0
+    assert not (tmp_path / "xdg" / "qjax").exists()
+    # Its other spellings, through what the import calls, in one process.
+    code = textwrap.dedent(
+        """
+        import os, qjax
+        from qjax.runners import _cache
+        for value in ("0", "none", "OFF", "None"):
+            _cache.disable_compile_cache()
+            os.environ["QJAX_CACHE_DIR"] = value
+            assert _cache.enable_compile_cache_by_default() is None, value
+            assert qjax.compile_cache_dir() is None, value
+        print("off")
+        """
+    )
+    done = _python(code, tmp_path, QJAX_CACHE_DIR="off")
+    assert done.stdout.split() == ["off"]
     assert not (tmp_path / "xdg" / "qjax").exists()
 
 

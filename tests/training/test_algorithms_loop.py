@@ -14,6 +14,9 @@ from agreement import assert_train_vmap_study_agree
 import qjax
 
 SHORT = qjax.Config(max_episodes=60, streak_to_end=5)
+# The one-step TD algorithms; the others (n-step, traces, planning) have their
+# own tests, on smaller tasks (tests/algorithms/test_planning_and_traces.py).
+ONE_STEP = ("q_learning", "sarsa", "expected_sarsa", "double_q_learning")
 train_jit = jax.jit(qjax.train)
 
 
@@ -30,7 +33,7 @@ def toys():
     _register("test/Forbidden-v0", toy_envs.Forbidden)
 
 
-@pytest.mark.parametrize("algorithm", qjax.algorithms.ALGORITHMS)
+@pytest.mark.parametrize("algorithm", ONE_STEP)
 @pytest.mark.parametrize("tie_break", qjax.algorithms.TIE_BREAKS)
 def test_train_vmap_study_agree(algorithm, tie_break):
     config = SHORT.replace(algorithm=algorithm, tie_break=tie_break)
@@ -44,7 +47,7 @@ def test_train_vmap_study_agree(algorithm, tie_break):
 
 def test_algorithms_learn_cartpole():
     key = jax.random.key(0)
-    for algorithm in qjax.algorithms.ALGORITHMS:
+    for algorithm in ONE_STEP:
         result = qjax.study(key, qjax.Config(algorithm=algorithm), 16)
         solved = np.asarray(result.solved_episode) >= 0
         assert solved.mean() >= 0.75, algorithm
@@ -67,7 +70,7 @@ def test_illegal_actions_are_never_taken(toys):
         max_episodes=30,
         explore_schedule=optax.constant_schedule(0.5),
     )
-    for algorithm in qjax.algorithms.ALGORITHMS:
+    for algorithm in ONE_STEP:
         result = train_jit(jax.random.key(1), config.replace(algorithm=algorithm))
         # Action 0 would pay +100 per step; only action 1 (-1) was ever taken.
         np.testing.assert_array_equal(result.episode_return, -10.0)

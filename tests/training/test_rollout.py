@@ -304,3 +304,69 @@ def test_evaluate_refuses_a_result_too_big(monkeypatch):
         ValueError, match="num_episodes=1000 needs about 4 kB.*allows 1 kB"
     ):
         qjax.evaluate(jax.random.key(0), _random_table(0), CONFIG, 1000)
+
+
+# --- the config's tie-break, and fixed start seeds ---------------------------------
+
+LAKE = qjax.Config(env_id="FrozenLake-v1")
+LAKE_ZEROS = jnp.zeros(LAKE.buckets + (LAKE.num_actions,), jnp.float32)
+
+
+def test_evaluate_breaks_ties_as_the_config_says():
+    """On an all-zero table every action ties: "first" always goes left and
+    never reaches FrozenLake's goal, "random" is the uniform policy, whose
+    exact success probability within the time limit value iteration gives."""
+    n = 4096
+    assert LAKE.tie_break == "random"  # FrozenLake's default, as it learns
+    lowest = qjax.evaluate(
+        jax.random.key(0), LAKE_ZEROS, LAKE.replace(tie_break="first"), n
+    )
+    assert float(jnp.max(lowest)) == 0.0
+    uniform = LAKE
+    returns = np.asarray(qjax.evaluate(jax.random.key(0), LAKE_ZEROS, uniform, n))
+    exact = float(qjax.greedy_value(LAKE_ZEROS, uniform))
+    assert 0.005 < exact < 0.05
+    # Four standard errors of a Bernoulli mean.
+    assert abs(returns.mean() - exact) < 4 * np.sqrt(exact * (1 - exact) / n)
+    # The rollout itself follows it (the CLI's render and evaluate use it).
+    actions = jax.jit(qjax.rollout)(jax.random.key(3), LAKE_ZEROS, uniform).action
+    assert len(set(np.asarray(actions).tolist())) > 1
+
+
+def test_evaluate_on_fixed_start_seeds():
+    """Episode i of ``seeds=`` is the rollout of ``jax.random.key(seeds[i])``,
+    whatever the batching, in evaluate and evaluate_summary alike."""
+    table = jax.random.normal(jax.random.key(5), LAKE_ZEROS.shape)
+    seeds = [7, 0, 42, 2**32 - 1, 7, 123, 9]
+    keys = jax.vmap(jax.random.key)(jnp.asarray(seeds, jnp.uint32))
+    expected = jax.jit(jax.vmap(lambda k: qjax.rollout(k, table, LAKE)))(keys)
+    returns, lengths = jax.jit(
+        lambda s: qjax.evaluate(None, table, LAKE, seeds=s, return_lengths=True)
+    )(jnp.asarray(seeds, jnp.uint32))
+    np.testing.assert_array_equal(returns, expected.reward.sum(axis=-1))
+    np.testing.assert_array_equal(lengths, expected.length)
+    batched = qjax.evaluate(None, table, LAKE, seeds=np.asarray(seeds), batch_size=3)
+    np.testing.assert_array_equal(np.asarray(batched), np.asarray(returns))
+    summary = qjax.training.evaluate_summary(
+        None, table, LAKE, seeds=seeds, batch_size=2
+    )
+    assert float(summary.mean_return) == pytest.approx(float(np.mean(returns)))
+    assert int(summary.min_length) == int(np.min(lengths))
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "message"),
+    [
+        ({"seeds": []}, "seeds=\\[\\]; allowed: a non-empty sequence of ints"),
+        ({"seeds": [1, -1]}, "seeds=\\[1, -1\\]"),
+        ({"seeds": [0.5]}, "seeds=\\[0.5\\]"),
+        ({"seeds": [2**32]}, "4,294,967,295"),
+        ({"seeds": [1, 2], "num_episodes": 3}, "num_episodes=3 but 2 seeds"),
+        ({"seeds": [1], "key": 0}, "give key or seeds, not both"),
+        ({"key": None}, "key=None needs seeds="),
+    ],
+)
+def test_bad_start_seeds_name_the_argument(kwargs, message):
+    kwargs = {"key": None, **kwargs}
+    with pytest.raises(ValueError, match=message):
+        qjax.evaluate(q_table=LAKE_ZEROS, config=LAKE, **kwargs)

@@ -106,8 +106,13 @@ def test_shapes_and_dtypes():
         "num_steps": ((), jnp.int32),
         "solved_episode": ((), jnp.int32),
     }
-    assert set(result._fields) == set(expected) | {"q_tables"}
+    assert set(result._fields) == set(expected) | {
+        "q_tables",
+        "td_error",
+        "td_error_abs",
+    }
     assert result.q_tables is None  # one table: Q-learning
+    assert result.td_error is None and result.td_error_abs is None  # not recorded
     for name, (shape, dtype) in expected.items():
         value = getattr(result, name)
         assert value.shape == shape, name
