@@ -23,11 +23,13 @@ Then 1,024-seed studies of Sarsa, Expected Sarsa and Double Q-learning on the
 article's task and of FrozenLake-v1 and CliffWalking-v1 with their defaults,
 each next to its task stepped by random actions through the same adapter.
 Then the tasks section (``--tasks`` runs it alone, into
-``results_tasks.json``; ``--skip-others`` leaves it out): a 1,024-seed study
+``results_tasks.json``, where ``--task-ids`` replaces only the rows of the
+tasks it names; ``--skip-others`` leaves it out): a 1,024-seed study
 of every built-in task with its defaults (the longest with ``max_episodes``
 capped, see ``TASK_CAPS``) and of the other algorithms on CartPole-v0, each
 next to the task stepped at random and to a vectorized NumPy Q-learner over
-as many seeds (``benchmarks/numpy_learner.py``); FrozenLake-v1's study next
+as many seeds (``benchmarks/numpy_learner.py``; a task it has no stepper for
+is noted, not measured); FrozenLake-v1's study next
 to its learner as a plain C loop (``benchmarks/c_loop_frozenlake.c``); and a
 100,000-episode Blackjack-v1 study of 4 seeds against Gymnasium's "Solving
 Blackjack with Q-Learning" tutorial loop, per episode.
@@ -372,10 +374,22 @@ def worker_numpy(
     max_seconds: float,
     algorithm: str = "q_learning",
 ) -> dict:
-    """The vectorized NumPy learner (``benchmarks/numpy_learner.py``)."""
+    """The vectorized NumPy learner (``benchmarks/numpy_learner.py``); a task it
+    has no stepper for is ``{"skipped": why}``."""
     sys.path.insert(0, str(ROOT / "benchmarks"))
     import numpy_learner
 
+    import qjax
+
+    fields = {"env_id": env_id}
+    if max_episodes is not None:
+        fields["max_episodes"] = max_episodes
+    try:  # setup only: the stepper exists or says why not
+        numpy_learner.make_task(
+            env_id, np.random.default_rng(0), 1, qjax.Config(**fields)
+        )
+    except ValueError as error:
+        return {"env_id": env_id, "skipped": str(error)}
     out = numpy_learner.learn(
         env_id,
         num_seeds,
@@ -471,6 +485,8 @@ TASK_IDS = (
     "FrozenLake-misc", "CliffWalking-v1", "Blackjack-v1", "FourRooms-misc",
     "DeepSea-bsuite", "Catch-bsuite", "UmbrellaChain-bsuite",
     "DiscountingChain-bsuite", "BernoulliBandit-misc", "GaussianBandit-misc",
+    "Taxi-v3", "Taxi-v4", "WindyGridworld-sutton-barto", "DynaMaze-sutton-barto",
+    "BlockingMaze-sutton-barto", "ShortcutMaze-sutton-barto",
 )  # fmt: skip
 TASK_STUDIES = tuple({"env_id": env_id} for env_id in TASK_IDS) + OTHER_STUDIES[:3]
 # Tasks whose default 1,024-seed study would run well over a minute here (an
@@ -504,9 +520,13 @@ def _run_worker(name: str, **kwargs) -> dict:
 
 def _median_runs(name: str, repeats: int, first: dict | None = None, **kwargs) -> dict:
     """Medians over ``repeats`` runs of a worker (plus ``first``, a run already
-    made, when given) of its numeric figures, with the runs themselves."""
-    runs = [] if first is None else [first]
-    runs += [_run_worker(name, **kwargs) for _ in range(repeats)]
+    made, when given) of its numeric figures, with the runs themselves; a
+    first run that is a skip (``{"skipped": why}``) is returned as it is."""
+    runs = [first] if first is not None else [_run_worker(name, **kwargs)]
+    if "skipped" in runs[0]:  # nothing to take medians of, nor to repeat
+        return runs[0]
+    more = repeats if first is not None else repeats - 1
+    runs += [_run_worker(name, **kwargs) for _ in range(more)]
     keys = [k for k, v in runs[0].items() if isinstance(v, int | float)]
     summary = {k: statistics.median(r[k] for r in runs) for k in keys}
     summary["runs"] = runs
@@ -552,7 +572,8 @@ def main(argv: list[str] | None = None) -> int:
         "--task-ids",
         default="",
         help="with --tasks: only these comma-separated env ids (and the C loop and"
-        " Blackjack rows only if FrozenLake-v1 and Blackjack-v1 are among them)",
+        " Blackjack rows only if FrozenLake-v1 and Blackjack-v1 are among them),"
+        " merged into the JSON's rows by config (the other rows stay)",
     )
     parser.add_argument("--repeats", type=int, default=3, help="runs per figure")
     parser.add_argument("--json", type=Path, default=None, help="where the JSON goes")
@@ -574,7 +595,26 @@ def main(argv: list[str] | None = None) -> int:
         repeats = 1 if args.smoke else args.repeats
         seeds = 8 if args.smoke else args.task_seeds
         only = tuple(x for x in args.task_ids.split(",") if x)
-        _tasks_section(report, args.smoke, repeats, seeds, {}, args.json, only)
+        unknown = sorted(set(only) - set(TASK_IDS))
+        if unknown:
+            parser.error(
+                f"--task-ids: not in bench.py's TASK_IDS: {', '.join(unknown)}"
+            )
+        earlier = None
+        if only and not args.smoke and args.json.exists():
+            # Only some tasks: the other rows (and the C loop and Blackjack
+            # rows, unless measured again) stay as the file has them.
+            previous = json.loads(args.json.read_text())
+            earlier = previous.get("tasks", [])
+            date = previous.get("machine", {}).get("date")
+            for row in earlier:
+                row.setdefault("date", date)
+            report = {**previous, "machine": report["machine"]}
+            print(
+                f"--task-ids: merging into {args.json} ({len(earlier)} rows there)",
+                flush=True,
+            )
+        _tasks_section(report, args.smoke, repeats, seeds, {}, args.json, only, earlier)
         _write(args.json, report)
         return 0
 
@@ -690,6 +730,7 @@ def _tasks_section(
     measured: dict,
     path: Path | None = None,
     only: tuple[str, ...] = (),
+    earlier: list[dict] | None = None,
 ) -> None:
     """Every built-in task's study (and the other algorithms' on CartPole-v0)
     next to the task stepped at random and the NumPy learner, over the same
@@ -698,6 +739,8 @@ def _tasks_section(
     ``measured`` holds rows the other studies measured already (same worker,
     same arguments), which are reused rather than run again. With ``path``,
     the report is written there after each row (the section runs long).
+    ``earlier`` holds rows of an earlier report that this one keeps: a row
+    measured now replaces the one of the same config, the others stay.
     """
     studies = SMOKE_TASKS if smoke else TASK_STUDIES
     if only:
@@ -736,23 +779,39 @@ def _tasks_section(
             "numpy": numpy_row,
             "transitions_per_s": rate,
             "over_random_stepping": rate / random_rate,
-            "over_numpy": rate / numpy_row["transitions_per_s"],
+            # None where the NumPy learner has no stepper (numpy says why).
+            "over_numpy": (
+                None
+                if "skipped" in numpy_row
+                else rate / numpy_row["transitions_per_s"]
+            ),
+            "date": time.strftime("%Y-%m-%d"),
         }
         if "algorithm" in fields:
             q_rate = rows[0]["transitions_per_s"]  # CartPole-v0, Q-learning
             row["over_q_learning"] = rate / q_rate
         rows.append(row)
         print(_task_line(row), flush=True)
-        report["tasks"] = rows
+        report["tasks"] = _merged_rows(earlier, rows)
         if path is not None:
             _write(path, report, quiet=True)
-    print(_tasks_table(rows), flush=True)
+    print(_tasks_table(report.get("tasks", rows)), flush=True)
 
     ids = {f.get("env_id", "CartPole-v0") for f in studies}
     if "FrozenLake-v1" in ids:
         _frozen_lake_c_row(report, rows, repeats, num_seeds)
     if not only or "Blackjack-v1" in ids:
         _blackjack_row(report, smoke, repeats)
+
+
+def _merged_rows(earlier: list[dict] | None, rows: list[dict]) -> list[dict]:
+    """``earlier``'s task rows with those of ``rows`` put in by config (a row
+    of the same config replaced), in ``TASK_STUDIES``' order (others last)."""
+    order = {json.dumps(f, sort_keys=True): i for i, f in enumerate(TASK_STUDIES)}
+    by_config = {json.dumps(r["config"], sort_keys=True): r for r in earlier or ()}
+    by_config.update({json.dumps(r["config"], sort_keys=True): r for r in rows})
+    keys = sorted(by_config, key=lambda k: order.get(k, len(order)))
+    return [by_config[k] for k in keys]
 
 
 def _frozen_lake_c_row(report: dict, rows: list, repeats: int, num_seeds: int) -> None:
@@ -975,14 +1034,18 @@ def _task_line(row: dict) -> str:
         extra += f", max_episodes capped at {row['max_episodes_cap']:,}"
     if "over_q_learning" in row:
         extra += f", {row['over_q_learning']:.2f}x the Q-learning study"
+    if row.get("over_numpy") is None:
+        numpy_part = f"NumPy skipped ({numpy_row.get('skipped')})"
+        ratio_part = ""
+    else:
+        numpy_part = f"NumPy {numpy_row['transitions_per_s'] / 1e6:.2f} M/s"
+        ratio_part = f", study/NumPy {row['over_numpy']:.1f}x"
     return (
         f"task {what} ({int(row['num_seeds']):,} seeds): study"
         f" {row['transitions_per_s'] / 1e6:.2f} M transitions/s (run"
         f" {study['run_s']:.1f} s, compile {study['compile_s']:.1f} s), random"
-        f" stepping {row['random_env_steps_per_s'] / 1e6:.2f} M/s, NumPy"
-        f" {numpy_row['transitions_per_s'] / 1e6:.2f} M/s; study/random"
-        f" {row['over_random_stepping']:.2f}x, study/NumPy"
-        f" {row['over_numpy']:.1f}x" + extra
+        f" stepping {row['random_env_steps_per_s'] / 1e6:.2f} M/s, {numpy_part};"
+        f" study/random {row['over_random_stepping']:.2f}x" + ratio_part + extra
     )
 
 
@@ -1002,12 +1065,19 @@ def _tasks_table(rows: list[dict]) -> str:
         if row.get("max_episodes_cap") is not None:
             note.append(f"max_episodes={row['max_episodes_cap']:,}")
         q_ratio = row.get("over_q_learning")
+        over_numpy = row.get("over_numpy")
+        if over_numpy is None:
+            note.append("no NumPy stepper")
+            numpy_rate, over_numpy = "–", "–"
+        else:
+            numpy_rate = f"{row['numpy']['transitions_per_s'] / 1e6:.2f}"
+            over_numpy = f"{over_numpy:.1f}x"
         lines.append(
             f"| {what} | {row['transitions_per_s'] / 1e6:.2f}"
             f" | {row['study']['wasted_fraction']:.0%}"
             f" | {row['random_env_steps_per_s'] / 1e6:.2f}"
-            f" | {row['numpy']['transitions_per_s'] / 1e6:.2f}"
-            f" | {row['over_random_stepping']:.2f}x | {row['over_numpy']:.1f}x"
+            f" | {numpy_rate}"
+            f" | {row['over_random_stepping']:.2f}x | {over_numpy}"
             f" | {'–' if q_ratio is None else f'{q_ratio:.2f}x'}"
             f" | {', '.join(note) or '–'} |"
         )

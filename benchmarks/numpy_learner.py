@@ -18,9 +18,13 @@ next-step autoreset); Gymnasium has no NumPy vector version of the other
 tasks, so they are transcriptions of the dynamics qjax steps: gymnax's
 classic control (MountainCar, its continuous twin, Acrobot, Pendulum),
 gymnax's slippery FrozenLake, Gymnasium's CliffWalking and infinite-deck
-Blackjack (``sab=True``), and gymnax's misc and bsuite tasks. Random numbers
-come from one ``numpy.random.Generator``, so runs are not bit-identical
-with qjax's; the learning problem is the same.
+Blackjack (``sab=True``), and gymnax's misc and bsuite tasks. The tasks
+qjax itself steps as a finite table of outcomes (Taxi, Sutton & Barto's
+grids and mazes) have one generic stepper, :class:`FiniteTask`, which reads
+that table (and the legal-action mask, which the learner then applies as
+qjax does) from the task's adapter. Random numbers come from one
+``numpy.random.Generator``, so runs are not bit-identical with qjax's; the
+learning problem is the same.
 
 Run as a script for a quick check (``python benchmarks/numpy_learner.py
 CartPole-v0 --seeds 64``).
@@ -494,8 +498,74 @@ class GaussianBandit:
         return np.where(self.time == 0, 0, np.where(self.last_action == 0, 1, arm1))
 
 
+class FiniteTask:
+    """Any finite task qjax steps as a table of outcomes (``FiniteEnv``: Taxi,
+    Sutton & Barto's grids and mazes, ``from_mdp`` tasks), read from its
+    adapter's parameters rather than written out again.
+
+    The table is the one qjax samples (``qjax/envs/_finite_env.py``): from
+    row ``s`` under ``a`` in phase ``p`` the ``k``-th outcome has cumulative
+    probability ``cumulative[p, s, a, k]`` and leads to ``next_row``, paying
+    ``reward`` (Gymnasium's own per-outcome reward for toy text, the MDP's
+    ``rewards[s, a, s']`` for ``from_mdp``) and ending the episode where
+    ``done``. One uniform number per seed and step picks the first outcome
+    whose cumulative probability exceeds it (clipped to the last used one);
+    a start is drawn from ``initial`` the same way. A table with several
+    phases (the blocking and shortcut mazes' walls) uses phase ``p`` from
+    step ``phase_starts[p]`` of the episode on, counted from its reset as
+    qjax's environment state counts ``time``. ``legal`` is the bool
+    ``(S, A)`` legal-action table (``qjax.envs.legal_action_table``), or None.
+    """
+
+    def __init__(self, rng, n, adapter):
+        import qjax
+
+        params = adapter.params
+        self.rng = rng
+        self.cumulative = np.asarray(params.cumulative, np.float32)
+        self.last = np.asarray(params.last, np.int64)
+        self.next_row = np.asarray(params.next_row, np.int64)
+        self.reward = np.asarray(params.reward, np.float32)
+        self.done = np.asarray(params.done, bool)
+        self.initial = np.asarray(params.initial, np.float32)
+        self.phase_starts = np.asarray(params.phase_starts, np.int64)
+        self.legal = qjax.envs.legal_action_table(adapter)
+        self.row = np.zeros(n, np.int64)
+        self.time = np.zeros(n, np.int64)  # steps since the episode's reset
+        self.reset(np.ones(n, bool))
+
+    def reset(self, mask):
+        u = self.rng.random(int(mask.sum()), dtype=np.float32)
+        start = np.searchsorted(self.initial, u, side="right")
+        self.row[mask] = np.minimum(start, self.initial.shape[0] - 1)
+        self.time[mask] = 0
+
+    def step(self, action):
+        if self.phase_starts.shape[0] > 1:
+            phase = (self.time[:, None] >= self.phase_starts).sum(1) - 1
+        else:
+            phase = 0
+        at = (phase, self.row, action)
+        u = self.rng.random(action.shape[0], dtype=np.float32)
+        k = (self.cumulative[at] <= u[:, None]).sum(1)
+        at = (*at, np.minimum(k, self.last[at]))
+        self.row = self.next_row[at]
+        self.time = self.time + 1
+        return self.reward[at], self.done[at]
+
+    def features(self):
+        return self.row
+
+
 def make_task(env_id: str, rng: np.random.Generator, n: int, config=None):
-    """The NumPy stepper of a built-in task, for ``n`` seeds."""
+    """The NumPy stepper of a built-in task, for ``n`` seeds.
+
+    The hand-written steppers first; then any task qjax steps as a finite
+    table (:class:`FiniteTask`, read from ``config.env``).
+
+    Raises:
+      ValueError: for a task with neither (the message says why).
+    """
     if env_id in ("CartPole-v0", "CartPole-v1"):
         return CartPole(rng, n)
     if env_id == "MountainCar-v0":
@@ -523,9 +593,19 @@ def make_task(env_id: str, rng: np.random.Generator, n: int, config=None):
         "BernoulliBandit-misc": BernoulliBandit,
         "GaussianBandit-misc": GaussianBandit,
     }
-    if env_id not in tasks:
-        raise ValueError(f"no NumPy stepper for env_id={env_id!r}")
-    return tasks[env_id](rng, n)
+    if env_id in tasks:
+        return tasks[env_id](rng, n)
+    if config is None:
+        import qjax
+
+        config = qjax.Config(env_id=env_id)
+    adapter = config.env
+    if type(adapter.env).__name__ == "FiniteEnv":
+        return FiniteTask(rng, n, adapter)
+    raise ValueError(
+        f"no NumPy stepper for env_id={env_id!r}: it has no hand-written one and"
+        f" qjax does not step it as a finite table ({type(adapter.env).__name__})"
+    )
 
 
 # --- the learner ---------------------------------------------------------------------
@@ -630,10 +710,22 @@ def learn(
     row = rows()
     next_action = np.zeros(n, np.int64)  # Sarsa's, chosen last step
     transitions = 0
+    # The legal actions of each row (Taxi's action_mask), or None: all. As
+    # qjax's policies (qjax/algorithms/_policy.py): exploration draws among the
+    # legal actions, greedy max/argmax range over them, and a row with none
+    # bootstraps 0.
+    legal = getattr(task, "legal", None)
+    if legal is not None:  # each row's legal actions first, and how many
+        legal_first = np.argsort(~legal, 1, kind="stable")
+        legal_count = np.maximum(legal.sum(1), 1)
 
-    def greedy(values):
+    def greedy(values, ok=None):
+        if ok is not None:
+            values = np.where(ok, values, -np.inf)
         if random_ties:
             best = values == values.max(1, keepdims=True)
+            if ok is not None:
+                best &= ok
             return np.argmax(np.where(best, rng.random((n, actions)), -1.0), 1)
         return np.argmax(values, 1)
 
@@ -642,7 +734,11 @@ def learn(
         if num_tables == 2:
             values = values + tables[1, lanes, at]
         explores = rng.random(n) < epsilon
-        return np.where(explores, rng.integers(0, actions, n), greedy(values))
+        if legal is None:
+            return np.where(explores, rng.integers(0, actions, n), greedy(values))
+        # The k-th legal action, k uniform among the row's legal ones.
+        drawn = legal_first[at, rng.integers(0, legal_count[at])]
+        return np.where(explores, drawn, greedy(values, legal[at]))
 
     start = time.perf_counter()
     stop_at = start + (max_seconds if max_seconds is not None else float("inf"))
@@ -661,12 +757,16 @@ def learn(
         else:  # a view: the single table indexed as plainly as it can be
             table = tables[0]
         values_t = table[lanes, next_row]
-        if algorithm == "q_learning":
+        ok_t = None if legal is None else legal[next_row]
+        if algorithm == "q_learning" and ok_t is None:
             bootstrap = values_t.max(1)
+        elif algorithm == "q_learning":
+            bootstrap = np.where(ok_t, values_t, -np.inf).max(1)
+            bootstrap = np.where(ok_t.any(1), bootstrap, np.float32(0))
         elif algorithm == "sarsa":
             next_action = choose(next_row, epsilon)
             bootstrap = values_t[lanes, next_action]
-        elif algorithm == "expected_sarsa":
+        elif algorithm == "expected_sarsa" and ok_t is None:
             best = values_t == values_t.max(1, keepdims=True)
             if not random_ties:  # all the greedy mass on the first maximizer
                 best = np.arange(actions) == np.argmax(values_t, 1)[:, None]
@@ -674,8 +774,20 @@ def learn(
                 best.sum(1, keepdims=True)
             )
             bootstrap = (probs * values_t).sum(1, dtype=np.float32)
+        elif algorithm == "expected_sarsa":  # epsilon / L on the L legal actions
+            masked = np.where(ok_t, values_t, -np.inf)
+            best = (masked == masked.max(1, keepdims=True)) & ok_t
+            if not random_ties:
+                best = np.arange(actions) == np.argmax(masked, 1)[:, None]
+            count = np.maximum(ok_t.sum(1, keepdims=True), 1)
+            probs = np.where(ok_t, epsilon[:, None] / count, 0) + (
+                1 - epsilon[:, None]
+            ) * best / np.maximum(best.sum(1, keepdims=True), 1)
+            bootstrap = (probs * values_t).sum(1, dtype=np.float32)
         else:  # Double Q: the other table evaluates this one's greedy action
-            bootstrap = other[lanes, next_row, greedy(values_t)]
+            bootstrap = other[lanes, next_row, greedy(values_t, ok_t)]
+            if ok_t is not None:
+                bootstrap = np.where(ok_t.any(1), bootstrap, np.float32(0))
         target = reward.astype(np.float32) + gamma * bootstrap
         old = table[lanes, row, action]
         lr = np.where(active, rates[episode], np.float32(0))

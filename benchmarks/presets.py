@@ -10,7 +10,7 @@ trains 32 seeds; each seed's greedy policy is then measured exactly
 (``qjax.greedy_value``: its success probability, or its return, within the
 task's time limit, by policy evaluation on ``qjax.mdp``) and as a fraction of
 ``qjax.optimum``. It prints and writes (``benchmarks/presets.json``): the
-episodes trained, the median and worst fraction, the shares of seeds at 90%,
+episodes trained, the median and worst value and fraction, the shares of seeds at 90%,
 95% and 99% of the optimum, the mean online return of the last 100 training
 episodes (Sutton & Barto's Example 6.6 figure), and the wall time of the
 study, cold (compilation included) and warm (the same study again), on this
@@ -34,6 +34,7 @@ PRESETS = (
     "cliffwalking-sarsa",
     "cliffwalking-q-learning",
     "cliffwalking-expected-sarsa",
+    "blackjack",
 )
 
 
@@ -60,13 +61,14 @@ def measure(name: str) -> dict:
     return {
         "preset": name,
         "env_id": config.env_id,
-        "algorithm": config.algorithm,
+        "algorithm": config.algorithm.name,
         "score": best.score,
         "horizon": best.horizon,
         "optimum": best.value,
         "episodes": config.max_episodes,
         "transitions": int(np.asarray(result.episode_length).sum()),
         "median_value": float(np.median(finite)) if finite.size else None,
+        "worst_value": float(finite.min()) if finite.size else None,
         "never_ending_seeds": int((~np.isfinite(values)).sum()),
         "median_fraction": float(np.median(fractions)),
         "worst_fraction": float(fractions.min()),
@@ -93,7 +95,8 @@ def main(argv: list[str] | None = None) -> int:
         rows.append(row)
         print(
             f"{name}: median {row['median_fraction']:.3f} of the optimum"
-            f" {row['optimum']:.4g} (worst {row['worst_fraction']:.3f});"
+            f" {row['optimum']:.4g} (worst {row['worst_fraction']:.3f}; values:"
+            f" median {row['median_value']:.4g}, worst {row['worst_value']:.4g});"
             f" at 95%: {row['share_at_0.95']:.0%}, at 99%: {row['share_at_0.99']:.0%};"
             f" online return (last 100) {row['online_return_last_100']:.1f};"
             f" {row['cold_wall_s']:.1f} s cold, {row['warm_wall_s']:.1f} s warm",
@@ -134,7 +137,7 @@ def markdown(rows: list[dict]) -> str:
             f" ({r['optimum']:.4g}){loops} | {r['median_fraction']:.3f},"
             f" {r['worst_fraction']:.3f} | {r['share_at_0.90']:.0%} /"
             f" {r['share_at_0.95']:.0%} / {r['share_at_0.99']:.0%} |"
-            f" {r['online_return_last_100']:.1f} | {r['cold_wall_s']:.1f} s,"
+            f" {r['online_return_last_100']:.3g} | {r['cold_wall_s']:.1f} s,"
             f" {r['warm_wall_s']:.1f} s |"
         )
     return "\n".join(lines)
