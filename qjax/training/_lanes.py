@@ -18,6 +18,7 @@ loop's dispatch and control.)
 
 from __future__ import annotations
 
+import functools
 from typing import Any
 
 import jax
@@ -42,10 +43,32 @@ def _chunk_lanes(ts: TrainState, config: Config) -> TrainState:
     return jax.tree.map(lambda x: x[0], out)
 
 
+@functools.lru_cache(maxsize=64)
+def _lanes_program(config_axes: tuple, config_tree, lanes: int):
+    """``run_lane_chunk`` over ``lanes`` batched seeds, jitted once per batching.
+
+    ``vmap(train)`` batches the loop's ``while_loop``, whose batching rule
+    evaluates its body at least twice (to find which of the carry's leaves
+    become batched) and so calls :func:`_chunk_lanes_batched` twice. With the
+    seed state always batched and this function object kept, the second call
+    finds the first one's trace in ``jax.jit``'s cache instead of tracing the
+    chunk again (a third of tracing ``vmap(train)``). XLA inlines the call, so
+    the compiled program is the same.
+    """
+    axes = jax.tree.unflatten(config_tree, config_axes)
+    return jax.jit(jax.vmap(run_lane_chunk, in_axes=(0, axes), axis_size=lanes))
+
+
 @_chunk_lanes.def_vmap
 def _chunk_lanes_batched(axis_size: int, in_batched, ts: TrainState, config: Config):
     ts_batched, config_batched = in_batched
-    axes = (_lane_axes(ts_batched), _lane_axes(config_batched))
+    # Every seed's state gets the lane axis: a leaf the seeds share (the first
+    # evaluation of a batched while loop's body) is broadcast to each lane.
+    ts = jax.tree.map(
+        lambda x, b: x if b else jnp.broadcast_to(x, (axis_size, *jnp.shape(x))),
+        ts,
+        ts_batched,
+    )
     lanes = axis_size
     if axis_size < MIN_LANES:  # a batch of one rounds as one seed would: widen it
         lanes = MIN_LANES
@@ -53,9 +76,11 @@ def _chunk_lanes_batched(axis_size: int, in_batched, ts: TrainState, config: Con
         def widen(x, batched):
             return jnp.concatenate([x] * MIN_LANES) if batched else x
 
-        ts = jax.tree.map(widen, ts, ts_batched)
+        ts = jax.tree.map(lambda x: jnp.concatenate([x] * MIN_LANES), ts)
         config = jax.tree.map(widen, config, config_batched)
-    out = jax.vmap(run_lane_chunk, in_axes=axes, axis_size=lanes)(ts, config)
+    config_axes, config_tree = jax.tree.flatten(_lane_axes(config_batched))
+    program = _lanes_program(tuple(config_axes), config_tree, lanes)
+    out = program(ts, config)
     if lanes != axis_size:
         out = jax.tree.map(lambda x: x[:axis_size], out)
     return out, jax.tree.map(lambda _: True, out)

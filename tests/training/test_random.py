@@ -18,11 +18,21 @@ U32 = st.integers(0, 2**32 - 1)
     seed=st.integers(0, 2**31 - 1), counters=st.lists(U32, min_size=1, max_size=64)
 )
 def test_fold_in_bits_equal_jax_fold_in(seed, counters):
-    key = jax.random.key(seed)
-    n = jnp.asarray(counters, jnp.uint32)
-    expected = jax.vmap(lambda c: jax.random.key_data(jax.random.fold_in(key, c)))(n)
-    actual = jax.vmap(lambda c: _random.fold_in_bits(jax.random.key_data(key), c))(n)
+    # Padded to one length (repeating the last counter), so that every example
+    # runs the same two compiled programs rather than one pair per length.
+    padded = counters + counters[-1:] * (64 - len(counters))
+    key = jax.random.key_data(jax.random.key(seed))
+    n = jnp.asarray(padded, jnp.uint32)
+    expected, actual = _fold_in_both(key, n)
     np.testing.assert_array_equal(np.asarray(actual), np.asarray(expected))
+
+
+@jax.jit
+def _fold_in_both(key_data, counters):
+    key = jax.random.wrap_key_data(key_data)
+    expected = jax.vmap(lambda c: jax.random.key_data(jax.random.fold_in(key, c)))
+    actual = jax.vmap(lambda c: _random.fold_in_bits(key_data, c))
+    return expected(counters), actual(counters)
 
 
 def test_threefry_matches_the_published_known_answer():
