@@ -430,11 +430,10 @@ def blackjack_model(adapter: EnvAdapter):
     return blackjack_mdp(sab=rules.sutton_and_barto, natural=rules.natural)
 
 
-# The learner's settings for Blackjack (its variants built by blackjack() carry
-# them; qjax/_defaults.py's table takes Blackjack-v1's from here, since the
-# environments cannot import that layer): 20,000 hands, undiscounted,
-# exploration 0.5 -> 0.05 and learning 0.1 -> 0.01 (decay constant 2,000).
-BLACKJACK_LEARNER = dict(
+# The learner's settings for a Blackjack variant built by blackjack(): those
+# of Blackjack-v1 (BLACKJACK in qjax/_defaults.py, a layer the environments
+# cannot import); Blackjack-v1 itself reads them from that table.
+_BLACKJACK_LEARNER = dict(
     max_episodes=20_000,
     max_time_steps=20,
     streak_to_end=None,
@@ -479,7 +478,7 @@ def blackjack(sab: bool = True, natural: bool = False) -> EnvAdapter:
         time_limit=None,
         score="return",
         terminated="the player stuck or went bust",
-        defaults=None if sab else BLACKJACK_LEARNER,
+        defaults=None if sab else _BLACKJACK_LEARNER,
         model=blackjack_model,
         episode_steps=1.4,  # a hand is one or two decisions
         description=f"play Blackjack against the dealer ({rules}, stick 0 / hit 1)",
