@@ -15,6 +15,8 @@ from __future__ import annotations
 
 from typing import Any
 
+from qjax.envs._blackjack_learner import BLACKJACK_LEARNER
+
 # --- classic control ---------------------------------------------------------------
 
 # CartPole-v0 is the article's task: every Config default is its setting.
@@ -140,19 +142,9 @@ CLIFF_WALKING = dict(
 )
 
 # Blackjack-v1: 20,000 hands, undiscounted, exploration 0.5 -> 0.05 and
-# learning 0.1 -> 0.01 (decay constant 2,000).
-BLACKJACK = dict(
-    max_episodes=20_000,
-    max_time_steps=20,
-    streak_to_end=None,
-    bootstrap="textbook",
-    discount=1.0,
-    max_explore_rate=0.5,
-    min_explore_rate=0.05,
-    min_learning_rate=0.01,
-    max_learning_rate=0.1,
-    decay_constant=2000.0,
-)
+# learning 0.1 -> 0.01 (decay constant 2,000), written where the task's other
+# rules (qjax.envs.blackjack) read them too.
+BLACKJACK = BLACKJACK_LEARNER
 
 # Taxi-v3/v4: Q-learning with the textbook bootstrap, discount 0.99, a constant
 # learning rate of 0.5 and exploration 1 -> 0.01 (decay constant 100: epsilon

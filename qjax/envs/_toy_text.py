@@ -48,6 +48,7 @@ from flax import struct
 from gymnax.environments import environment, spaces
 
 from qjax.envs._adapter import Discrete, EnvAdapter
+from qjax.envs._blackjack_learner import BLACKJACK_LEARNER
 from qjax.envs._blackjack_model import blackjack_mdp
 from qjax.envs._from_gymnax import from_gymnax
 from qjax.envs._grids import grid_map
@@ -430,23 +431,6 @@ def blackjack_model(adapter: EnvAdapter):
     return blackjack_mdp(sab=rules.sutton_and_barto, natural=rules.natural)
 
 
-# The learner's settings for a Blackjack variant built by blackjack(): those
-# of Blackjack-v1 (BLACKJACK in qjax/_defaults.py, a layer the environments
-# cannot import); Blackjack-v1 itself reads them from that table.
-_BLACKJACK_LEARNER = dict(
-    max_episodes=20_000,
-    max_time_steps=20,
-    streak_to_end=None,
-    bootstrap="textbook",
-    discount=1.0,
-    max_explore_rate=0.5,
-    min_explore_rate=0.05,
-    min_learning_rate=0.01,
-    max_learning_rate=0.1,
-    decay_constant=2000.0,
-)
-
-
 def blackjack(sab: bool = True, natural: bool = False) -> EnvAdapter:
     """Blackjack under Gymnasium's ``sab`` and ``natural`` rules (the public
     :func:`qjax.envs.blackjack`, which imports this module on first use)."""
@@ -478,7 +462,7 @@ def blackjack(sab: bool = True, natural: bool = False) -> EnvAdapter:
         time_limit=None,
         score="return",
         terminated="the player stuck or went bust",
-        defaults=None if sab else _BLACKJACK_LEARNER,
+        defaults=None if sab else BLACKJACK_LEARNER,
         model=blackjack_model,
         episode_steps=1.4,  # a hand is one or two decisions
         description=f"play Blackjack against the dealer ({rules}, stick 0 / hit 1)",
