@@ -9,32 +9,32 @@ Run from the repository root (after the README's install command)::
 
 Every measurement runs in a fresh subprocess (so that compile times are cold
 and peak memory is that measurement's own) and is repeated ``--repeats`` times;
-the table shows medians. It prints, for ``qjax.Config()`` at 1, 64, 1,000, 1,024
-and 16,384 seeds through ``qjax.study`` (and at 1,000, 1,024 and 16,384 once
-more with loops compiled as single kernels, ``QJAX_FUSE_LOOPS=1``, see
-``qjax/runners/_xla.py``): compile time, run time after compile,
-learned transitions per second (the sum of episode lengths over the run time),
-the share of work spent on stopped seeds, and peak resident memory; and, as
-baselines, the article's Python loop on Gymnasium (a few seeds), gymnax's
-CartPole stepped by a random policy vmapped over 1,024 seeds, a plain
-``jax.vmap(qjax.train)`` over 1,024 seeds, and the article's learner as a plain
-C loop (``benchmarks/c_loop.c``, ``cc -O2``) over 1,024 seeds on every core.
-Then 1,024-seed studies of Sarsa, Expected Sarsa and Double Q-learning on the
-article's task and of FrozenLake-v1 and CliffWalking-v1 with their defaults,
-each next to its task stepped by random actions through the same adapter.
-Then the tasks section (``--tasks`` runs it alone, into
+the table shows medians. (``--smoke``, which checks that every figure is made,
+not what it is, runs the workers that need no process of their own one after
+another in one shared worker process.) It prints, for ``qjax.Config()`` at 1,
+64, 1,000, 1,024 and 16,384 seeds through ``qjax.study`` (and at 1,000, 1,024
+and 16,384 once more with loops compiled as single kernels,
+``QJAX_FUSE_LOOPS=1``, see ``qjax/runners/_xla.py``): compile time, run time
+after compile, learned transitions per second (the sum of episode lengths over
+the run time), the share of work spent on stopped seeds, and peak resident
+memory; and, as baselines, the article's Python loop on Gymnasium (a few
+seeds), gymnax's CartPole stepped by a random policy vmapped over 1,024 seeds,
+a plain ``jax.vmap(qjax.train)`` over 1,024 seeds, and the article's learner as
+a plain C loop (``benchmarks/c_loop.c``, ``cc -O2``) over 1,024 seeds on every
+core. Then 1,024-seed studies of Sarsa, Expected Sarsa and Double Q-learning on
+the article's task and of FrozenLake-v1 and CliffWalking-v1 with their
+defaults, each next to its task stepped by random actions through the same
+adapter. Then the tasks section (``--tasks`` runs it alone, into
 ``results_tasks.json``, where ``--task-ids`` replaces only the rows of the
-tasks it names; ``--skip-others`` leaves it out): a 1,024-seed study
-of every built-in task with its defaults (the longest with ``max_episodes``
-capped, see ``TASK_CAPS``) and of the other algorithms on CartPole-v0, each
-next to the task stepped at random and to a vectorized NumPy Q-learner over
-as many seeds (``benchmarks/numpy_learner.py``; a task it has no stepper for
-is noted, not measured); FrozenLake-v1's study next
-to its learner as a plain C loop (``benchmarks/c_loop_frozenlake.c``); and a
-100,000-episode Blackjack-v1 study of 4 seeds against Gymnasium's "Solving
-Blackjack with Q-Learning" tutorial loop, per episode.
-Figures go to a JSON file too.
-"""
+tasks it names; ``--skip-others`` leaves it out): a 1,024-seed study of every
+built-in task with its defaults (the longest with ``max_episodes`` capped, see
+``TASK_CAPS``) and of the other algorithms on CartPole-v0, each next to the
+task stepped at random and to a vectorized NumPy Q-learner over as many seeds
+(``benchmarks/numpy_learner.py``; a task it has no stepper for is noted, not
+measured); FrozenLake-v1's study next to its learner as a plain C loop
+(``benchmarks/c_loop_frozenlake.c``); and a 100,000-episode Blackjack-v1 study
+of 4 seeds against Gymnasium's "Solving Blackjack with Q-Learning" tutorial
+loop, per episode. Figures go to a JSON file too."""
 
 from __future__ import annotations
 
@@ -510,7 +510,80 @@ NUMPY_SECONDS = 10.0
 # --- orchestration -------------------------------------------------------------------
 
 
+# The answer line of a worker process; whatever else it prints is ignored.
+_ANSWER = "bench-answer: "
+
+
+class _SharedWorker:
+    """One worker process that runs worker after worker (``--serve``): the
+    smoke run's way of paying the interpreter's and qjax's start-up once, not
+    once per figure. It runs with the settings a fresh study worker sets
+    (``QJAX_FUSE_LOOPS=1``, no compile cache) and drops JAX's in-memory
+    caches before each worker, so a compile time is still a compilation;
+    peak memory is the shared process's."""
+
+    def __init__(self) -> None:
+        self._process: subprocess.Popen | None = None
+
+    def run(self, name: str, kwargs: dict) -> dict:
+        if self._process is None:
+            env = dict(os.environ, QJAX_FUSE_LOOPS="1", QJAX_CACHE_DIR="off")
+            self._process = subprocess.Popen(
+                [sys.executable, __file__, "--serve"], cwd=ROOT, env=env, text=True,
+                stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+            )  # fmt: skip
+        process = self._process
+        process.stdin.write(json.dumps({"name": name, "kwargs": kwargs}) + "\n")
+        process.stdin.flush()
+        for line in process.stdout:
+            if line.startswith(_ANSWER):
+                answer = json.loads(line[len(_ANSWER) :])
+                if "error" in answer:
+                    raise RuntimeError(
+                        f"benchmark worker {name} {kwargs} failed:\n{answer['error']}"
+                    )
+                return answer["result"]
+        self.close()
+        raise RuntimeError(f"benchmark worker {name} {kwargs}: the process ended")
+
+    def close(self) -> None:
+        if self._process is not None:
+            self._process.stdin.close()
+            self._process.wait()
+            self._process = None
+
+
+# Set by main() for --smoke (None: every worker in a fresh process).
+_shared: _SharedWorker | None = None
+
+
+def _needs_own_process(name: str, kwargs: dict) -> bool:
+    """A cold or warm process is the measurement itself, and XLA reads the
+    loop-fusion setting once per process."""
+    return name == "startup" or not kwargs.get("fused", True)
+
+
+def _serve() -> int:
+    """``--serve``: runs the workers named on stdin, one JSON request a line,
+    answering each on stdout."""
+    import traceback
+
+    import jax
+
+    for line in sys.stdin:
+        request = json.loads(line)
+        jax.clear_caches()
+        try:
+            answer = {"result": WORKERS[request["name"]](**request["kwargs"])}
+        except Exception:  # noqa: BLE001 - reported to the parent, which raises
+            answer = {"error": traceback.format_exc()}
+        print(_ANSWER + json.dumps(answer), flush=True)
+    return 0
+
+
 def _run_worker(name: str, **kwargs) -> dict:
+    if _shared is not None and not _needs_own_process(name, kwargs):
+        return _shared.run(name, kwargs)
     cmd = [sys.executable, __file__, "--worker", name, "--kwargs", json.dumps(kwargs)]
     out = subprocess.run(cmd, capture_output=True, text=True, cwd=ROOT, check=False)
     if out.returncode != 0:
@@ -579,11 +652,26 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--json", type=Path, default=None, help="where the JSON goes")
     parser.add_argument("--worker", help=argparse.SUPPRESS)
     parser.add_argument("--kwargs", default="{}", help=argparse.SUPPRESS)
+    parser.add_argument("--serve", action="store_true", help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
 
     if args.worker:
         print(json.dumps(WORKERS[args.worker](**json.loads(args.kwargs))))
         return 0
+    if args.serve:
+        return _serve()
+    if args.smoke:
+        global _shared
+        _shared = _SharedWorker()
+        try:
+            return _main(args, parser)
+        finally:
+            _shared.close()
+            _shared = None
+    return _main(args, parser)
+
+
+def _main(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
     if args.json is None:
         name = "results_device.json" if args.device else "results.json"
         name = "results_tasks.json" if args.tasks else name
