@@ -15,6 +15,10 @@
   UmbrellaChain-bsuite, DiscountingChain-bsuite, BernoulliBandit-misc,
   GaussianBandit-misc, each with a documented table row); and the ids a
   table cannot hold (MinAtar's images, MemoryChain, ...), refused with why;
+* ``_blackjack_model``: Blackjack's exact infinite-deck model over qjax's
+  rows; ``_blackjack_learner``: the learner's settings for Blackjack, read by
+  Blackjack-v1's entry in ``qjax/_defaults.py`` and by :func:`blackjack`'s
+  other rules (written once, importing nothing);
 * ``_finite``: :func:`from_mdp`, any finite MDP as a task (a gymnax
   environment over a table of outcomes);
 * ``_gymnasium``: Gymnasium's toy text read from its own table ``P``
