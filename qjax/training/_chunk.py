@@ -19,7 +19,7 @@ from qjax._config import Config
 from qjax.training import _random, _transition
 from qjax.training._keys import key_bits
 from qjax.training._state import TrainState, episode_start
-from qjax.training._tables import QCells
+from qjax.training._tables import QCells, seed_zeros
 from qjax.training._transition import Chunk, begin_episode, end_chunk, transition
 
 # Transitions per lax.scan chunk: a seed wastes at most this many after it stops.
@@ -93,13 +93,13 @@ def run_lane_chunk(ts: TrainState, config: Config) -> TrainState:
     first = pool[0] if small else jax.tree.map(lambda leaf: leaf[0], pool)
     run = begin_episode(old, first, begin)._replace(
         algorithm_state=_unpack(table, old.algorithm_state),
-        waiting=jnp.zeros_like(old.waiting),
+        waiting=seed_zeros(old.waiting),
     )
 
-    def empty(like):  # zeros that vary with the seed (also under shard_map)
+    def empty(like):
         if small:
-            return (jnp.zeros_like(like),) * (size + 1)
-        return jnp.broadcast_to(jnp.zeros_like(like), (size + 1,))
+            return (seed_zeros(like),) * (size + 1)
+        return jnp.broadcast_to(seed_zeros(like), (size + 1,))
 
     chunk = Chunk(
         first_episode=run.episode,

@@ -31,6 +31,21 @@ __all__ = [
     "take",
 ]
 
+
+def seed_zeros(like: jax.Array, dtype: Any = None) -> jax.Array:
+    """Zeros shaped like ``like`` that vary with the seed as ``like`` does.
+
+    ``jnp.zeros_like`` of a value batched by ``vmap`` is one unbatched zero;
+    as the initial value of a ``lax.scan`` carry that the body then makes
+    per-seed, it costs the scan's batching rule a second pass over the whole
+    transition body (about a fifth of tracing the chunk). A select on a
+    constant true predicate keeps ``like``'s batching (and, under
+    ``shard_map``, its variance), and XLA folds it to the zeros.
+    """
+    dtype = like.dtype if dtype is None else dtype
+    return jnp.where(True, jnp.zeros((), dtype), like.astype(dtype))
+
+
 # Q-tables of at most this many cells may be carried cell by cell (QCells).
 CELLWISE_MAX = 64
 # A CELLWISE_MAX this large forces every table cell by cell, also in a body of
@@ -107,7 +122,7 @@ class QCells:
         cells = tuple(q_table.reshape(-1)[i] for i in range(q_table.size))
         # No write pending; zeros derived from the table vary with the seed
         # (also under shard_map).
-        return cells, jnp.zeros_like(cells[0], jnp.int32) - 1, jnp.zeros_like(cells[0])
+        return cells, seed_zeros(cells[0], jnp.int32) - 1, seed_zeros(cells[0])
 
     def _applied(self, q: Any) -> tuple:
         cells, cell, value = q
@@ -172,4 +187,4 @@ class QCells:
             return fn(*qs)
         applied = [self._applied(q) for q in qs]
         cells = tuple(fn(*cell) for cell in zip(*applied, strict=True))
-        return cells, jnp.zeros_like(cells[0], jnp.int32) - 1, jnp.zeros_like(cells[0])
+        return cells, seed_zeros(cells[0], jnp.int32) - 1, seed_zeros(cells[0])
