@@ -89,7 +89,6 @@ def pytest_collection_modifyitems(config, items) -> None:
 # before the other slow ones. Only an order: a file missing here runs all the same.
 LONGEST = (
     "test_benchmark_smoke.py",
-    "test_golden_kernel_by_kernel.py",
+    "test_golden_modes.py",
     "test_article.py",
-    "test_xla.py",
 )

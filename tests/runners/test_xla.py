@@ -4,7 +4,6 @@ what they keep."""
 from __future__ import annotations
 
 import ast
-import json
 import os
 import subprocess
 import sys
@@ -43,13 +42,16 @@ def _flags_after(code: str, **env_vars: str) -> tuple[str, str]:
 
 
 def test_import_fuses_loops_unless_asked_not():
+    """And a study's blocks follow: 64 seeds with loops fused, 128 without.
+
+    (That every way of calling the loop computes the same bits in both modes,
+    ``tests/training/test_golden_modes.py`` checks.)
+    """
     both = f"--xla_backend_extra_options={OPTION}={_xla.LOOP_BYTES},{NO_UNROLL}"
-    returned, flags = _flags_after("import qjax; print('-')")
-    assert flags == both
-    returned, flags = _flags_after("import qjax; print('-')", QJAX_FUSE_LOOPS="1")
-    assert flags == both
-    returned, flags = _flags_after("import qjax; print('-')", QJAX_FUSE_LOOPS="0")
-    assert flags == ""
+    block = "import qjax; print(qjax.internal.study_schedule('cpu').block_seeds)"
+    assert _flags_after(block) == ("64", both)
+    assert _flags_after(block, QJAX_FUSE_LOOPS="1") == ("64", both)
+    assert _flags_after(block, QJAX_FUSE_LOOPS="0") == ("128", "")
 
 
 def test_import_after_jax_started_leaves_flags_alone():
@@ -109,59 +111,3 @@ def test_bad_environment_value_is_a_clear_error():
     done = _python("import qjax", QJAX_FUSE_LOOPS="yes")
     assert done.returncode != 0
     assert "QJAX_FUSE_LOOPS='yes'; allowed: 1 (fuse loops) or 0" in done.stderr
-
-
-# The same seeds through every way of calling the loop: one jitted seed, vmap
-# over 3 and over 1, stacked configs, and a study sharded over 2 devices. Each
-# seed's digest covers its Q-table's bits, episode lengths and returns.
-_WAYS = """
-import hashlib, json, jax, numpy as np, qjax, qjax.internal
-assert qjax.use_cpu_cores(2) == 2
-def digest(result, i):
-    parts = [np.asarray(x)[i] for x in
-             (result.q_table, result.episode_length, result.episode_return)]
-    return hashlib.sha256(b"".join(p.tobytes() for p in parts)).hexdigest()
-cases = {
-    "acrobot": qjax.preset("acrobot-v1").replace(max_episodes=25),
-    "cartpole-v1": qjax.preset("cartpole-v1-tuned").replace(max_episodes=60),
-}
-key = jax.random.key(5)
-keys = jax.random.split(key, 3)
-batch = jax.jit(jax.vmap(qjax.train, in_axes=(0, None)))
-over_configs = jax.jit(jax.vmap(qjax.train, in_axes=(None, 0)))
-out = {}
-for name, config in cases.items():
-    single = jax.jit(qjax.train)
-    other = config.replace(discount=0.98)
-    stacked = over_configs(keys[0], qjax.stack_configs([config, other]))
-    out[name] = {
-        "single": [digest(jax.tree.map(lambda x: x[None], single(k, config)), 0)
-                   for k in keys],
-        "vmap": [digest(batch(keys, config), i) for i in range(3)],
-        "vmap1": [digest(batch(keys[:1], config), 0)],
-        "stacked": [digest(stacked, 0)],
-        "study": [digest(qjax.study(key, config, 3), i) for i in range(3)],
-    }
-print(json.dumps({"fused": qjax.internal.study_schedule("cpu").block_seeds == 64,
-                  "ways": out}))
-"""
-
-
-def _ways(fuse: str) -> dict:
-    done = _python(_WAYS, QJAX_FUSE_LOOPS=fuse)
-    assert done.returncode == 0, done.stderr[-3000:]
-    return json.loads(done.stdout.strip().splitlines()[-1])
-
-
-@pytest.mark.slow
-def test_every_way_of_calling_the_loop_gives_the_same_bits_fused_or_not():
-    fused, kernel_by_kernel = _ways("1"), _ways("0")
-    assert fused["fused"] and not kernel_by_kernel["fused"]
-    assert fused["ways"] == kernel_by_kernel["ways"]
-    for name, ways in fused["ways"].items():
-        seeds = ways["single"]
-        assert len(set(seeds)) == 3, name  # the seeds differ from each other
-        assert ways["vmap"] == seeds, name
-        assert ways["study"] == seeds, name
-        assert ways["vmap1"] == seeds[:1], name
-        assert ways["stacked"] == seeds[:1], name

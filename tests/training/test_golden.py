@@ -11,8 +11,12 @@ compilation may round differently from a batch's, as Pendulum's sin and cos
 do, so each of the three ways has its own pinned values; for every other case
 they are equal.) Since a single seed runs as two lanes and a batch goes
 through the chunk's ``custom_vmap`` rule, Pendulum's three ways agree too, on
-the single seed's values. ``test_golden_kernel_by_kernel.py`` runs this file
-again with ``QJAX_FUSE_LOOPS=0`` (loops kernel by kernel, not single kernels).
+the single seed's values. For the two cases whose rounding is most fragile,
+a batch of one, stacked configs and a study over two devices must give the
+pinned bits as well. ``test_golden_modes.py`` runs this file again in
+processes with two CPU devices: all of it with ``QJAX_FUSE_LOOPS=0`` (loops
+kernel by kernel, not single kernels), and the two-device studies, which
+this one-device process skips, with loops fused.
 """
 
 from __future__ import annotations
@@ -21,6 +25,7 @@ import json
 import pathlib
 import sys
 
+import jax
 import pytest
 
 GOLDEN = pathlib.Path(__file__).resolve().parent / "golden"
@@ -66,4 +71,50 @@ def test_vmap_train(name):
 
 @pytest.mark.parametrize("name", NAMES)
 def test_study(name):
-    _check(name, qjax.study(KEY(), CASES[name](), NUM_SEEDS), "study")
+    config = CASES[name]()
+    _check(
+        name, qjax.study(KEY(), config, NUM_SEEDS, devices=jax.devices()[:1]), "study"
+    )
+
+
+# --- the other ways of calling the loop ----------------------------------------------
+#
+# The two cases whose dynamics round differently wherever LLVM may contract a
+# multiply into an add across the body (qjax.runners._xla): a batch of one,
+# stacked configs and a study sharded over two devices give each seed's pinned
+# single-seed bits too.
+WAYS = ["cartpole-v1", "preset:acrobot-v1"]
+
+
+def _check_first_seed(name: str, result) -> None:
+    got, want = fingerprint(result), PINNED[name]["single"]
+    for field, values in want.items():
+        assert got[field] == values[:1], f"{name}: {field} differs from seed 0's"
+
+
+@pytest.mark.parametrize("name", WAYS)
+def test_vmap_over_one_seed(name):
+    keys = jax.random.split(KEY(), NUM_SEEDS)[:1]
+    batch = jax.jit(jax.vmap(qjax.train, in_axes=(0, None)))
+    _check_first_seed(name, batch(keys, CASES[name]()))
+
+
+@pytest.mark.parametrize("name", WAYS)
+def test_vmap_over_stacked_configs(name):
+    config = CASES[name]()
+    stacked = qjax.stack_configs([config, config.replace(discount=0.98)])
+    key = jax.random.split(KEY(), NUM_SEEDS)[0]
+    result = jax.jit(jax.vmap(qjax.train, in_axes=(None, 0)))(key, stacked)
+    _check_first_seed(name, jax.tree.map(lambda x: x[:1], result))
+    # The other config learned something else (the batch did not share rows).
+    assert fingerprint(result)["q_table"][1] != PINNED[name]["single"]["q_table"][0]
+
+
+@pytest.mark.parametrize("name", WAYS)
+def test_study_over_two_devices(name):
+    """Run by test_golden_modes.py in processes with two CPU devices."""
+    if jax.device_count() < 2:
+        pytest.skip("one device here; test_golden_modes.py runs this on two")
+    runner = qjax.Study(KEY(), CASES[name](), NUM_SEEDS, devices=jax.devices()[:2])
+    assert runner.num_devices == 2
+    _check(name, runner.run(), "study")
