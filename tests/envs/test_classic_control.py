@@ -16,6 +16,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
+from agreement import assert_same
 
 import qjax
 
@@ -388,48 +389,39 @@ def test_preset_is_registered_for_its_task(name):
     assert len(config.buckets) == spec.obs_dim
 
 
-def _assert_trees_agree(a, b, *, exact: bool = True):
-    """Equal trees; with ``exact=False``, float leaves within 1e-4.
-
-    Un-vmapped, XLA evaluates Pendulum's sin and cos a last bit differently
-    than vmapped; the runs still take the same actions and episodes, and the
-    Q-values drift apart by a few float32 ulps per update (up to 2.4e-5 after
-    three episodes).
-    """
-
-    def check(x, y):
-        x, y = np.asarray(x), np.asarray(y)
-        if not exact and np.issubdtype(x.dtype, np.floating):
-            np.testing.assert_allclose(x, y, rtol=1e-4, atol=1e-4)
-        else:
-            np.testing.assert_array_equal(x, y)
-
-    jax.tree.map(check, jax.device_get(a), jax.device_get(b))
+# The shape of the golden cases of these presets (tests/training/golden/cases.py:
+# the first 150 episodes, 4 seeds), so that these programs are the golden
+# tests' own and the shared compile cache holds them once; the keys differ.
+SHORT_EPISODES = 150
+SHORT_SEEDS = 4
 
 
 @pytest.mark.parametrize("name", PRESETS)
 def test_preset_trains_under_jit_vmap_and_study(name):
-    config = qjax.preset(name).replace(max_episodes=3)
+    config = qjax.preset(name).replace(max_episodes=SHORT_EPISODES)
     key = jax.random.key(0)
-    keys = jax.random.split(key, 2)
+    keys = jax.random.split(key, SHORT_SEEDS)
 
     single = jax.jit(qjax.train)(keys[1], config)
     batched = jax.jit(jax.vmap(qjax.train, in_axes=(0, None)))(keys, config)
-    studied = qjax.study(key, config, 2)
+    studied = qjax.study(key, config, SHORT_SEEDS)
 
-    _assert_trees_agree(
-        jax.tree.map(lambda x: x[1], batched), single, exact=name != "pendulum-v1"
-    )
-    # The study reproduces vmap(train) seed by seed (here with one seed per
-    # device, so un-vmapped: Pendulum to float32 rounding, as above).
-    _assert_trees_agree(studied, batched, exact=name != "pendulum-v1")
+    # Bit for bit, Pendulum's sin and cos included: a single seed runs as two
+    # lanes, as a batch does (qjax.training._lanes).
+    assert_same(jax.tree.map(lambda x: x[1], batched), single, "train vs vmap")
+    assert_same(studied, batched, "study vs vmap")
     spec = config.env
     assert single.q_table.shape == config.buckets + (config.num_actions,)
-    assert int(single.num_episodes) == 3
+    episodes = int(single.num_episodes)
+    # Acrobot's early stop may end a run sooner; the others run every episode.
+    assert 1 <= episodes <= SHORT_EPISODES
+    assert name == "acrobot-v1" or episodes == SHORT_EPISODES
     lengths = np.asarray(single.episode_length)
     assert int(single.num_steps) == lengths.sum()
+    assert not lengths[episodes:].any()
+    lengths = lengths[:episodes]
     assert ((lengths >= 1) & (lengths <= spec.max_steps)).all()
-    returns = np.asarray(single.episode_return)
+    returns = np.asarray(single.episode_return)[:episodes]
     if name == "pendulum-v1":
         np.testing.assert_array_equal(lengths, spec.max_steps)
         assert (returns < 0).all()

@@ -33,24 +33,32 @@ def toys():
     _register("test/Forbidden-v0", toy_envs.Forbidden)
 
 
-@pytest.mark.parametrize("algorithm", ONE_STEP)
-@pytest.mark.parametrize("tie_break", qjax.algorithms.TIE_BREAKS)
-def test_train_vmap_study_agree(algorithm, tie_break):
-    config = SHORT.replace(algorithm=algorithm, tie_break=tie_break)
-    batched = assert_train_vmap_study_agree(config, jax.random.key(3), 5, (0, 3))
-    assert (batched.q_tables is not None) == (algorithm == "double_q_learning")
-    if batched.q_tables is not None:
+def _check_tables(result, algorithm: str) -> None:
+    assert (result.q_tables is not None) == (algorithm == "double_q_learning")
+    if result.q_tables is not None:
         np.testing.assert_allclose(
-            batched.q_table, batched.q_tables.mean(axis=1), rtol=1e-6
+            result.q_table, result.q_tables.mean(axis=1), rtol=1e-6
         )
 
 
-def test_algorithms_learn_cartpole():
-    key = jax.random.key(0)
-    for algorithm in ONE_STEP:
-        result = qjax.study(key, qjax.Config(algorithm=algorithm), 16)
-        solved = np.asarray(result.solved_episode) >= 0
-        assert solved.mean() >= 0.75, algorithm
+@pytest.mark.parametrize("algorithm", ONE_STEP)
+def test_train_vmap_study_agree_and_learn_cartpole(algorithm):
+    """The article's setup with each algorithm (ties to the first action),
+    whole runs on 16 seeds: the same bits however batched, and CartPole
+    solved on most seeds. (With Q-learning, ``train`` is the golden tests'
+    program, which the shared compile cache then holds once.)"""
+    config = qjax.Config(algorithm=algorithm)
+    result = assert_train_vmap_study_agree(config, jax.random.key(0), 16, (0, 3))
+    _check_tables(result, algorithm)
+    solved = np.asarray(result.solved_episode) >= 0
+    assert solved.mean() >= 0.75, algorithm
+
+
+@pytest.mark.parametrize("algorithm", ONE_STEP)
+def test_train_vmap_study_agree_with_random_ties(algorithm):
+    config = SHORT.replace(algorithm=algorithm, tie_break="random")
+    result = assert_train_vmap_study_agree(config, jax.random.key(3), 5, (0, 3))
+    _check_tables(result, algorithm)
 
 
 def test_step_key_is_fresh_every_transition(toys):
