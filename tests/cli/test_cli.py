@@ -61,15 +61,16 @@ HAS_FFMPEG = (
 
 
 @pytest.fixture(scope="session")
-def env(tmp_path_factory) -> dict[str, str]:
-    """The subprocesses' environment: a shared JAX compilation cache saves time,
-    and they import the qjax this process tests (not another checkout's)."""
+def env() -> dict[str, str]:
+    """The subprocesses' environment: they import the qjax this process tests
+    (not another checkout's), and keep qjax's default compile cache, which
+    this process and the rest of the suite share (a program compiled by one
+    of them is loaded by the others)."""
     out = dict(os.environ)
     root = str(pathlib.Path(qjax.__file__).resolve().parents[1])
     out["PYTHONPATH"] = os.pathsep.join(
         [root, *filter(None, [os.environ.get("PYTHONPATH")])]
     )
-    out["JAX_COMPILATION_CACHE_DIR"] = str(tmp_path_factory.mktemp("jax-cache"))
     out["PYTHONUNBUFFERED"] = "1"
     return out
 
