@@ -284,6 +284,8 @@ def bucketize_batch(
     observations = np.asarray(observations, np.float32)
     out = np.zeros(observations.shape, np.int64)
     for i, count in enumerate(buckets):
+        if count == 1:  # one bucket: index 0 for every finite value
+            continue
         value = observations[:, i]
         low, high = float(bounds[i][0]), float(bounds[i][1])
         width = high - low
@@ -381,9 +383,10 @@ def run_article_batch(
         stop = done & ((streak > streak_to_end) | (episode + 1 >= max_episodes))
         running &= ~stop
         episode = np.where(done & ~stop, episode + 1, episode)
-        explore_rate, learning_rate = np.where(
-            done, rates(episode), (explore_rate, learning_rate)
-        )
+        if done.any():  # the rates change only when an episode ends
+            explore_rate, learning_rate = np.where(
+                done, rates(episode), (explore_rate, learning_rate)
+            )
         time_step = np.where(done, 0, time_step)
         state = tuple(
             np.where(learn & ~done, n, s)
