@@ -29,11 +29,12 @@ pins them, and runs both ways).
 
 One difference stays: XLA emits a loop compiled as one kernel with its
 elemental IR emitter and the kernel-by-kernel runtime's kernels with its MLIR
-fusion emitters, and where LLVM may contract either of two multiplies into an
-add (``a * b + c * d``) their code leads it to different choices. Dynamics
-with such sums (Pendulum's velocity update) then round differently in a loop
-that is one kernel than kernel by kernel; the pinned cases' do not (the
-README's *Loops as single kernels* has the measurement).
+fusion emitters, and where an expression leaves LLVM a choice of which
+multiply to contract into an add (Pendulum's velocity update,
+``y + (a * sin(x) + b * y) * dt``), their code can lead it to different
+choices. Such dynamics then round differently in a loop that is one kernel
+than kernel by kernel; the pinned cases' do not (the README's *Loops as
+single kernels* has the measurement).
 
 ``import qjax`` calls :func:`fuse_small_loops` unless ``QJAX_FUSE_LOOPS=0``.
 XLA reads the options from ``XLA_FLAGS`` when JAX's backend starts: if JAX ran
