@@ -54,6 +54,7 @@ from qjax import internal as internal
 from qjax import rendering as rendering
 from qjax import training as training
 from qjax._config import TASK_DEFAULT, Config, stack_configs
+from qjax._debug import debug_checks
 from qjax._presets import preset, preset_names
 from qjax._registration import register_env
 from qjax._version import __version__ as __version__
@@ -78,6 +79,7 @@ __all__ = [
     "Trajectory",
     "bootstrap_ci",
     "compile_cache_dir",
+    "debug_checks",
     "disable_compile_cache",
     "enable_compile_cache",
     "evaluate",

@@ -19,10 +19,14 @@ import numpy as np
 
 from qjax._checks import as_real
 from qjax._checks import is_int as _is_int
+from qjax._debug import debug_checks_enabled
 from qjax._defaults import task_defaults
 from qjax._memory import INT32_MAX, format_bytes, memory_limit
 from qjax.algorithms import TIE_BREAKS, Algorithm
 from qjax.algorithms import algorithm as _algorithm
+from qjax.algorithms._algorithm import validate_hyperparameters
+from qjax.algorithms._checks import check_algorithm
+from qjax.algorithms._names import is_builtin_algorithm
 from qjax.envs import Discrete, EnvAdapter, env_adapter
 from qjax.features import edges_for, tiles_per_tiling
 
@@ -210,16 +214,6 @@ class Config:
     decay_constant: float = _leaf(
         25.0, "the 25 in 1 - log10((episode + 1) / 25); must be > 0"
     )
-    trace_decay: float = _leaf(
-        0.9,
-        "lambda of eligibility traces, in [0, 1] (sarsa_lambda, watkins_q_lambda;"
-        " other algorithms ignore it)",
-    )
-    exploration_bonus: float = _leaf(
-        1e-3,
-        "kappa of Dyna-Q+'s planning bonus kappa sqrt(tau), >= 0 (dyna_q_plus;"
-        " other algorithms ignore it)",
-    )
     obs_low: tuple[float, ...] | None = _leaf(
         None,
         "lower discretization bound per observation dimension; None: the"
@@ -243,6 +237,10 @@ class Config:
         },
     )
 
+    # Moved to the algorithm (its hyperparameters): refused with the new form.
+    trace_decay: dataclasses.InitVar[Any] = None
+    exploration_bonus: dataclasses.InitVar[Any] = None
+
     # --- derived leaves: computed from the fields above, not arguments ------------
     bucket_edges: tuple | None = _derived(
         "per dimension, the float32 values where the article's bucket index"
@@ -257,10 +255,16 @@ class Config:
         "the learning rate of every episode, like explore_rates"
     )
 
-    def __post_init__(self) -> None:
+    def __post_init__(self, trace_decay: Any, exploration_bonus: Any) -> None:
+        _refuse_moved(trace_decay=trace_decay, exploration_bonus=exploration_bonus)
         adapter = _resolve_defaults(self)
         _validate_static(self, adapter)
         _check_sizes(self)
+        if not is_builtin_algorithm(self.algorithm):  # a user's: checked once
+            check_algorithm(
+                self.algorithm, self.num_states, self.num_actions,
+                tilings=self.tilings, legal=adapter.legal_actions is not None,
+            )  # fmt: skip
         features = adapter.features
         if isinstance(features, Discrete):
             for name in ("obs_low", "obs_high"):
@@ -349,6 +353,24 @@ class Config:
                 if _same(getattr(self, name), getattr(old, name)):
                     changes[name] = TASK_DEFAULT
         return dataclasses.replace(self, **changes)
+
+
+# The factory that takes each hyperparameter that has left Config.
+_MOVED = {
+    "trace_decay": "sarsa_lambda(trace_decay=...) or watkins_q_lambda(trace_decay=...)",
+    "exploration_bonus": "dyna_q_plus(exploration_bonus=...)",
+}
+
+
+def _refuse_moved(**given: Any) -> None:
+    for name, value in given.items():
+        if value is None:
+            continue
+        raise ValueError(
+            f"Config.{name}={value!r}: {name} is a hyperparameter of the algorithm"
+            f" now, not a Config field; pass it to the algorithm:"
+            f" Config(algorithm=qjax.algorithms.{_MOVED[name]})"
+        )
 
 
 def _same(a: Any, b: Any) -> bool:
@@ -448,25 +470,47 @@ class _Same:
 
 def static_values(config: Config) -> tuple:
     """The static fields of ``config``, hashable and compared as a tree
-    definition compares them (the task by identity)."""
-    return tuple(
-        _Same(config.env) if n == "env" else getattr(config, n) for n in STATIC_FIELDS
-    )
+    definition compares them: the task by identity, the algorithm by its
+    functions and the names of its hyperparameters (their values are
+    leaves)."""
+    return tuple(_static_value(config, n) for n in STATIC_FIELDS)
+
+
+def _static_value(config: Config, name: str) -> Any:
+    if name == "env":
+        return _Same(config.env)
+    if name == "algorithm":
+        return config.algorithm.static_key()
+    return getattr(config, name)
+
+
+# The algorithm is a pytree node of its own (qjax.algorithms.Algorithm): its
+# hyperparameters are leaves beside the config's, its functions static.
+_TREE_STATIC = tuple(n for n in STATIC_FIELDS if n != "algorithm")
+_CHILDREN = (*LEAF_FIELDS, "algorithm")
+
+
+def _tree_static(config: Config) -> tuple:
+    # The debug switch is part of the tree definition, so that jit traces
+    # anew when qjax.debug_checks() turns it on or off (qjax/_debug.py).
+    values = tuple(_static_value(config, n) for n in _TREE_STATIC)
+    return (*values, debug_checks_enabled())
 
 
 def _flatten_with_keys(config: Config):
-    children = [(jax.tree_util.GetAttrKey(n), getattr(config, n)) for n in LEAF_FIELDS]
-    return children, static_values(config)
+    children = [(jax.tree_util.GetAttrKey(n), getattr(config, n)) for n in _CHILDREN]
+    return children, _tree_static(config)
 
 
-def _unflatten(static: tuple, leaves: Sequence[Any]) -> Config:
+def _unflatten(static: tuple, children: Sequence[Any]) -> Config:
     # JAX rebuilds configs with tracers, batched arrays or placeholders as
     # leaves; those were validated when the user built the config, so skip
     # __init__ (and its checks) here.
+    static = static[:-1]  # without the debug switch
     config = object.__new__(Config)
-    for name, value in zip(STATIC_FIELDS, static, strict=True):
+    for name, value in zip(_TREE_STATIC, static, strict=True):
         object.__setattr__(config, name, value.value if name == "env" else value)
-    for name, value in zip(LEAF_FIELDS, leaves, strict=True):
+    for name, value in zip(_CHILDREN, children, strict=True):
         object.__setattr__(config, name, value)
     return config
 
@@ -475,7 +519,7 @@ jax.tree_util.register_pytree_with_keys(
     Config,
     _flatten_with_keys,
     _unflatten,
-    flatten_func=lambda c: ([getattr(c, n) for n in LEAF_FIELDS], static_values(c)),
+    flatten_func=lambda c: ([getattr(c, n) for n in _CHILDREN], _tree_static(c)),
 )
 
 
@@ -699,9 +743,11 @@ def _float_fields(config: Config) -> list[tuple[str, Any]]:
             "min_learning_rate",
             "max_learning_rate",
             "decay_constant",
-            "trace_decay",
-            "exploration_bonus",
         )
+    ]
+    named += [
+        (f"algorithm.hyperparameters[{k!r}]", v)
+        for k, v in config.algorithm.hyperparameters.items()
     ]
     for side in ("obs_low", "obs_high"):
         named += [(f"{side}[{i}]", v) for i, v in enumerate(getattr(config, side))]
@@ -771,6 +817,7 @@ def _validate_schedules(config: Config) -> None:
 
 
 def _validate_leaves(config: Config) -> None:
+    validate_hyperparameters(config.algorithm, "Config.algorithm")
     _validate_shapes(config)
 
     def check(name: str, value: Any, ok: Callable[[np.ndarray], np.ndarray], what):
@@ -792,10 +839,6 @@ def _validate_leaves(config: Config) -> None:
                 f"Config.{lo_name}={_show(lo)} must not exceed {hi_name}={_show(hi)}"
             )
     check("decay_constant", config.decay_constant, lambda v: v > 0, "a float > 0")
-    check("trace_decay", config.trace_decay, lambda v: (v >= 0) & (v <= 1), "in [0, 1]")
-    check(
-        "exploration_bonus", config.exploration_bonus, lambda v: v >= 0, "a float >= 0"
-    )
     for i, (lo, hi) in enumerate(zip(config.obs_low, config.obs_high, strict=True)):
         check(f"obs_low[{i}]", lo, lambda v: v == v, "a finite float")
         check(f"obs_high[{i}]", hi, lambda v: v == v, "a finite float")
@@ -850,6 +893,10 @@ def _show(value: Any) -> str:
 def stack_configs(configs: Sequence[Config]) -> Config:
     """Stacks configs that differ only in float fields into one batched config.
 
+    The float fields include the algorithm's hyperparameters: configs of
+    ``sarsa_lambda(trace_decay=0.8)`` and ``sarsa_lambda(trace_decay=0.9)``
+    stack, as do a user's algorithm and its ``with_hyperparameters`` copies.
+
     The result has the same static fields and a leading axis on every leaf, so
     ``jax.vmap(qjax.train, in_axes=(None, 0))(key, stacked)`` trains all of them
     in one call.
@@ -875,17 +922,28 @@ def stack_configs(configs: Sequence[Config]) -> Config:
             STATIC_FIELDS, static_values(c), static_values(first), strict=True
         ):
             if a != b:
-                same_name = name in ("algorithm", "env") and str(a) == str(b)
-                raise ValueError(
-                    f"stack_configs: configs[{i}].{name}={getattr(c, name)!r}"
-                    f" differs from configs[0].{name}={getattr(first, name)!r};"
-                    " static fields must agree (loop over them instead)"
-                    + (
+                mine, theirs = getattr(c, name), getattr(first, name)
+                same_name = name in ("algorithm", "env") and str(mine) == str(theirs)
+                advice = ""
+                if same_name and name == "algorithm":
+                    advice = (
+                        "; these are two algorithm values of one name with"
+                        " functions of their own (a factory called twice):"
+                        " build the algorithm once, declare the swept value in"
+                        " its hyperparameters, and vary it with"
+                        " Algorithm.with_hyperparameters"
+                    )
+                elif same_name:
+                    advice = (
                         f"; these are two {name} values of one name: build the"
                         " value once and pass the same one to every config"
-                        if same_name
-                        else ""
                     )
+                elif name == "algorithm":
+                    advice = "; configs that stack share one algorithm's functions"
+                raise ValueError(
+                    f"stack_configs: configs[{i}].{name}={mine!r} differs from"
+                    f" configs[0].{name}={theirs!r}; static fields must agree"
+                    " (loop over them instead)" + advice
                 )
     return jax.tree.map(
         lambda *xs: np.stack([np.asarray(x, np.float32) for x in xs]), *configs

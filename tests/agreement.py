@@ -15,7 +15,12 @@ def assert_same(a, b, what: str) -> None:
         if x is None or y is None:
             assert x is None and y is None, f"{what}: {name}"
             continue
-        np.testing.assert_array_equal(np.asarray(x), np.asarray(y), f"{what}: {name}")
+        # algorithm_state is a pytree (the table, two, counts, a model).
+        assert jax.tree.structure(x) == jax.tree.structure(y), f"{what}: {name}"
+        for u, v in zip(jax.tree.leaves(x), jax.tree.leaves(y), strict=True):
+            np.testing.assert_array_equal(
+                np.asarray(u), np.asarray(v), f"{what}: {name}"
+            )
 
 
 def assert_train_vmap_study_agree(

@@ -23,8 +23,6 @@ FLOAT_FIELDS = (
     "min_learning_rate",
     "max_learning_rate",
     "decay_constant",
-    "trace_decay",
-    "exploration_bonus",
 )
 
 
@@ -113,7 +111,7 @@ def test_leaves_are_the_float_fields():
     want += list(config.obs_low) + list(config.obs_high)
     # ... and the bucket edges derived from the bounds (5 for theta, 2 for omega).
     want += [edge for dim in config.bucket_edges for edge in dim]
-    assert len(leaves) == len(want) + 2 == 16 + 7 + 2
+    assert len(leaves) == len(want) + 2 == 6 + 8 + 7 + 2
     assert leaves[:-2] == want
     # ... and the per-episode rate tables, as the article's Python floats give
     # them (rounded to float32).

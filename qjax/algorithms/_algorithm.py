@@ -17,6 +17,25 @@ changed whole with ``tables.map`` (the loop may carry a small table cell by
 cell, see ``qjax.training._tables``). :class:`ArrayTables`
 is the same accessor over plain arrays, for calling an algorithm directly.
 
+Hyperparameters live with the algorithm's value, as optax's live with its
+transformation: ``Algorithm.hyperparameters`` maps a name to a float (a
+pytree leaf), and the loop hands the same mapping to every call, as
+``Decision.hyperparameters`` to ``act``, ``Transition.hyperparameters`` to
+``update`` and ``td_error``, and as the keyword ``hyperparameters`` to an
+``init`` that declares it (an optimistic initial value). The functions are
+built once and read their hyperparameters from these inputs, never from a
+closure, so one program serves every value: ``jax.vmap`` over a stacked
+config (``qjax.stack_configs``), ``qjax.study`` and ``qjax.sweep`` sweep
+``sarsa_lambda(trace_decay=0.8)`` against ``sarsa_lambda(trace_decay=0.9)``
+as they sweep the discount, and :meth:`Algorithm.with_hyperparameters` gives
+a user's algorithm other values. This reads as the book writes the rules
+(``lambda`` and ``kappa`` are inputs of one update) and keeps the static
+structure (n, the kind of trace, planning steps) in the factory's arguments,
+where a change means another program. An explicit mapping handed to the
+functions was chosen over an ``inject_hyperparams``-like wrapper: a wrapper
+would have to rebuild the functions inside every trace, and would hide which
+inputs an update reads.
+
 With tile coding (``Config.tilings > 1``; Sutton & Barto, 2nd ed., sections
 9.5.4 and 10.1) a state is int32 ``(tilings,)`` rows, one per tiling, and
 the accessor makes the table a linear function of binary features: ``row``
@@ -37,11 +56,14 @@ delta`` with no change to the algorithm.
 
 from __future__ import annotations
 
-from collections.abc import Callable
+import functools
+import inspect
+from collections.abc import Callable, Mapping
 from typing import Any, NamedTuple, Protocol
 
 import jax
 import jax.numpy as jnp
+import numpy as np
 from jax.typing import ArrayLike
 
 from qjax._checks import is_int
@@ -129,6 +151,8 @@ class Decision(NamedTuple):
       tie_bits: uint32, a random word for a random tie-break.
       tie_break: ``"first"`` or ``"random"`` (static).
       time_step: int32, steps taken so far in the episode.
+      hyperparameters: the algorithm's ``Algorithm.hyperparameters``, name ->
+        float32 (traced, so that one program serves every value).
     """
 
     s: jax.Array
@@ -138,6 +162,7 @@ class Decision(NamedTuple):
     tie_bits: jax.Array
     tie_break: str
     time_step: jax.Array
+    hyperparameters: Mapping[str, jax.Array] = {}
 
 
 class Transition(NamedTuple):
@@ -173,10 +198,9 @@ class Transition(NamedTuple):
       last: bool, the episode is over after this transition: ``done``, or the
         loop's ``max_time_steps`` ran out; always False where ``active`` is
         False (traces and n-step buffers are cleared or flushed on it).
-      trace_decay: float32, lambda of eligibility traces
-        (``Config.trace_decay``).
-      exploration_bonus: float32, kappa of Dyna-Q+'s bonus
-        (``Config.exploration_bonus``).
+      hyperparameters: the algorithm's ``Algorithm.hyperparameters``, name ->
+        float32: lambda of eligibility traces (``"trace_decay"``), kappa of
+        Dyna-Q+'s bonus (``"exploration_bonus"``), a user's own.
     """
 
     s_tm1: jax.Array
@@ -195,14 +219,13 @@ class Transition(NamedTuple):
     tie_bits: jax.Array
     coin: jax.Array
     last: jax.Array
-    trace_decay: jax.Array
-    exploration_bonus: jax.Array
+    hyperparameters: Mapping[str, jax.Array] = {}
 
     @classmethod
     def of(cls, **fields: Any) -> Transition:
         """A transition from the given fields; the rest take neutral values
         (active, no next action, no mask, exploration 0, ties to the first,
-        ``last`` as ``done``, lambda 0, no bonus)."""
+        ``last`` as ``done``, no hyperparameters)."""
         defaults = dict(
             a_t=None,
             learning_rate=1.0,
@@ -214,8 +237,7 @@ class Transition(NamedTuple):
             tie_break="first",
             tie_bits=0,
             coin=0,
-            trace_decay=0.0,
-            exploration_bonus=0.0,
+            hyperparameters={},
         )
         defaults.update(fields)
         defaults.setdefault("last", defaults["done"])
@@ -223,6 +245,8 @@ class Transition(NamedTuple):
         for name, value in defaults.items():
             if name == "tie_break" or value is None:
                 values[name] = value
+            elif name == "hyperparameters":
+                values[name] = as_hyperparameters(value)
             elif name in ("s_tm1", "a_tm1", "s_t", "a_t"):
                 values[name] = jnp.asarray(value, jnp.int32)
             elif name in ("active", "terminated", "done", "last"):
@@ -239,45 +263,101 @@ class Transition(NamedTuple):
 class Algorithm(NamedTuple):
     """A tabular control algorithm, as the training loop composes it.
 
+    A pytree: its :attr:`hyperparameters` are the leaves (``jax.vmap`` and
+    ``qjax.stack_configs`` batch them), everything else is static structure.
+
     Attributes:
       name: a short name, for messages and run files.
       init: ``(num_states, num_actions) -> state``: one seed's initial state,
         a pytree of arrays; its ``(num_states, num_actions)`` leaves are
-        tables.
+        tables. An ``init`` with a parameter named ``hyperparameters`` also
+        gets :attr:`hyperparameters` (an optimistic initial value).
       act: ``(tables, state, Decision) -> action``: int32 scalar.
-      update: ``(tables, state, Transition) -> state``.
+      update: ``(tables, state, Transition) -> state``, of the same structure,
+        shapes and dtypes.
       greedy_table: ``state -> (num_states, num_actions)``: the values a
         greedy policy acts on (``TrainResult.q_table``).
       needs_next_action: the next action is chosen before the update and then
         taken (Sarsa): the loop passes it as ``Transition.a_t``.
       result_tables: ``state -> tuple of tables`` reported as
         ``TrainResult.q_tables`` (Double Q-learning's two), or None.
-      hyperparameters: the Config leaves it reads beyond the rates and the
-        discount (``("trace_decay",)`` for Sarsa(lambda)); the command
-        refuses the flags of the others.
-      td_error: ``(tables, state, Transition) -> float32``: the TD error the
-        update of that transition uses, computed from the state before it
-        (``Config.record_td_error`` records its per-episode mean); None if
-        the algorithm has none to report.
+        ``TrainResult.algorithm_state`` holds the whole state in any case.
+      hyperparameters: name -> float, the algorithm's own settings beyond the
+        config's rates and discount (``{"trace_decay": 0.9}`` for
+        Sarsa(lambda)); leaves that ``vmap`` sweeps. The loop hands them to
+        ``act`` and ``update`` as ``Decision.hyperparameters`` and
+        ``Transition.hyperparameters``.
       tiles: whether it learns on a tile-coded state (``Config.tilings >
         1``: int32 ``(k,)`` rows, read and written only through ``tables``).
         An algorithm that keeps states of its own (n-step Sarsa's buffer,
         Dyna's model) sets False, and the config refuses the pair.
+      td_error: ``(tables, state, Transition) -> float32``: the TD error the
+        update of that transition uses, computed from the state before it
+        (``Config.record_td_error`` records its per-episode mean); None if
+        the algorithm has none to report.
+      check_hyperparameters: ``hyperparameters -> None``, raising
+        ``ValueError`` for values out of range (lambda outside [0, 1]); the
+        config calls it on concrete values. None: any finite float.
     """
 
     name: str
-    init: Callable[[int, int], Any]
+    init: Callable[..., Any]
     act: Callable[[Any, Any, Decision], jax.Array]
     update: Callable[[Any, Any, Transition], Any]
     greedy_table: Callable[[Any], jax.Array]
     needs_next_action: bool = False
     result_tables: Callable[[Any], tuple] | None = None
-    hyperparameters: tuple[str, ...] = ()
+    hyperparameters: Mapping[str, Any] = {}
     tiles: bool = True
     td_error: Callable[[Any, Any, Transition], jax.Array] | None = None
+    check_hyperparameters: Callable[[Mapping[str, Any]], None] | None = None
+
+    def with_hyperparameters(self, **values: Any) -> Algorithm:
+        """The same algorithm (the same functions, so the same program) with
+        other hyperparameter values.
+
+        >>> import qjax
+        >>> rule = qjax.algorithms.sarsa_lambda().with_hyperparameters(trace_decay=0.5)
+        >>> float(rule.hyperparameters["trace_decay"])
+        0.5
+
+        Raises:
+          ValueError: for a name the algorithm does not declare, or a value
+            its ``check_hyperparameters`` refuses.
+        """
+        unknown = sorted(set(values) - set(self.hyperparameters))
+        if unknown:
+            declared = ", ".join(self.hyperparameters) or "none"
+            raise ValueError(
+                f"{self.name}.with_hyperparameters: {', '.join(unknown)} is not a"
+                f" hyperparameter of {self.name}; it declares: {declared}"
+            )
+        new = self._replace(hyperparameters={**self.hyperparameters, **values})
+        validate_hyperparameters(new, f"{self.name}.with_hyperparameters")
+        return new
+
+    def initial_state(self, num_states: int, num_actions: int) -> Any:
+        """``init(num_states, num_actions)``, with ``hyperparameters=`` for an
+        ``init`` that declares that parameter (float32 values)."""
+        if _takes_hyperparameters(self.init):
+            values = as_hyperparameters(self.hyperparameters)
+            return self.init(num_states, num_actions, hyperparameters=values)
+        return self.init(num_states, num_actions)
+
+    def static_key(self) -> tuple:
+        """Everything but the hyperparameters' values: hashable, and equal for
+        two values of one algorithm (one program) whatever their values."""
+        fields = dict(zip(self._fields, self, strict=True))
+        fields["hyperparameters"] = tuple(sorted(self.hyperparameters))
+        return tuple(fields.values())
 
     def __repr__(self) -> str:
-        return f"Algorithm({self.name!r})"
+        if not self.hyperparameters:
+            return f"Algorithm({self.name!r})"
+        values = ", ".join(
+            f"{k}={_brief_value(v)}" for k, v in sorted(self.hyperparameters.items())
+        )
+        return f"Algorithm({self.name!r}, {values})"
 
     def __str__(self) -> str:
         return self.name
@@ -287,12 +367,129 @@ class Algorithm(NamedTuple):
         # Config.algorithm was a name (``config.algorithm == "sarsa"``) holds.
         if isinstance(other, str):
             return other == self.name
-        return tuple.__eq__(self, other)
+        if not isinstance(other, Algorithm):
+            return False
+        return self.static_key() == other.static_key() and all(
+            _same_value(self.hyperparameters[k], other.hyperparameters[k])
+            for k in self.hyperparameters
+        )
 
     def __ne__(self, other: object) -> bool:
         return not self == other
 
-    __hash__ = tuple.__hash__
+    def __hash__(self) -> int:
+        return hash(self.static_key())
+
+
+@functools.lru_cache(maxsize=256)
+def _takes_hyperparameters(init: Callable[..., Any]) -> bool:
+    try:
+        parameters = inspect.signature(init).parameters
+    except (TypeError, ValueError):  # a builtin without a signature
+        return False
+    return "hyperparameters" in parameters
+
+
+def _same_value(a: Any, b: Any) -> bool:
+    if a is b:
+        return True
+    if isinstance(a, jax.core.Tracer) or isinstance(b, jax.core.Tracer):
+        return False
+    try:
+        return bool(np.array_equal(np.asarray(a), np.asarray(b)))
+    except Exception:  # noqa: BLE001 - values that do not compare are different
+        return False
+
+
+def _brief_value(value: Any) -> str:
+    if isinstance(value, jax.core.Tracer) or np.ndim(value) != 0:
+        return f"<{jnp.shape(value)}>"
+    return repr(float(value))
+
+
+def _flatten_algorithm(rule: Algorithm):
+    key = jax.tree_util.GetAttrKey("hyperparameters")
+    return [(key, dict(rule.hyperparameters))], rule.static_key()
+
+
+def _unflatten_algorithm(static: tuple, children: Any) -> Algorithm:
+    (hyperparameters,) = children
+    fields = dict(zip(Algorithm._fields, static, strict=True))
+    fields["hyperparameters"] = hyperparameters
+    return Algorithm(**fields)
+
+
+jax.tree_util.register_pytree_with_keys(
+    Algorithm,
+    _flatten_algorithm,
+    _unflatten_algorithm,
+    flatten_func=lambda rule: ([dict(rule.hyperparameters)], rule.static_key()),
+)
+
+
+def as_hyperparameters(values: Any) -> dict[str, jax.Array]:
+    """``values`` (name -> float) as float32 arrays, as the loop hands them."""
+    return {k: jnp.asarray(v, jnp.float32) for k, v in dict(values).items()}
+
+
+def validate_hyperparameters(rule: Algorithm, where: str) -> None:
+    """Checks ``rule.hyperparameters``: a mapping of names to real numbers
+    (or arrays of them, for a stacked config), finite, and accepted by
+    ``rule.check_hyperparameters``. Traced values are left to the trace.
+
+    Raises:
+      ValueError: naming ``where``, the hyperparameter and what is allowed.
+    """
+    values = rule.hyperparameters
+    if not isinstance(values, Mapping):
+        raise ValueError(
+            f"{where}: {rule.name}'s hyperparameters={values!r} must be a mapping"
+            " of names to floats ({'temperature': 1.0}), each value read by"
+            " act and update as Decision/Transition.hyperparameters[name]"
+        )
+    for name, value in values.items():
+        if not isinstance(name, str) or not name.isidentifier():
+            raise ValueError(
+                f"{where}: {rule.name}'s hyperparameter name {name!r} must be an"
+                " identifier (a str)"
+            )
+        if isinstance(value, jax.core.Tracer):
+            continue
+        try:
+            array = np.asarray(value)
+        except Exception:  # noqa: BLE001 - reported below
+            array = np.asarray(object())
+        if (
+            array.dtype == bool
+            or not np.issubdtype(array.dtype, np.number)
+            or np.issubdtype(array.dtype, np.complexfloating)
+        ):
+            raise ValueError(
+                f"{where}: {rule.name}'s hyperparameter {name}={value!r} must be"
+                " a float (or an array of floats, stacked)"
+            )
+        if not np.all(np.isfinite(array)):
+            raise ValueError(
+                f"{where}: {rule.name}'s hyperparameter {name}={_brief_value(value)}"
+                " must be finite"
+            )
+    concrete = not any(isinstance(v, jax.core.Tracer) for v in values.values())
+    if rule.check_hyperparameters is not None and concrete:
+        rule.check_hyperparameters(values)
+
+
+def check_range(
+    where: str, name: str, value: Any, low: float, high: float | None = None
+) -> None:
+    """Raises ValueError unless ``low <= value (<= high)``, elementwise (a
+    traced value is not checked)."""
+    if isinstance(value, jax.core.Tracer):
+        return
+    array = np.asarray(value, np.float64)
+    ok = np.all(array >= low) and (high is None or np.all(array <= high))
+    if not ok or not np.all(np.isfinite(array)):
+        allowed = f"in [{low:g}, {high:g}]" if high is not None else f">= {low:g}"
+        raise ValueError(f"{where}: {name}={_brief_value(value)} must be {allowed}")
 
 
 def zeros_table(num_states: int, num_actions: int) -> jax.Array:

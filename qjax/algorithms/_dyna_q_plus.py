@@ -11,6 +11,7 @@ import jax.numpy as jnp
 from qjax._select import take
 from qjax.algorithms._algorithm import (
     Algorithm,
+    check_range,
     check_static_int,
     epsilon_greedy_act,
     rows_td,
@@ -27,6 +28,17 @@ from qjax.algorithms._dyna_q import (
     q_learning_step,
 )
 from qjax.algorithms._q_learning import q_learning_td
+
+# Sutton & Barto's Figure 8.5 setting, and the command's --exploration-bonus.
+DEFAULT_EXPLORATION_BONUS = 1e-3
+
+
+def check_exploration_bonus(hyperparameters) -> None:
+    """kappa >= 0 (Sutton & Barto, section 8.3)."""
+    check_range(
+        "Algorithm.hyperparameters", "exploration_bonus",
+        hyperparameters["exploration_bonus"], 0.0,
+    )  # fmt: skip
 
 
 class DynaPlusState(NamedTuple):
@@ -85,7 +97,8 @@ def _dyna_q_plus(planning_steps: int) -> Algorithm:
                     tried, take(tables.row(model.discount, s), a), discount
                 )
                 since = clock - take(tables.row(last_tried, s), a)
-                bonus = x.exploration_bonus * jnp.sqrt(since.astype(jnp.float32))
+                kappa = x.hyperparameters["exploration_bonus"]
+                bonus = kappa * jnp.sqrt(since.astype(jnp.float32))
                 return q_learning_step(
                     tables, q, s, a, reward + bonus, gamma,
                     jnp.where(tried, s_next, s), x.learning_rate, on, None,
@@ -106,19 +119,24 @@ def _dyna_q_plus(planning_steps: int) -> Algorithm:
         act=epsilon_greedy_act(lambda tables, state, s: tables.row(state.q, s)),
         update=update,
         greedy_table=lambda state: state.q,
-        hyperparameters=("exploration_bonus",),
+        hyperparameters={"exploration_bonus": DEFAULT_EXPLORATION_BONUS},
         tiles=False,  # its model holds table rows of its own
         td_error=rows_td(q_learning_td),  # the direct update's
+        check_hyperparameters=check_exploration_bonus,
     )
 
 
-def dyna_q_plus(*, planning_steps: int = DEFAULT_PLANNING_STEPS) -> Algorithm:
+def dyna_q_plus(
+    exploration_bonus: float = DEFAULT_EXPLORATION_BONUS,
+    *,
+    planning_steps: int = DEFAULT_PLANNING_STEPS,
+) -> Algorithm:
     """Dyna-Q+ (Sutton & Barto, 2nd ed., section 8.3).
 
     Dyna-Q (:func:`~qjax.algorithms.dyna_q`) whose planning updates add an
     exploration bonus to the modelled reward, ``r + kappa sqrt(tau)``, with
     ``tau`` the real transitions since ``(s, a)`` was last tried (since the
-    start for a pair never tried) and ``kappa = Config.exploration_bonus``.
+    start for a pair never tried) and ``kappa = exploration_bonus``.
     As in the book's footnote, planning also picks actions never tried from
     the states visited so far, modelled as leading back to the same state
     with reward 0 (and the task's discount, the largest one seen): a planned
@@ -128,11 +146,14 @@ def dyna_q_plus(*, planning_steps: int = DEFAULT_PLANNING_STEPS) -> Algorithm:
     Planning ignores legal-action masks. It acts epsilon-greedy on ``Q``.
 
     Args:
+      exploration_bonus: kappa, >= 0: a hyperparameter (a pytree leaf that
+        ``vmap`` sweeps; ``Algorithm.hyperparameters["exploration_bonus"]``).
       planning_steps: simulated updates per real one, an integer >= 0
         (static).
 
     Returns:
-      The :class:`Algorithm`; one value per ``planning_steps``.
+      The :class:`Algorithm`; values of one ``planning_steps`` share their
+      functions, so configs that differ in ``exploration_bonus`` stack.
 
     Example:
       >>> import qjax
@@ -140,4 +161,8 @@ def dyna_q_plus(*, planning_steps: int = DEFAULT_PLANNING_STEPS) -> Algorithm:
       'dyna_q_plus'
     """
     steps = check_static_int("dyna_q_plus", "planning_steps", planning_steps, 0)
-    return _dyna_q_plus(steps)
+    check_range("dyna_q_plus", "exploration_bonus", exploration_bonus, 0.0)
+    rule = _dyna_q_plus(steps)
+    if exploration_bonus is DEFAULT_EXPLORATION_BONUS:
+        return rule
+    return rule._replace(hyperparameters={"exploration_bonus": exploration_bonus})

@@ -50,13 +50,21 @@ _OPTION = re.compile(r"^\s*(\w+)\s*=\s*'?(\w+)'?\s*$")
 
 def options(name: str) -> dict[str, Any]:
     """The static arguments a built-in algorithm's factory takes, with their
-    defaults (``{"n": 4}`` for ``n_step_sarsa``; ``{}`` for Q-learning)."""
+    defaults (``{"n": 4}`` for ``n_step_sarsa``; ``{}`` for Q-learning): its
+    keyword-only ones (a hyperparameter, ``sarsa_lambda``'s ``trace_decay``,
+    is a value of the algorithm instead, :func:`hyperparameter_defaults`)."""
     factory = ALGORITHMS[name]
     return {
         p.name: p.default
         for p in inspect.signature(factory).parameters.values()
-        if p.default is not inspect.Parameter.empty
+        if p.kind is inspect.Parameter.KEYWORD_ONLY
     }
+
+
+def hyperparameter_defaults(name: str) -> dict[str, float]:
+    """The hyperparameters of a built-in algorithm, with their defaults
+    (``{"trace_decay": 0.9}`` for ``sarsa_lambda``; ``{}`` for Q-learning)."""
+    return dict(ALGORITHMS[name]().hyperparameters)
 
 
 def parse_name(text: str) -> tuple[str, dict[str, Any]]:
@@ -113,14 +121,14 @@ def algorithm(value: str | Algorithm, where: str = "algorithm") -> Algorithm:
 
 
 def is_builtin_algorithm(value: Any) -> bool:
-    """Whether ``value`` is a built-in algorithm itself (each factory returns
-    one value per argument, named after them), not a user's nor a variation
-    of a built-in one."""
+    """Whether ``value`` is a built-in algorithm (each factory returns one
+    set of functions per static argument, named after them), whatever its
+    hyperparameters, not a user's nor a variation of a built-in one."""
     name = getattr(value, "name", None)
-    if not isinstance(name, str):
+    if not isinstance(name, str) or not isinstance(value, Algorithm):
         return False
     try:
-        return algorithm(name) is value
+        return algorithm(name).static_key() == value.static_key()
     except (ValueError, TypeError):
         return False
 

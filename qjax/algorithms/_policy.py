@@ -4,7 +4,12 @@ Two options beyond the article's rule:
 
 * ``legal``: a bool mask, one flag per action (pgx's ``legal_action_mask``).
   Exploration draws only legal actions, and the greedy action and the max
-  range only over legal ones.
+  range only over legal ones. A row whose mask is all False is a terminal
+  state, with no action to take: its value is 0 (:func:`max_value`, and
+  :func:`epsilon_greedy_probs` puts no mass anywhere, so an expectation
+  under it is 0), never the ``-inf`` of a masked max, and
+  :func:`greedy` returns action 0 there, which the loop never takes. A
+  user's own masked max should use :func:`max_value` for the same reason.
 * ``tie_break="random"``: the greedy action is drawn uniformly among the
   maximizers, as Sutton & Barto's experiments assume; ``"first"`` (the
   default) takes the lowest one, like the article's ``np.argmax``.
@@ -200,7 +205,8 @@ def epsilon_greedy_probs(
 
     ``epsilon / L`` on each of the ``L`` legal actions, plus ``1 - epsilon`` on
     the greedy action (split evenly among the maximizers with
-    ``tie_break="random"``). Expected Sarsa's expectation is under these.
+    ``tie_break="random"``); all zeros for a terminal row (no legal action).
+    Expected Sarsa's expectation is under these.
     """
     q_values = jnp.asarray(q_values)
     n = q_values.shape[0]
@@ -210,6 +216,8 @@ def epsilon_greedy_probs(
     values = masked_values(q_values, legal)
     if tie_break == "first":
         greedy_mass = jax.nn.one_hot(max_and_argmax(values)[1], n)
+        # A terminal row (no legal action) has no greedy action either.
+        greedy_mass = jnp.where(jnp.any(legal), greedy_mass, 0.0)
     else:
         best = max_and_argmax(values)[0]
         maximizers = ((values == best) & legal).astype(jnp.float32)

@@ -13,6 +13,7 @@ from qjax._select import take
 from qjax.algorithms._algorithm import (
     Algorithm,
     Transition,
+    check_range,
     epsilon_greedy_act,
     rows_td,
     spec_name,
@@ -21,6 +22,16 @@ from qjax.algorithms._algorithm import (
 from qjax.algorithms._sarsa import sarsa_td
 
 TRACES = ("accumulating", "replacing")
+# Sutton & Barto's Figure 12.10 and the command's --trace-decay default.
+DEFAULT_TRACE_DECAY = 0.9
+
+
+def check_trace_decay(hyperparameters) -> None:
+    """lambda in [0, 1] (Sutton & Barto, section 12.1)."""
+    check_range(
+        "Algorithm.hyperparameters", "trace_decay", hyperparameters["trace_decay"],
+        0.0, 1.0,
+    )  # fmt: skip
 
 
 class TraceState(NamedTuple):
@@ -76,7 +87,7 @@ def _sarsa_lambda(traces: str) -> Algorithm:
     def update(tables, state, x):
         q_tm1, q_t = tables.row(state.q, x.s_tm1), tables.row(state.q, x.s_t)
         td = sarsa_td(q_tm1, q_t, x)
-        decay = x.discount_t * x.trace_decay
+        decay = x.discount_t * x.hyperparameters["trace_decay"]
         return trace_step(tables, state, x, td, decay, replacing=replacing)
 
     return Algorithm(
@@ -86,12 +97,15 @@ def _sarsa_lambda(traces: str) -> Algorithm:
         update=update,
         greedy_table=lambda state: state.q,
         needs_next_action=True,
-        hyperparameters=("trace_decay",),
+        hyperparameters={"trace_decay": DEFAULT_TRACE_DECAY},
         td_error=rows_td(sarsa_td),
+        check_hyperparameters=check_trace_decay,
     )
 
 
-def sarsa_lambda(*, traces: str = "accumulating") -> Algorithm:
+def sarsa_lambda(
+    trace_decay: float = DEFAULT_TRACE_DECAY, *, traces: str = "accumulating"
+) -> Algorithm:
     """Sarsa(lambda), tabular (Sutton & Barto, 2nd ed., section 12.7).
 
     Per transition ``delta = r + gamma Q(s', a') - Q(s, a)`` for the next
@@ -100,15 +114,19 @@ def sarsa_lambda(*, traces: str = "accumulating") -> Algorithm:
     ``e(s, a) = 1`` (``"replacing"``, Singh & Sutton, 1996); then every cell
     learns, ``Q += alpha delta e``, and the trace fades, ``e *= gamma lambda``
     with the transition's discount (0 after a termination under the textbook
-    rule) and ``lambda = Config.trace_decay``. The trace is cleared when the
+    rule) and ``lambda = trace_decay``. The trace is cleared when the
     episode is over, by the task or by ``max_time_steps``. Its state is
     :class:`TraceState` ``(q, e)``; it acts epsilon-greedy on ``q``.
 
     Args:
-      traces: ``"accumulating"`` or ``"replacing"`` (static: part of the value).
+      trace_decay: lambda, in [0, 1]: a hyperparameter (a pytree leaf that
+        ``vmap`` sweeps; ``Algorithm.hyperparameters["trace_decay"]``).
+      traces: ``"accumulating"`` or ``"replacing"`` (static: part of the
+        program).
 
     Returns:
-      The :class:`Algorithm`; one value per argument.
+      The :class:`Algorithm`; values of one ``traces`` share their functions,
+      so configs that differ in ``trace_decay`` stack.
 
     Example:
       >>> import qjax
@@ -120,4 +138,11 @@ def sarsa_lambda(*, traces: str = "accumulating") -> Algorithm:
             f"sarsa_lambda: traces={traces!r} is not supported; allowed:"
             f" {', '.join(repr(t) for t in TRACES)}"
         )
-    return _sarsa_lambda(traces)
+    return with_trace_decay(_sarsa_lambda(traces), "sarsa_lambda", trace_decay)
+
+
+def with_trace_decay(rule: Algorithm, where: str, trace_decay) -> Algorithm:
+    check_range(where, "trace_decay", trace_decay, 0.0, 1.0)
+    if trace_decay is DEFAULT_TRACE_DECAY:
+        return rule
+    return rule._replace(hyperparameters={"trace_decay": trace_decay})

@@ -16,34 +16,47 @@ from qjax.algorithms._algorithm import (
     rows_td,
 )
 from qjax.algorithms._policy import max_value
-from qjax.algorithms._sarsa_lambda import trace_init, trace_step
+from qjax.algorithms._sarsa_lambda import (
+    DEFAULT_TRACE_DECAY,
+    check_trace_decay,
+    trace_init,
+    trace_step,
+    with_trace_decay,
+)
 
 
-@functools.cache
-def watkins_q_lambda() -> Algorithm:
+def watkins_q_lambda(trace_decay: float = DEFAULT_TRACE_DECAY) -> Algorithm:
     """Watkins's Q(lambda), tabular (Watkins, 1989; Sutton & Barto, 2nd ed.,
     section 12.10; the pseudocode of the 1st ed., section 7.6).
 
     Per transition ``delta = r + gamma max_a Q(s', a) - Q(s, a)`` (the max over
     the legal actions), ``e(s, a) += 1``, ``Q += alpha delta e``; then the
-    trace fades, ``e *= gamma lambda`` (``lambda = Config.trace_decay``), if
-    the next action, chosen before the update and then taken, is greedy (ties
-    for the max count as greedy), and is cut, ``e = 0``, after an
-    exploratory one. The trace is also cleared when the episode is over. Its
-    state is a ``TraceState`` ``(q, e)``; it acts epsilon-greedy on ``q``.
+    trace fades, ``e *= gamma lambda``, if the next action, chosen before the
+    update and then taken, is greedy (ties for the max count as greedy), and
+    is cut, ``e = 0``, after an exploratory one. The trace is also cleared
+    when the episode is over. Its state is a ``TraceState`` ``(q, e)``; it
+    acts epsilon-greedy on ``q``.
+
+    Args:
+      trace_decay: lambda, in [0, 1]: a hyperparameter (a pytree leaf that
+        ``vmap`` sweeps; ``Algorithm.hyperparameters["trace_decay"]``).
 
     Example:
       >>> import qjax
       >>> qjax.algorithms.watkins_q_lambda().needs_next_action
       True
     """
+    return with_trace_decay(_watkins_q_lambda(), "watkins_q_lambda", trace_decay)
 
+
+@functools.cache
+def _watkins_q_lambda() -> Algorithm:
     def update(tables, state, x):
         q_tm1, q_t = tables.row(state.q, x.s_tm1), tables.row(state.q, x.s_t)
         best = max_value(q_t, x.legal_t)
         td = bootstrapped_td(q_tm1, x.a_tm1, x.r_t, x.discount_t, best)
         greedy = take(q_t, x.a_t) == best
-        decay = jnp.where(greedy, x.discount_t * x.trace_decay, 0.0)
+        decay = jnp.where(greedy, x.discount_t * x.hyperparameters["trace_decay"], 0.0)
         return trace_step(tables, state, x, td, decay)
 
     return Algorithm(
@@ -53,8 +66,9 @@ def watkins_q_lambda() -> Algorithm:
         update=update,
         greedy_table=lambda state: state.q,
         needs_next_action=True,
-        hyperparameters=("trace_decay",),
+        hyperparameters={"trace_decay": DEFAULT_TRACE_DECAY},
         td_error=rows_td(_td),
+        check_hyperparameters=check_trace_decay,
     )
 
 

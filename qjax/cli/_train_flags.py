@@ -16,15 +16,21 @@ from qjax._config import Config
 from qjax._presets import preset as make_preset
 from qjax._presets import preset_names
 from qjax.algorithms import ALGORITHMS, TRACES, Algorithm
-from qjax.algorithms._names import options
+from qjax.algorithms._names import hyperparameter_defaults, options
 from qjax.cli import _flags
 from qjax.cli._flags import UsageError, arg, flag
 
 # The flags of the built-in algorithms' static arguments, by the factory
 # argument each one gives.
 STATIC_FLAGS = {"n_steps": "n", "planning_steps": "planning_steps", "traces": "traces"}
-# Config leaves that only some algorithms read (Algorithm.hyperparameters).
-ALGORITHM_LEAVES = ("trace_decay", "exploration_bonus")
+# The flags of the built-in algorithms' hyperparameters (Algorithm.hyperparameters,
+# floats), with their help; each applies to the algorithms that declare it.
+HYPERPARAMETER_FLAGS = {
+    "trace_decay": "lambda of eligibility traces, in [0, 1] (--algorithm"
+    " sarsa_lambda or watkins_q_lambda)",
+    "exploration_bonus": "kappa of Dyna-Q+'s planning bonus kappa sqrt(tau), >= 0"
+    " (--algorithm dyna_q_plus)",
+}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -156,12 +162,30 @@ def _command_class(defaults: Config) -> type:
                 Annotated[flags_class, tyro.conf.OmitArgPrefixes],
                 dataclasses.field(default_factory=flags_class),
             ),
+        ]
+        + [
+            (
+                name,
+                Annotated[float | None, arg(_hyperparameter_help(name), "FLOAT")],
+                dataclasses.field(default=defaults.algorithm.hyperparameters.get(name)),
+            )
+            for name in HYPERPARAMETER_FLAGS
         ],
         bases=(TrainOptions,),
         frozen=True,
     )
     cls.__doc__ = TrainOptions.__doc__
     return cls
+
+
+def _hyperparameter_help(name: str) -> str:
+    defaults = {
+        hyperparameter_defaults(n)[name]
+        for n in ALGORITHMS
+        if name in hyperparameter_defaults(n)
+    }
+    shown = ", ".join(f"{v:g}" for v in sorted(defaults))
+    return f"{HYPERPARAMETER_FLAGS[name]}; None: the algorithm's {shown}"
 
 
 def base_config(preset: str | None, env_id: str | None) -> Config:
@@ -188,13 +212,41 @@ def parser_class(tokens: list[str]) -> type:
     return _command_class(base_config(preset, env_id))
 
 
-def algorithm_from_flags(args: Any) -> Algorithm:
+def algorithm_from_flags(args: Any, given: Any = ()) -> Algorithm:
     """The algorithm of ``--algorithm`` with its static flags (``--n-steps``,
-    ``--planning-steps``, ``--traces``).
+    ``--planning-steps``, ``--traces``) and its hyperparameters'
+    (``--trace-decay``, ``--exploration-bonus``).
 
     Raises:
-      UsageError: for a static flag the algorithm does not take, or a bad value.
+      UsageError: for a flag given (in ``given``) that the algorithm does not
+        take (``--trace-decay`` with q_learning), or a bad value.
     """
+    rule = _static_algorithm(args)
+    values = {}
+    for name in HYPERPARAMETER_FLAGS:
+        value = getattr(args, name, None)
+        if value is None:
+            continue
+        if name in rule.hyperparameters:
+            values[name] = value
+        elif name in given:
+            users = " or ".join(
+                n for n in ALGORITHMS if name in hyperparameter_defaults(n)
+            )
+            raise UsageError(
+                f"{flag(name)} {given[name][0]} applies to --algorithm {users},"
+                f" not {args.config.algorithm}"
+            )
+    if not values:
+        return rule
+    try:
+        return rule.with_hyperparameters(**values)
+    except ValueError as error:
+        shown = " ".join(f"{flag(k)} {v}" for k, v in values.items())
+        raise UsageError(f"{shown}: {error}") from None
+
+
+def _static_algorithm(args: Any) -> Algorithm:
     name = args.config.algorithm
     takes = options(name)
     kwargs = {}
@@ -223,15 +275,6 @@ def config_from_flags(args: Any, given: Any = ()) -> Config:
       UsageError: for a bad value, and for a flag given (in ``given``) that
         the algorithm does not read (``--trace-decay`` with q_learning).
     """
-    rule = algorithm_from_flags(args)
-    for name in ALGORITHM_LEAVES:
-        if name in given and name not in rule.hyperparameters:
-            users = " or ".join(
-                n for n in ALGORITHMS if name in ALGORITHMS[n]().hyperparameters
-            )
-            raise UsageError(
-                f"{flag(name)} {given[name][0]} applies to --algorithm {users},"
-                f" not {args.config.algorithm}"
-            )
+    rule = algorithm_from_flags(args, given)
     values = _flags.flag_values(args.config) | {"algorithm": rule}
     return _flags.build_config(**values)

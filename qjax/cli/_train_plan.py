@@ -21,9 +21,15 @@ from typing import Any, Literal
 import numpy as np
 
 from qjax._config import Config
+from qjax.algorithms import Algorithm
 from qjax.algorithms._names import parse_name
 from qjax.cli._flags import CONFIG_FLAG_NAMES, UsageError, flag
-from qjax.cli._train_flags import STATIC_FLAGS, algorithm_from_flags, config_from_flags
+from qjax.cli._train_flags import (
+    HYPERPARAMETER_FLAGS,
+    STATIC_FLAGS,
+    algorithm_from_flags,
+    config_from_flags,
+)
 from qjax.rundir import _rundir
 from qjax.rundir._rundir import RunDirError, RunInfo
 from qjax.training._sizes import SizeError, check_training_size
@@ -186,17 +192,31 @@ def _check_resume_flags(
     else:
         names = tuple(n for n in CONFIG_FLAG_NAMES if n in given)
         ours = args.config
-        if any(n in given for n in ("algorithm", *STATIC_FLAGS)):
-            if "algorithm" not in given:  # a static flag of the run's algorithm
-                name = parse_name(config.algorithm.name)[0]
+        algorithm_flags = ("algorithm", *STATIC_FLAGS, *HYPERPARAMETER_FLAGS)
+        if any(n in given for n in algorithm_flags):
+            if "algorithm" not in given:  # a flag of the run's algorithm
+                name, static = parse_name(config.algorithm.name)
                 flags = dataclasses.replace(args.config, algorithm=name)
-                args = dataclasses.replace(args, config=flags)
-            rule = algorithm_from_flags(args)
-            if rule is not config.algorithm:
+                # The run's static arguments, but for those given.
+                kept_static = {
+                    field: static[option]
+                    for field, option in STATIC_FLAGS.items()
+                    if field not in given and option in static
+                }
+                args = dataclasses.replace(args, config=flags, **kept_static)
+            # The run's hyperparameters, but for those given.
+            kept = {
+                h: config.algorithm.hyperparameters.get(h)
+                for h in HYPERPARAMETER_FLAGS
+                if h not in given
+            }
+            args = dataclasses.replace(args, **kept)
+            rule = algorithm_from_flags(args, given)
+            if rule != config.algorithm:
                 raise UsageError(
-                    f"--algorithm {rule} differs from the resumed run's"
-                    f" {config.algorithm} ({run_dir / _rundir.CONFIG_FILE}); a"
-                    " resumed run keeps its config"
+                    f"--algorithm {_show(rule)} differs from the resumed run's"
+                    f" {_show(config.algorithm)} ({run_dir / _rundir.CONFIG_FILE});"
+                    " a resumed run keeps its config"
                 )
             names = tuple(n for n in names if n != "algorithm")
     for name in names:
@@ -218,6 +238,11 @@ def _check_resume_flags(
 
 
 def _show(value: Any) -> str:
+    if isinstance(value, Algorithm):  # its name and its hyperparameters' flags
+        return " ".join(
+            [value.name]
+            + [f"{flag(k)} {float(v):g}" for k, v in value.hyperparameters.items()]
+        )
     if isinstance(value, tuple):
         return " ".join(str(v) for v in value)
     return str(value)

@@ -2,14 +2,17 @@
 
 A run directory holds:
 
-* ``config.json``: every :class:`~qjax.Config` field by name;
-  ``qjax.Config(**json.load(f))`` rebuilds an equal config.
+* ``config.json``: every :class:`~qjax.Config` field by name, and the
+  algorithm's hyperparameters (``algorithm_hyperparameters``);
+  :func:`config_from_json` rebuilds an equal config.
 * ``run.json``: the number of seeds, the PRNG seed and provenance.
 * ``checkpoint.npz``: the loop states of an unfinished run (removed once the
   run is finished).
 * ``results.npz``: the :class:`~qjax.TrainResult` of every seed (leading axis:
   seeds), the PRNG seed and each seed's key; ``q_tables`` only for an
-  algorithm with several tables (Double Q-learning).
+  algorithm with several tables (Double Q-learning); the algorithm's final
+  state (``TrainResult.algorithm_state``) as one array per leaf, named
+  ``algorithm_state`` and the leaf's path (``algorithm_state.counts``).
 * ``summary.json``, ``learning_curve.png``, ``policy.gif``, ``policy.png``:
   derived from the results; ``policy.gif`` only for a task qjax can draw
   (``EnvAdapter.drawing`` is not None); ``policy.png`` only for a grid task
@@ -174,8 +177,12 @@ def _first_line(error: BaseException) -> str:
 # --- config.json and run.json ------------------------------------------------------
 
 
-# Config fields that run files written before them lack (their defaults hold).
-ADDED_FIELDS = ("trace_decay", "exploration_bonus")
+# Keys that run files written before them lack (their defaults hold).
+HYPERPARAMETERS_KEY = "algorithm_hyperparameters"  # name -> float
+ADDED_FIELDS = (HYPERPARAMETERS_KEY,)
+# Config fields of earlier run files that are the algorithm's hyperparameters
+# now: read into it where it declares them (the others never read them).
+MOVED_FIELDS = ("trace_decay", "exploration_bonus")
 
 
 def config_fields() -> tuple[dataclasses.Field, ...]:
@@ -206,6 +213,10 @@ def config_to_json(config: Config) -> dict[str, Any]:
         if isinstance(value, tuple):
             value = [_scalar(v) for v in value]
         data[field.name] = _scalar(value)
+    data[HYPERPARAMETERS_KEY] = {
+        name: float(np.asarray(value))
+        for name, value in config.algorithm.hyperparameters.items()
+    }
     return data
 
 
@@ -239,8 +250,8 @@ def config_from_json(data: Any, where: str) -> Config:
         raise RunDirError(f"{where} must hold a JSON object of Config fields")
     names = [f.name for f in config_fields()]
     # Fields added since runs were first written take their defaults.
-    missing = [n for n in names if n not in data and n not in ADDED_FIELDS]
-    unknown = sorted(set(data) - set(names))
+    missing = [n for n in names if n not in data]
+    unknown = sorted(set(data) - set(names) - set(ADDED_FIELDS) - set(MOVED_FIELDS))
     if missing or unknown:
         parts = []
         if missing:
@@ -248,9 +259,24 @@ def config_from_json(data: Any, where: str) -> Config:
         if unknown:
             parts.append(f"has unknown fields {', '.join(unknown)}")
         raise RunDirError(f"{where} {' and '.join(parts)}")
-    kwargs = {n: tuple(v) if isinstance(v, list) else v for n, v in data.items()}
+    kwargs = {
+        n: tuple(v) if isinstance(v, list) else v for n, v in data.items() if n in names
+    }
     try:
-        return Config(**kwargs)
+        config = Config(**kwargs)
+        hyperparameters = data.get(HYPERPARAMETERS_KEY, {})
+        if not isinstance(hyperparameters, dict):
+            raise ValueError(
+                f"{HYPERPARAMETERS_KEY}={hyperparameters!r} must be an object of"
+                " names to floats"
+            )
+        for name in MOVED_FIELDS:  # a run file of qjax 0.2
+            if name in data and name in config.algorithm.hyperparameters:
+                hyperparameters = {name: data[name], **hyperparameters}
+        if hyperparameters:
+            rule = config.algorithm.with_hyperparameters(**hyperparameters)
+            config = config.replace(algorithm=rule)
+        return config
     except (ValueError, TypeError) as error:
         raise RunDirError(f"{where}: {_first_line(error)}") from None
 
@@ -438,8 +464,11 @@ def write_results(
     arrays = {
         name: np.asarray(value)
         for name, value in result._asdict().items()
-        if value is not None  # q_tables of a one-table algorithm
+        # None: q_tables of a one-table algorithm; the state is a pytree
+        if value is not None and name != "algorithm_state"
     }
+    if result.algorithm_state is not None:
+        arrays.update(_state_arrays(result.algorithm_state))
     arrays.update(
         seed=np.asarray(info.seed, np.int64),
         seed_index=np.arange(info.num_seeds, dtype=np.int32),
@@ -502,7 +531,9 @@ def read_results(
         raise RunDirError(
             f"{path} has seed {int(arrays['seed'])}, {run_dir / RUN_FILE} {info.seed}"
         )
-    result = TrainResult(**{name: arrays.get(name) for name in TrainResult._fields})
+    fields = {name: arrays.get(name) for name in TrainResult._fields}
+    fields["algorithm_state"] = _read_state(path, arrays, config, n)
+    result = TrainResult(**fields)
     lengths = result.episode_length.astype(np.int64)
     steps = lengths.sum(axis=1)
     if config.max_total_steps is None:
@@ -524,6 +555,48 @@ def read_results(
         )
     seconds = float(arrays["train_seconds"]) if "train_seconds" in arrays else 0.0
     return result, seconds
+
+
+_STATE = "algorithm_state"
+
+
+def _state_arrays(state: Any) -> dict[str, np.ndarray]:
+    """One array per leaf of an algorithm state, named by its path."""
+    return {
+        _STATE + jax.tree_util.keystr(path): np.asarray(leaf)
+        for path, leaf in jax.tree_util.tree_leaves_with_path(state)
+    }
+
+
+def _read_state(path: pathlib.Path, arrays: dict, config: Config, n: int) -> Any:
+    """The algorithm state of ``n`` seeds from ``results.npz``'s arrays, its
+    leaves checked against the algorithm's own; None for a file written
+    before qjax kept it."""
+    rule = config.algorithm
+    template = jax.eval_shape(
+        lambda: rule.initial_state(config.num_states, config.num_actions)
+    )
+    leaves, treedef = jax.tree_util.tree_flatten_with_path(template)
+    names = [_STATE + jax.tree_util.keystr(p) for p, _ in leaves]
+    stored = sorted(k for k in arrays if k.startswith(_STATE))
+    if not stored:
+        return None
+    if stored != sorted(names):
+        raise RunDirError(
+            f"{path} holds the algorithm state {', '.join(stored)}; the run's"
+            f" {rule.name} keeps {', '.join(names)}"
+        )
+    values = []
+    for name, (_, leaf) in zip(names, leaves, strict=True):
+        value = arrays[name]
+        want = (n, *leaf.shape)
+        if value.shape != want or value.dtype != leaf.dtype:
+            raise RunDirError(
+                f"{path}: {name!r} has shape {value.shape} and dtype {value.dtype};"
+                f" {rule.name} with {n} seeds keeps {want} {leaf.dtype}"
+            )
+        values.append(value)
+    return jax.tree.unflatten(treedef, values)
 
 
 def results_predate_hash(run_dir: pathlib.Path) -> bool:
@@ -652,7 +725,9 @@ def _num_tables(config: Config) -> int:
     rule = config.algorithm
     if rule.result_tables is None:
         return 0
-    state = jax.eval_shape(lambda: rule.init(config.num_states, config.num_actions))
+    state = jax.eval_shape(
+        lambda: rule.initial_state(config.num_states, config.num_actions)
+    )
     return len(rule.result_tables(state))
 
 

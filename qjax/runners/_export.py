@@ -49,6 +49,7 @@ import jax
 
 from qjax._atomic import atomic_file
 from qjax._config import STATIC_FIELDS, Config
+from qjax._debug import debug_checks_enabled
 from qjax._version import __version__
 from qjax.algorithms._names import is_builtin_algorithm
 from qjax.envs._registry import is_builtin_adapter
@@ -254,6 +255,7 @@ def _key(name, leaves, args, config, parts, donate_argnums, compiler_options) ->
         "donate_argnums": list(donate_argnums),
         "compiler_options": compiler_options,
         "xla_flags": os.environ.get("XLA_FLAGS", ""),
+        "debug_checks": debug_checks_enabled(),
         "jax_config": {
             k: repr(v)
             for k, v in sorted(jax.config.values.items())

@@ -53,6 +53,7 @@ from qjax.training import (
     run_chunk_lanes,
     warn_if_not_finite,
 )
+from qjax.training._debug import reported_as_value_errors
 from qjax.training._sizes import check_training_size
 
 COMPILER_OPTIONS = {"xla_backend_optimization_level": 1}
@@ -331,12 +332,13 @@ class Study:
         chunks = int(num_chunks) if num_chunks is not None else self._chunks
         start = time.perf_counter()
         call = self._compiled or self._exported_advance() or self._advance
-        self.states = call(
-            self.states, self._order, self._active, self.config, jnp.int32(chunks)
-        )
-        lanes = (np.ceil(self._num_active / self.block) * self.block).sum()
-        self.lane_steps += int(lanes) * chunks * CHUNK_STEPS
-        self._refresh()  # waits for the call to finish
+        with reported_as_value_errors():  # a failed qjax.debug_checks() check
+            self.states = call(
+                self.states, self._order, self._active, self.config, jnp.int32(chunks)
+            )
+            lanes = (np.ceil(self._num_active / self.block) * self.block).sum()
+            self.lane_steps += int(lanes) * chunks * CHUNK_STEPS
+            self._refresh()  # waits for the call to finish
         seconds = time.perf_counter() - start
         self.elapsed += seconds
         if num_chunks is None and seconds > 0:

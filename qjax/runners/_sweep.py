@@ -31,6 +31,7 @@ import numpy as np
 from jax.typing import ArrayLike
 
 from qjax._config import (
+    INIT_FIELDS,
     LEAF_FIELDS,
     STATIC_FIELDS,
     Config,
@@ -296,7 +297,9 @@ def grid_configs(
 
     Args:
       base: the :class:`~qjax.Config` every grid point starts from.
-      grid: ``{field: values}``; fields are :class:`~qjax.Config` fields, each
+      grid: ``{field: values}``; fields are :class:`~qjax.Config` fields or
+        hyperparameters of ``base.algorithm`` (``{"trace_decay": [0.5, 0.9]}``
+        for Sarsa(lambda), swept in one program like the discount), each
         with a non-empty sequence of values. A tuple of fields varies them
         together: ``{("obs_low", "obs_high"): [(lo_1, hi_1), (lo_2, hi_2)]}``
         is two grid points, not four.
@@ -330,7 +333,7 @@ def grid_configs(
     for key, values in grid.items():
         names = key if isinstance(key, tuple) else (key,)
         for name in names:
-            _check_field(name)
+            _check_field(name, base)
             if name in fields:
                 raise ValueError(f"sweep: grid names the field {name!r} twice")
         if isinstance(values, np.ndarray):
@@ -354,11 +357,27 @@ def grid_configs(
             axes.append([(v,) for v in values])
         fields.extend(names)
     points = [sum(p, ()) for p in itertools.product(*axes)]
-    configs = [base.replace(**dict(zip(fields, p, strict=True))) for p in points]
+    configs = [_apply(base, dict(zip(fields, p, strict=True))) for p in points]
     return tuple(fields), points, configs
 
 
-def _check_field(name: Any) -> None:
+def _apply(base: Config, values: dict[str, Any]) -> Config:
+    """``base`` with grid values: Config fields, and the hyperparameters of
+    its algorithm by name (``trace_decay``), which stack like the discount."""
+    hyperparameters = {
+        name: values.pop(name)
+        for name in list(values)
+        if name in base.algorithm.hyperparameters and name not in INIT_FIELDS
+    }
+    if hyperparameters:
+        rule = values.get("algorithm", base.algorithm)
+        values["algorithm"] = rule.with_hyperparameters(**hyperparameters)
+    return base.replace(**values)
+
+
+def _check_field(name: Any, base: Config) -> None:
+    if name in base.algorithm.hyperparameters:
+        return
     if name in _DERIVED_FIELDS:
         raise ValueError(
             f"sweep: grid key {name!r} is derived from other fields, not a"
@@ -366,8 +385,10 @@ def _check_field(name: Any) -> None:
         )
     if name not in STATIC_FIELDS and name not in SWEEPABLE_LEAF_FIELDS:
         raise ValueError(
-            f"sweep: grid key {name!r} is not a Config field; allowed: static"
-            f" {', '.join(STATIC_FIELDS)}; float {', '.join(SWEEPABLE_LEAF_FIELDS)}"
+            f"sweep: grid key {name!r} is not a Config field nor a hyperparameter"
+            f" of {base.algorithm.name}; allowed: static {', '.join(STATIC_FIELDS)};"
+            f" float {', '.join(SWEEPABLE_LEAF_FIELDS)}"
+            + "".join(f", {n}" for n in base.algorithm.hyperparameters)
         )
 
 
@@ -383,8 +404,9 @@ def sweep(
     """Trains every config of a grid on the same ``num_seeds`` seeds.
 
     Float fields (``discount``, ``min/max_explore_rate``,
-    ``min/max_learning_rate``, ``decay_constant``, ``obs_low``, ``obs_high``)
-    are stacked and vmapped, together with the seeds, in one jitted call per
+    ``min/max_learning_rate``, ``decay_constant``, ``obs_low``, ``obs_high``,
+    and the algorithm's hyperparameters, such as ``trace_decay``) are stacked
+    and vmapped, together with the seeds, in one jitted call per
     combination of static values; static fields (``buckets``,
     ``max_episodes``, ``bootstrap``, ...) are looped over in Python.
 

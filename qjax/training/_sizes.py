@@ -10,7 +10,8 @@ alone (``jax.eval_shape``: nothing is allocated or compiled), the bytes of
 * ``episode_records``: the per-episode records the loop keeps, 3 arrays x
   4 bytes x ``max_episodes`` per seed (none when summary-only);
 * ``result``: the :class:`~qjax.TrainResult` (the Q-table, the algorithm's
-  result tables, 5 per-episode arrays x 4 bytes x ``max_episodes``, scalars);
+  result tables, its final state, 5 per-episode arrays x 4 bytes x
+  ``max_episodes``, scalars);
 * ``checkpoint``: a host copy of the loop states and records
   (``Study.state_arrays``, what ``qjax train`` writes to checkpoint.npz).
 
@@ -69,6 +70,15 @@ def seed_state_bytes(config: Config) -> int:
     return _tree_bytes(jax.tree.leaves(jax.eval_shape(state)))
 
 
+def algorithm_state_bytes(config: Config) -> int:
+    """Bytes of one seed's algorithm state (``TrainResult.algorithm_state``)."""
+    rule = config.algorithm
+    shapes = jax.eval_shape(
+        lambda: rule.initial_state(config.num_states, config.num_actions)
+    )
+    return _tree_bytes(jax.tree.leaves(shapes))
+
+
 def training_sizes(
     config: Config,
     num_seeds: int,
@@ -93,7 +103,8 @@ def training_sizes(
     records = RECORD_ARRAYS * episodes
     tables = 1 + (2 if config.algorithm.result_tables is not None else 0)
     table = config.num_states * config.num_actions * 4
-    result = tables * table * seeds + RESULT_ARRAYS * episodes + 12 * seeds
+    learned = algorithm_state_bytes(config)  # TrainResult.algorithm_state
+    result = (tables * table + learned + 12) * seeds + RESULT_ARRAYS * episodes
     copy = state + records if checkpoint else 0
     return TrainingSizes(state, records, result, copy)
 

@@ -126,6 +126,10 @@ class TrainResult(NamedTuple):
         over its transitions (the signed "training error" of Gymnasium's
         tutorials), 0 if not run; None unless ``Config.record_td_error``.
       td_error_abs: float32 ``(max_episodes,)``, the mean of its magnitude.
+      algorithm_state: everything the algorithm learned, its final state
+        (``config.algorithm.init``'s pytree: the table, or Double Q's two,
+        visit counts, traces, Dyna's model, a user's own), tables flat as
+        ``(num_states, num_actions)``. The run directory keeps it too.
 
     In a summary-only study the per-episode fields are None.
     """
@@ -142,6 +146,7 @@ class TrainResult(NamedTuple):
     q_tables: jax.Array | None = None
     td_error: jax.Array | None = None
     td_error_abs: jax.Array | None = None
+    algorithm_state: Any = None
 
 
 class EpisodeStart(NamedTuple):
@@ -185,7 +190,7 @@ def init_state(
 
     rule = config.algorithm
     running = Running(
-        algorithm_state=rule.init(config.num_states, config.num_actions),
+        algorithm_state=rule.initial_state(config.num_states, config.num_actions),
         env_state=start.env_state,
         state=start.state,
         explore_rate=start.explore_rate,

@@ -26,6 +26,7 @@ import numpy as np
 from jax.typing import ArrayLike
 
 from qjax._config import Config, check_config
+from qjax.training._debug import reported_as_value_errors
 from qjax.training._lanes import run_chunk
 from qjax.training._schedules import schedules
 from qjax.training._state import TrainResult, TrainState, init_state
@@ -60,10 +61,12 @@ def finalize(ts: TrainState, config: Config) -> TrainResult:
     if rule.result_tables is not None:
         tables = rule.result_tables(ts.running.algorithm_state)
         q_tables = jnp.stack([q.reshape(shape) for q in tables])
+    learned = ts.running.algorithm_state
     if ts.episode_length is None:
         return TrainResult(
             q_table, None, None, None, None, None,
             num_episodes, ts.running.num_steps, ts.solved_episode, q_tables,
+            algorithm_state=learned,
         )  # fmt: skip
     explore, learn = schedules(config)
     episodes = jnp.arange(config.max_episodes)
@@ -89,6 +92,7 @@ def finalize(ts: TrainState, config: Config) -> TrainResult:
         td_error_abs=None
         if ts.episode_td_abs is None
         else per_episode(ts.episode_td_abs, jnp.float32),
+        algorithm_state=learned,
     )
 
 
@@ -122,7 +126,8 @@ def train(key: ArrayLike, config: Config) -> TrainResult:
       True
     """
     check_config(config, "train")
-    ts = run_until_stopped(init_state(key, config), config)
+    with reported_as_value_errors():  # a failed qjax.debug_checks() check
+        ts = run_until_stopped(init_state(key, config), config)
     result = finalize(ts, config)
     warn_if_not_finite(result, "train")  # called eagerly; nothing under a trace
     return result

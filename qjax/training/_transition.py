@@ -25,8 +25,11 @@ import jax
 import jax.numpy as jnp
 
 from qjax._config import Config
+from qjax._debug import debug_checks_enabled
 from qjax.algorithms import Decision, Transition
+from qjax.algorithms._algorithm import as_hyperparameters
 from qjax.training import _random
+from qjax.training._debug import check_transition
 from qjax.training._rows import table_row
 from qjax.training._state import EpisodeStart, Running
 from qjax.training._tables import QCells
@@ -138,11 +141,13 @@ def transition(config: Config, table: QCells, pool: tuple, carry, bits):
     # that a configuration does not use.
     tie_bits, coin = _random.more_bits(bits, 1)
     env_key = jax.random.wrap_key_data(jnp.stack(_random.more_bits(bits, 2)))
+    hyperparameters = as_hyperparameters(rule.hyperparameters)
 
     def act(s, legal_now, policy_bits, tie):
         decision = Decision(
             s=s, epsilon=run.explore_rate, legal=legal_now, bits=policy_bits,
             tie_bits=tie, tie_break=config.tie_break, time_step=run.time_step,
+            hyperparameters=hyperparameters,
         )  # fmt: skip
         return rule.act(table, run.algorithm_state, decision)
 
@@ -180,15 +185,23 @@ def transition(config: Config, table: QCells, pool: tuple, carry, bits):
         learning_rate=jnp.where(active, run.learning_rate, 0.0),
         epsilon_t=run.explore_rate, legal_t=legal_t, active=active,
         terminated=terminated, done=done, tie_break=config.tie_break,
-        tie_bits=tie_bits, coin=coin, last=over,
-        trace_decay=jnp.asarray(config.trace_decay, jnp.float32),
-        exploration_bonus=jnp.asarray(config.exploration_bonus, jnp.float32),
+        tie_bits=tie_bits, coin=coin, last=over, hyperparameters=hyperparameters,
     )  # fmt: skip
     td_sum, td_abs_sum = run.td_sum, run.td_abs_sum
     if config.record_td_error:  # before the update, of the state it changes
         td = jnp.where(active, rule.td_error(table, run.algorithm_state, x), 0.0)
         td_sum, td_abs_sum = td_sum + td, td_abs_sum + jnp.abs(td)
     algorithm_state = rule.update(table, run.algorithm_state, x)
+    if debug_checks_enabled():  # qjax.debug_checks(): traced into the program
+        check_transition(
+            rule.name, config.num_actions, action, legal, active,
+            run.algorithm_state, algorithm_state,
+        )  # fmt: skip
+        if next_action is not None:
+            check_transition(
+                rule.name, config.num_actions, next_action, legal_t,
+                active & ~done, (), (),
+            )  # fmt: skip
 
     episode_return = run.episode_return + reward
     if config.streak_return is None:  # the article: the episode lasted long

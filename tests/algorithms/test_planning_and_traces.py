@@ -10,7 +10,7 @@ Python loops over one seed:
   transitions among them);
 * through the training loop (``qjax.train``, greedy on a deterministic
   corridor so that the transcription follows it step for step), jitted and
-  batched over a sweep of ``trace_decay``.
+  batched over a sweep of ``trace_decay`` (the algorithm's hyperparameter).
 
 All loop runs share one config shape, so each algorithm compiles its loop
 once or twice; the suite's budget is tight.
@@ -221,18 +221,19 @@ def stacked(rows, trace_decay=LAMBDA, exploration_bonus=KAPPA):
     columns = {name: np.asarray([row[name] for row in rows]) for name in rows[0]}
     for name in ("coin", "tie_bits"):
         columns[name] = columns[name].astype(np.uint32)
+    hyperparameters = dict(trace_decay=trace_decay, exploration_bonus=exploration_bonus)
     x = Transition.of(
         **columns, learning_rate=ALPHA, done=columns["last"],
-        trace_decay=trace_decay, exploration_bonus=exploration_bonus,
+        hyperparameters=hyperparameters,
     )  # fmt: skip
+
     # Every field gets the scan's axis.
-    return x._replace(
-        **{
-            name: jnp.broadcast_to(value, (len(rows),))
-            for name, value in x._asdict().items()
-            if isinstance(value, jax.Array) and value.ndim == 0
-        }
-    )
+    def along(value):
+        if isinstance(value, jax.Array) and value.ndim == 0:
+            return jnp.broadcast_to(value, (len(rows),))
+        return value
+
+    return jax.tree.map(along, x)
 
 
 def drive(rule, xs, *, cellwise):
@@ -322,8 +323,8 @@ def test_an_inactive_transition_changes_nothing(name):
     state = drive(rule, xs, cellwise=False)
     idle = Transition.of(
         s_tm1=1, a_tm1=1, r_t=3.0, discount_t=0.9, s_t=2, a_t=0, learning_rate=0.0,
-        active=False, done=True, last=True, trace_decay=0.5, exploration_bonus=1.0,
-        coin=7, tie_bits=9,
+        active=False, done=True, last=True, coin=7, tie_bits=9,
+        hyperparameters=dict(trace_decay=0.5, exploration_bonus=1.0),
     )  # fmt: skip
     after = rule.update(ArrayTables(), state, idle)
     for got, want in zip(jax.tree.leaves(after), jax.tree.leaves(state), strict=True):
@@ -448,9 +449,14 @@ SWEEP = (0.5, 0.9)
 @pytest.mark.parametrize("name", list(LOOP_CASES))
 def test_the_loop_follows_the_pseudocode_jitted_batched_and_swept(name):
     rule, reference = LOOP_CASES[name]
-    configs = [corridor_config(rule, trace_decay=lam) for lam in SWEEP]
+    traced = "trace_decay" in rule.hyperparameters  # n-step Sarsa has none
+    configs = [
+        corridor_config(rule.with_hyperparameters(trace_decay=lam) if traced else rule)
+        for lam in SWEEP
+    ]
     sweep = qjax.stack_configs(configs)
-    assert np.asarray(sweep.trace_decay).shape == (len(SWEEP),)
+    if traced:  # a leaf of the stacked config, one value per config
+        assert sweep.algorithm.hyperparameters["trace_decay"].shape == (len(SWEEP),)
     swept = jax.jit(jax.vmap(qjax.train, in_axes=(None, 0)))(jax.random.key(0), sweep)
     for i, (lam, config) in enumerate(zip(SWEEP, configs, strict=True)):
         q, lengths = numpy_corridor(reference(lam), config)
@@ -519,9 +525,24 @@ def test_names_resolve_to_the_same_values():
         (lambda: dyna_q(planning_steps=-1), "planning_steps=-1"),
         (lambda: dyna_q_plus(planning_steps=True), "planning_steps=True"),
         (lambda: sarsa_lambda(traces="dutch"), "traces='dutch'"),
-        (lambda: qjax.Config(trace_decay=1.5), "Config.trace_decay=1.5"),
-        (lambda: qjax.Config(trace_decay=-0.1), "Config.trace_decay=-0.1"),
-        (lambda: qjax.Config(exploration_bonus=-1.0), "Config.exploration_bonus"),
+        (lambda: sarsa_lambda(trace_decay=1.5), "trace_decay=1.5 must be in [0, 1]"),
+        (lambda: watkins_q_lambda(-0.1), "trace_decay=-0.1 must be in [0, 1]"),
+        (lambda: dyna_q_plus(exploration_bonus=-1.0), "exploration_bonus=-1.0"),
+        (
+            lambda: sarsa_lambda().with_hyperparameters(trace_decay=2.0),
+            "trace_decay=2.0 must be in [0, 1]",
+        ),
+        (
+            lambda: sarsa_lambda().with_hyperparameters(lam=0.5),
+            "lam is not a hyperparameter of sarsa_lambda; it declares: trace_decay",
+        ),
+        (
+            lambda: qjax.Config(algorithm=sarsa_lambda(trace_decay=float("nan"))),
+            "trace_decay=nan must be in [0, 1]",
+        ),
+        # They left Config: the error says where they live now.
+        (lambda: qjax.Config(trace_decay=0.5), "sarsa_lambda(trace_decay=...)"),
+        (lambda: qjax.Config(exploration_bonus=1.0), "dyna_q_plus(exploration_bonus"),
         (lambda: qjax.Config(algorithm="n_step_sarsa(n=0)"), "n=0"),
         (lambda: qjax.Config(algorithm="q_learning(n=2)"), "takes no arguments"),
         (lambda: qjax.Config(algorithm="dyna_q(steps=2)"), "planning_steps"),

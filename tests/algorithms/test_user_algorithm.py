@@ -8,7 +8,10 @@ tables, the values and the counts (int32), so the loop must carry a table of
 another dtype, update it only on active transitions, and keep it through
 batching, the study's compaction and a checkpoint. It runs on a corridor
 written here and passed to ``Config(env=...)`` without registering it, and
-is checked against a NumPy transcription of the same learner.
+is checked against a NumPy transcription of the same learner. Its
+exploration constant ``c`` is a hyperparameter it declares (a pytree leaf):
+``vmap`` over stacked configs and ``qjax.study`` sweep it as they sweep the
+discount.
 
 A second one carries an eligibility trace, a table the whole of which every
 transition changes (``tables.map``): Sarsa(lambda) with accumulating traces
@@ -48,7 +51,7 @@ def ucb_q_learning(c: float = 0.5) -> Algorithm:
         q = tables.row(state.q, d.s)
         n = tables.row(state.counts, d.s).astype(jnp.float32)
         t = 1.0 + jnp.sum(n)
-        bonus = c * jnp.sqrt(jnp.log(t) / jnp.maximum(n, 1.0))
+        bonus = d.hyperparameters["c"] * jnp.sqrt(jnp.log(t) / jnp.maximum(n, 1.0))
         score = jnp.where(n == 0, jnp.inf, q + bonus)
         return jnp.argmax(score).astype(jnp.int32)
 
@@ -68,6 +71,7 @@ def ucb_q_learning(c: float = 0.5) -> Algorithm:
         act=act,
         update=update,
         greedy_table=lambda state: state.q,
+        hyperparameters={"c": c},
     )
 
 
@@ -126,8 +130,10 @@ UCB = ucb_q_learning()
 
 
 def corridor_config(n: int, **fields) -> qjax.Config:
-    fields = dict(max_episodes=12, max_time_steps=30, streak_to_end=None) | fields
-    return qjax.Config(env=TASKS[n], algorithm=UCB, **fields)
+    fields = dict(
+        algorithm=UCB, max_episodes=12, max_time_steps=30, streak_to_end=None
+    ) | fields  # fmt: skip
+    return qjax.Config(env=TASKS[n], **fields)
 
 
 # --- the NumPy transcription -------------------------------------------------------
@@ -192,22 +198,52 @@ def test_user_algorithm_matches_its_numpy_transcription(n):
 
 
 def test_user_algorithm_through_vmap_stacked_configs_and_study():
+    """Its own hyperparameter, c, swept with the discount in one program."""
     n = SIZES[0]
-    configs = [corridor_config(n, discount=d) for d in (0.5, 0.9, 0.99)]
+    points = ((0.5, 0.5), (0.9, 0.05), (0.99, 2.0))
+    configs = [
+        corridor_config(n, discount=d, algorithm=UCB.with_hyperparameters(c=c))
+        for d, c in points
+    ]
     stacked = qjax.stack_configs(configs)
+    assert stacked.algorithm.hyperparameters["c"].shape == (3,)
     swept = jax.jit(jax.vmap(qjax.train, in_axes=(None, 0)))(jax.random.key(0), stacked)
-    for i, config in enumerate(configs):
-        q, _, lengths = numpy_ucb(n, config)
+    for i, (config, (_, c)) in enumerate(zip(configs, points, strict=True)):
+        q, _, lengths = numpy_ucb(n, config, c)
         np.testing.assert_array_equal(swept.episode_length[i], lengths)
         np.testing.assert_allclose(swept.q_table[i], q, rtol=1e-6, atol=1e-7)
-    # A study of seeds that stop at different episodes (compaction), padded.
-    config = corridor_config(n, streak_return=0.9, streak_to_end=1, max_episodes=40)
+    # c changes what it learns (the sweep is not of one learner three times).
+    assert not np.array_equal(swept.episode_length[1], swept.episode_length[2])
+    # A study of seeds that stop at different episodes (compaction), padded,
+    # with c = 2 carried through the study's batches.
+    config = corridor_config(
+        n, streak_return=0.9, streak_to_end=1, max_episodes=40,
+        algorithm=UCB.with_hyperparameters(c=2.0),
+    )  # fmt: skip
     keys = jax.random.split(jax.random.key(3), 5)
     study = qjax.study(jax.random.key(3), config, 5)
     for i in range(5):
         single = qjax.train(keys[i], config)
         np.testing.assert_array_equal(study.q_table[i], single.q_table)
         assert int(study.num_episodes[i]) == int(single.num_episodes)
+
+
+def test_a_factory_called_twice_does_not_stack_and_says_why():
+    """Two calls of a factory make two sets of functions (two programs):
+    stacking them is refused with the way to one program."""
+    configs = [corridor_config(SIZES[0], algorithm=ucb_q_learning(c)) for c in (1, 2)]
+    with pytest.raises(ValueError, match="with_hyperparameters") as error:
+        qjax.stack_configs(configs)
+    assert "configs[1].algorithm" in str(error.value)
+    with pytest.raises(
+        ValueError,
+        match="temperature is not a hyperparameter of ucb_q_learning; it declares: c",
+    ):
+        UCB.with_hyperparameters(temperature=1.0)
+    # A tuple of names (an earlier form of the field) is refused, not ignored.
+    names_only = UCB._replace(hyperparameters=("c",))
+    with pytest.raises(ValueError, match="must be a mapping of names to floats"):
+        corridor_config(SIZES[0], algorithm=names_only)
 
 
 def test_user_algorithm_resumes_from_a_checkpoint(tmp_path):
@@ -251,6 +287,8 @@ class TraceState(NamedTuple):
 
 
 def sarsa_lambda(trace_decay: float) -> Algorithm:
+    """lambda is declared (``hyperparameters``) and read from the transition."""
+
     def init(num_states, num_actions):
         shape = (num_states, num_actions)
         return TraceState(jnp.zeros(shape, jnp.float32), jnp.zeros(shape, jnp.float32))
@@ -261,7 +299,8 @@ def sarsa_lambda(trace_decay: float) -> Algorithm:
         e_sa = tables.row(state.e, x.s_tm1)[x.a_tm1]
         e = tables.set(state.e, x.s_tm1, x.a_tm1, e_sa + 1.0)
         q = tables.map(lambda q, e: q + x.learning_rate * delta * e, state.q, e)
-        keep = x.discount_t * trace_decay * (1.0 - x.done.astype(jnp.float32))
+        lam = x.hyperparameters["trace_decay"]
+        keep = x.discount_t * lam * (1.0 - x.done.astype(jnp.float32))
 
         def decayed(old, new):  # a stopped seed's trace stays as it was
             return jnp.where(x.active, new * keep, old)
@@ -276,6 +315,7 @@ def sarsa_lambda(trace_decay: float) -> Algorithm:
         update=update,
         greedy_table=lambda state: state.q,
         needs_next_action=True,
+        hyperparameters={"trace_decay": trace_decay},
     )
 
 

@@ -190,6 +190,8 @@ def test_train_writes_the_run_directory(trained):
 def test_config_json_round_trips(trained):
     run_dir, _ = trained
     data = json.loads((run_dir / "config.json").read_text())
+    # Every Config field, and the algorithm's hyperparameters (none here).
+    assert data.pop("algorithm_hyperparameters") == {}
     config = qjax.Config(**data)
     assert config == SMALL_CONFIG
     run_info = json.loads((run_dir / "run.json").read_text())
@@ -701,7 +703,7 @@ def test_task_run_with_another_algorithm(in_process, tmp_path):
         env_id="MountainCar-v0", max_episodes=20, algorithm="sarsa", tie_break="random"
     )
     data = json.loads((tmp_path / "mc" / "config.json").read_text())
-    assert qjax.Config(**data) == want
+    assert _rundir.config_from_json(data, "config.json") == want
     assert data["algorithm"] == "sarsa" and data["tie_break"] == "random"
     result, arrays = load_result(tmp_path / "mc")
     assert "q_tables" not in arrays
@@ -717,8 +719,9 @@ def test_task_run_with_another_algorithm(in_process, tmp_path):
 
 
 def test_an_algorithm_with_static_flags_and_its_hyperparameter(in_process, tmp_path):
-    """--traces is part of the algorithm value, --trace-decay a Config leaf;
-    the run file records both, and a resumed run must keep them."""
+    """--traces is part of the algorithm's functions, --trace-decay its
+    hyperparameter (a leaf); the run file records both, and a resumed run
+    must keep them."""
     args = ["train", "--env-id", "FrozenLake-v1", "--max-episodes", "3"]
     args += ["--algorithm", "sarsa_lambda", "--traces", "replacing"]
     args += ["--trace-decay", "0.8", "--no-pictures", "--no-progress"]
@@ -726,14 +729,31 @@ def test_an_algorithm_with_static_flags_and_its_hyperparameter(in_process, tmp_p
     assert completed.returncode == 0, completed.stderr
     data = json.loads((tmp_path / "lake" / "config.json").read_text())
     assert data["algorithm"] == "sarsa_lambda(traces=replacing)"
-    assert data["trace_decay"] == pytest.approx(0.8)
+    assert data["algorithm_hyperparameters"] == {"trace_decay": pytest.approx(0.8)}
     want = qjax.Config(
-        env_id="FrozenLake-v1", max_episodes=3, trace_decay=0.8,
-        algorithm=qjax.algorithms.sarsa_lambda(traces="replacing"),
+        env_id="FrozenLake-v1", max_episodes=3,
+        algorithm=qjax.algorithms.sarsa_lambda(0.8, traces="replacing"),
     )  # fmt: skip
-    assert qjax.Config(**data) == want
+    assert _rundir.config_from_json(data, "config.json") == want
+    # What the run learned comes out whole: Sarsa(lambda)'s values and traces.
+    config, info = _rundir.read_run(tmp_path / "lake")
+    result, _ = _rundir.read_results(tmp_path / "lake", config, info)
+    state = result.algorithm_state
+    assert type(state).__name__ == "TraceState"
+    assert state.e.shape == (1, config.num_states, config.num_actions)
+    np.testing.assert_array_equal(state.q.reshape(result.q_table.shape), result.q_table)
+    with np.load(tmp_path / "lake" / "results.npz") as saved:
+        assert {"algorithm_state.q", "algorithm_state.e"} <= set(saved.files)
     rerun = in_process(["train", "--resume", "lake", "--traces", "accumulating"])
     assert_one_line_error(rerun, 2, "--algorithm", "sarsa_lambda(traces=replacing)")
+    rerun = in_process(["train", "--resume", "lake", "--trace-decay", "0.5"])
+    assert_one_line_error(rerun, 2, "--trace-decay 0.5", "--trace-decay 0.8")
+    # The same value again resumes (here: rewrites the finished run's outputs).
+    rerun = in_process(["train", "--resume", "lake", "--trace-decay", "0.8"])
+    assert rerun.returncode == 0, rerun.stderr
+    # A run file of qjax 0.2 kept lambda among the Config fields.
+    old = {k: v for k, v in data.items() if k != "algorithm_hyperparameters"}
+    assert _rundir.config_from_json(old | {"trace_decay": 0.8}, "old") == want
 
 
 def test_a_task_without_drawing_skips_policy_gif(in_process, tmp_path):

@@ -11,6 +11,7 @@ import textwrap
 import jax
 import numpy as np
 import pytest
+from agreement import assert_same
 
 import qjax
 
@@ -59,11 +60,7 @@ def assert_matches_train(result: qjax.TrainResult, key, config, num_seeds) -> No
 
 
 def assert_results_equal(a: qjax.TrainResult, b: qjax.TrainResult) -> None:
-    for name, x, y in zip(a._fields, _np(a), _np(b), strict=True):
-        if x is None or y is None:
-            assert x is None and y is None, name
-        else:
-            np.testing.assert_array_equal(x, y, err_msg=name)
+    assert_same(a, b, "results")
 
 
 @pytest.fixture(scope="module")

@@ -176,7 +176,8 @@ def test_the_loop_learns_as_the_books_semi_gradient_sarsa(traces):
     if traces is None:
         config = _config()
     else:
-        config = _config(algorithm=f"sarsa_lambda(traces='{traces}')", trace_decay=lam)
+        rule = qjax.algorithms.sarsa_lambda(trace_decay=lam, traces=traces)
+        config = _config(algorithm=rule)
     result = TRAIN(jax.random.key(4), config)
     _, reset_key = jax.random.split(jax.random.key(4))
     step = jax.jit(lambda s, a: config.env.step(jax.random.key(0), s, a, 3))

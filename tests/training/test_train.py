@@ -110,7 +110,13 @@ def test_shapes_and_dtypes():
         "q_tables",
         "td_error",
         "td_error_abs",
+        "algorithm_state",
     }
+    # What Q-learning learned is its table, flat over the buckets.
+    assert result.algorithm_state.shape == (DEFAULT.num_states, DEFAULT.num_actions)
+    np.testing.assert_array_equal(
+        result.algorithm_state.reshape(result.q_table.shape), result.q_table
+    )
     assert result.q_tables is None  # one table: Q-learning
     assert result.td_error is None and result.td_error_abs is None  # not recorded
     for name, (shape, dtype) in expected.items():
