@@ -188,7 +188,8 @@ def from_mdp(
         (``qjax.envs.add_env(env_id, adapter)`` registers it under that id).
       time_limit: steps after which an episode is truncated; None: never.
       legal_actions: bool ``(S, A)``: the actions allowed in each row (the
-        loop explores and maximizes over those only); None: all.
+        loop explores and maximizes over those only, and so do the exact
+        solvers); None: ``mdp.legal``, or all where that is None too.
       threshold, window: the solve rule (an average return over ``window``).
       score: ``"return"``, ``"success"`` or ``"length"``.
       terminated: why an episode ends before its time limit, for messages.
@@ -217,12 +218,26 @@ def from_mdp(
     where = f"from_mdp({env_id!r})"
     if not isinstance(env_id, str) or not env_id:
         raise ValueError(f"from_mdp: env_id={env_id!r} must be a non-empty string")
-    if not (isinstance(mdp, tuple) and len(mdp) == 4):
+    if not (isinstance(mdp, tuple) and len(mdp) in (4, len(MDP._fields))):
         raise ValueError(
             f"{where}: mdp is {type(mdp).__name__}; expected a qjax.envs.MDP"
             " (transitions, rewards, terminal, initial)"
         )
     model = make_mdp(*mdp, where=where)
+    if model.observed is not None:
+        # The task's row is the state: a model whose states are seen as other
+        # rows describes a different task than the one this builds.
+        raise ValueError(
+            f"{where}: mdp.observed must be None; each state of a from_mdp task"
+            " is its own row"
+        )
+    if model.legal is not None:
+        if legal_actions is not None:
+            raise ValueError(
+                f"{where}: legal_actions given twice (mdp.legal and"
+                " legal_actions); give one"
+            )
+        legal_actions = model.legal
     on_terminal = np.flatnonzero((model.initial > 0) & model.terminal)
     if on_terminal.size:
         raise ValueError(
@@ -234,6 +249,7 @@ def from_mdp(
         legal = check_legal(
             legal_actions, model.num_states, model.num_actions, model.terminal, where
         )
+        model = model._replace(legal=legal)
     return finite_adapter(
         [outcomes_of_mdp(model)],
         model.initial,

@@ -22,6 +22,18 @@ Conventions: a terminal state is worth 0 (its outgoing transitions are
 self-loops with no reward, and value iteration keeps it at 0). A state that
 can never be reached (a wall) is marked terminal too.
 
+Two optional fields say what a task adds to the bare dynamics:
+
+* ``legal``: the actions allowed in each state (``A(s)`` in Sutton & Barto;
+  pgx's ``legal_action_mask``). The solvers maximize over legal actions only,
+  and :func:`~qjax.exact.policy_value` refuses a policy that takes an illegal
+  one. A state with no legal action cannot go on: it is worth 0, as a
+  terminal state is.
+* ``observed``: the table row each state is seen as, where the model needs
+  more states than the learner can tell apart (Blackjack's natural is a
+  state of its own but shows the row of a soft 21). A policy over rows acts
+  in state ``s`` as it acts in row ``observed[s]``.
+
 Reference: Sutton & Barto (2018), *Reinforcement Learning: An Introduction*,
 2nd ed., section 3.1 (the four-argument dynamics ``p(s', r | s, a)``).
 """
@@ -52,6 +64,10 @@ class MDP(NamedTuple):
         ``s`` to ``s'`` under ``a`` (0 where that step cannot happen).
       terminal: bool ``(S,)``: the states that end an episode (worth 0).
       initial: float64 ``(S,)``: the start distribution; sums to 1.
+      legal: bool ``(S, A)``: the actions allowed in each state, or None (all
+        of them). A state with none is worth 0.
+      observed: int ``(S,)``: the row a policy over rows acts by in each
+        state, or None (state ``s`` is row ``s``).
 
     :func:`make_mdp` holds them as NumPy arrays; under ``vmap`` they may be
     traced.
@@ -61,6 +77,8 @@ class MDP(NamedTuple):
     rewards: np.ndarray | jax.Array
     terminal: np.ndarray | jax.Array
     initial: np.ndarray | jax.Array
+    legal: np.ndarray | jax.Array | None = None
+    observed: np.ndarray | jax.Array | None = None
 
     @property
     def num_states(self) -> int:
@@ -95,6 +113,8 @@ def make_mdp(
     rewards: ArrayLike,
     terminal: ArrayLike,
     initial: ArrayLike,
+    legal: ArrayLike | None = None,
+    observed: ArrayLike | None = None,
     *,
     where: str = "make_mdp",
 ) -> MDP:
@@ -111,6 +131,9 @@ def make_mdp(
         reward whatever the next state.
       terminal: bool ``(S,)``.
       initial: ``(S,)`` start probabilities, summing to 1.
+      legal: bool ``(S, A)`` legal actions, or None (all). A row with none
+        is allowed: that state is worth 0, as a terminal one.
+      observed: int ``(S,)`` rows in ``[0, S)``, or None (see :class:`MDP`).
       where: the caller's name, for error messages.
 
     Returns:
@@ -172,8 +195,29 @@ def make_mdp(
             f"{where}: initial must be non-negative and sum to 1 (it sums to"
             f" {start.sum():.6g})"
         )
+    if legal is not None:
+        legal = np.asarray(legal)
+        if legal.shape != (num_states, num_actions) or legal.dtype != np.bool_:
+            raise ValueError(
+                f"{where}: legal has shape {legal.shape} and dtype {legal.dtype};"
+                f" expected bool {(num_states, num_actions)} or None"
+            )
+        legal = legal.copy()
+    if observed is not None:
+        observed = np.asarray(observed)
+        if (
+            observed.shape != (num_states,)
+            or not np.issubdtype(observed.dtype, np.integer)
+            or np.any((observed < 0) | (observed >= num_states))
+        ):
+            raise ValueError(
+                f"{where}: observed has shape {observed.shape} and dtype"
+                f" {observed.dtype}; expected int ({num_states},) rows in"
+                f" [0, {num_states}) or None"
+            )
+        observed = observed.astype(np.int32)
     # A terminal state loops on itself with no reward.
     loop = np.eye(num_states)[:, None, :].repeat(num_actions, axis=1)
     p = np.where(done[:, None, None], loop, p)
     r = np.where(done[:, None, None], 0.0, r)
-    return MDP(transitions=p, rewards=r, terminal=done.copy(), initial=start.copy())
+    return MDP(p, r, done.copy(), start.copy(), legal, observed)

@@ -9,7 +9,14 @@ registered id, looked up once.
 
 from __future__ import annotations
 
-from qjax.envs import MDP, EnvAdapter, as_adapter, env_adapter, registered_envs
+from qjax.envs import (
+    MDP,
+    EnvAdapter,
+    as_adapter,
+    env_adapter,
+    legal_action_table,
+    registered_envs,
+)
 
 
 def mdp(env: str | EnvAdapter) -> MDP:
@@ -24,7 +31,11 @@ def mdp(env: str | EnvAdapter) -> MDP:
         (``config.env``).
 
     Returns:
-      The :class:`MDP`, whose states are the task's table rows.
+      The :class:`MDP`, whose states are the task's table rows; its
+      ``legal`` is the task's legal actions where they are a table of rows
+      (:func:`qjax.envs.legal_action_table`: Taxi's, a masked
+      :func:`~qjax.envs.from_mdp` task's), so that the solvers act over the
+      actions the loop may take.
 
     Raises:
       ValueError: for an unknown id, or a task with no known finite model
@@ -57,4 +68,7 @@ def mdp(env: str | EnvAdapter) -> MDP:
             f"mdp: {env_id}'s model has {model.num_actions} actions; the task"
             f" has {adapter.num_actions}"
         )
+    legal = legal_action_table(adapter)
+    if legal is not None and model.legal is None:
+        model = model._replace(legal=legal)
     return model

@@ -16,8 +16,15 @@ Both functions cover the two settings a tabular learner meets:
   the episode is cut, as a time limit does; the optimal policy then depends
   on the time left, so :func:`value_iteration` returns one policy per step.
 
-A terminal state is worth 0. Everything is jittable and vmappable (over
-MDPs, policies and discounts); shapes and ``horizon`` are static.
+A terminal state is worth 0. Where the MDP has legal actions
+(``mdp.legal``, a masked task's), the maximum ranges over the legal actions
+of each state only, as the learner's does; a state with no legal action is
+worth 0, as a terminal one (the episode cannot go on there, and a maximum
+over no action would be ``-inf``). :func:`policy_value` refuses a policy
+that takes an illegal action, and evaluates a policy over rows in each state
+as it acts in the row the state is seen as (``mdp.observed``). Everything is
+jittable and vmappable (over MDPs, policies and discounts); shapes and
+``horizon`` are static.
 
 Exact means float64: both functions compute under JAX's local ``enable_x64``
 context, whatever the user's ``jax_enable_x64`` (which they leave as it
@@ -57,12 +64,17 @@ class Solution(NamedTuple):
     Attributes:
       v: float64 ``(S,)``: the optimal value of each state at the start of an
         episode (with ``H`` steps to go in the finite-horizon case).
-      q: float64 ``(S, A)``: the optimal action values at the start.
+      q: float64 ``(S, A)``: the optimal action values at the start;
+        ``-inf`` for an illegal action, 0 in a state that has ended.
       policy: int32 ``(S,)`` (infinite horizon) or ``(H, S)``: an optimal
         action, ``policy[t, s]`` at step ``t`` of an episode (the lowest
         maximizer where several tie).
       converged: bool scalar: the iteration met ``tol`` (always True for a
         finite horizon).
+
+    The policy is per state; where ``mdp.observed`` shows several states as
+    one row, it is the best policy over rows only if their best actions
+    agree (Blackjack's: stick on any 21).
 
     With ``discount = 1`` and no horizon, ``policy`` takes the lowest of tied
     actions, and where several actions keep a value that they never collect
@@ -103,7 +115,16 @@ def _float64(mdp: MDP) -> MDP:
         jnp.asarray(mdp.rewards, jnp.float64),
         jnp.asarray(mdp.terminal, jnp.bool_),
         jnp.asarray(mdp.initial, jnp.float64),
+        None if mdp.legal is None else jnp.asarray(mdp.legal, jnp.bool_),
+        None if mdp.observed is None else jnp.asarray(mdp.observed, jnp.int32),
     )
+
+
+def _ended(mdp: MDP) -> jax.Array:
+    """The states worth 0: terminal ones, and those with no legal action."""
+    if mdp.legal is None:
+        return mdp.terminal
+    return mdp.terminal | ~jnp.any(mdp.legal, axis=1)
 
 
 def _expected_rewards(mdp: MDP) -> jax.Array:
@@ -112,9 +133,12 @@ def _expected_rewards(mdp: MDP) -> jax.Array:
 
 
 def _backup(mdp: MDP, v: jax.Array, discount: jax.Array) -> jax.Array:
-    """``q(s, a) = r(s, a) + discount sum_s' P(s'|s,a) v(s')``, 0 at the end."""
+    """``q(s, a) = r(s, a) + discount sum_s' P(s'|s,a) v(s')``, 0 at the end,
+    ``-inf`` for an illegal action (so that a maximum never takes it)."""
     q = _expected_rewards(mdp) + discount * jnp.einsum("sat,t->sa", mdp.transitions, v)
-    return jnp.where(mdp.terminal[:, None], 0.0, q)
+    if mdp.legal is not None:
+        q = jnp.where(mdp.legal, q, -jnp.inf)
+    return jnp.where(_ended(mdp)[:, None], 0.0, q)
 
 
 def _chain(mdp: MDP, probs: jax.Array) -> tuple[jax.Array, jax.Array]:
@@ -123,7 +147,7 @@ def _chain(mdp: MDP, probs: jax.Array) -> tuple[jax.Array, jax.Array]:
     Evaluating a policy on its chain costs an ``S x S`` product per sweep
     instead of the ``S x A x S`` of a Bellman backup.
     """
-    live = ~mdp.terminal
+    live = ~_ended(mdp)
     r_pi = jnp.where(live, jnp.sum(probs * _expected_rewards(mdp), axis=1), 0.0)
     p_pi = jnp.einsum("sa,sat->st", probs, mdp.transitions) * live[:, None]
     return r_pi, p_pi
@@ -211,6 +235,33 @@ def value_iteration(
     return Solution(v, qs[-1], policies[::-1], jnp.bool_(True))
 
 
+def _illegal(where: str, probs: jax.Array, mdp: MDP) -> jax.Array:
+    """Whether ``probs`` takes an illegal action in a state that goes on.
+
+    Raises:
+      ValueError: for a concrete policy that does, naming the state and the
+        action (a traced one cannot be checked: the caller turns its values
+        into NaN instead).
+    """
+    if mdp.legal is None:
+        return jnp.bool_(False)
+    # A state that has ended takes no action: whatever the policy says there.
+    allowed = mdp.legal | _ended(mdp)[:, None]
+    bad = (probs > 0) & jnp.broadcast_to(~allowed, probs.shape)
+    if isinstance(bad, jax.core.Tracer):
+        return jnp.any(bad)
+    found = np.argwhere(np.asarray(bad))
+    if found.size:
+        step = "" if found.shape[1] == 2 else f" at step {int(found[0, 0])}"
+        s, a = (int(i) for i in found[0, -2:])
+        raise ValueError(
+            f"{where}: the policy takes action {a} in state {s}{step}, which"
+            f" mdp.legal does not allow there; allowed:"
+            f" {np.flatnonzero(np.asarray(mdp.legal[s])).tolist()}"
+        )
+    return jnp.bool_(False)
+
+
 def _policy_probs(where: str, policy: jax.Array, mdp: MDP, horizon) -> jax.Array:
     """``policy`` as probabilities ``(S, A)`` or ``(H, S, A)``."""
     s, a = mdp.num_states, mdp.num_actions
@@ -252,7 +303,9 @@ def policy_value(
       policy: int ``(S,)`` (an action per state, e.g. a learned greedy
         policy), float ``(S, A)`` (action probabilities, e.g.
         :func:`qjax.exact.greedy_policy` with random tie-breaks); for a finite
-        horizon also one per step, ``(H, S)`` or ``(H, S, A)``.
+        horizon also one per step, ``(H, S)`` or ``(H, S, A)``. It is indexed
+        by table row: where ``mdp.observed`` is set, state ``s`` takes the
+        action of row ``observed[s]``.
       discount: in ``[0, 1]``.
       horizon: None for the infinite horizon, or the steps ``H`` an episode may
         last.
@@ -267,7 +320,10 @@ def policy_value(
 
     Raises:
       ValueError: naming the argument, for a policy of the wrong shape or
-        dtype, and the checks of :func:`value_iteration`.
+        dtype, one that takes an illegal action (``mdp.legal``) in a state
+        that goes on, and the checks of :func:`value_iteration`. Under
+        ``jit``/``vmap`` the policy cannot be checked: the values of one
+        that takes an illegal action are all NaN.
 
     Example:
       >>> import jax.numpy as jnp, qjax
@@ -279,8 +335,19 @@ def policy_value(
     _check_args("policy_value", mdp, discount, horizon, tol, max_iterations)
     mdp = _float64(mdp)
     probs = _policy_probs("policy_value", jnp.asarray(policy), mdp, horizon)
+    if mdp.observed is not None:
+        # The learner acts on what it sees: a state shown as another row
+        # takes that row's action.
+        probs = jnp.take(probs, mdp.observed, axis=-2)
+    illegal = _illegal("policy_value", probs, mdp)
     discount = jnp.asarray(discount, jnp.float64)
+    return jnp.where(
+        illegal, jnp.nan, _evaluate(mdp, probs, discount, horizon, tol, max_iterations)
+    )
 
+
+def _evaluate(mdp, probs, discount, horizon, tol, max_iterations):
+    """The values of a policy given as probabilities over the MDP's states."""
     v0 = jnp.zeros((mdp.num_states,), jnp.float64)
     if probs.ndim == 2:
         r_pi, p_pi = _chain(mdp, probs)
