@@ -18,15 +18,19 @@ same dealer card, a terminal sink (the environment shows the last sum
 instead; only the rewards and ends matter to the values).
 
 A natural (an ace and a ten as the first two cards) is the row of a soft 21,
-but Gymnasium pays it apart: with ``sab=True`` it wins +1 unless the dealer
-also has one (a draw); with ``natural=True`` (and ``sab=False``) a win pays
-+1.5. A row cannot tell a natural from a soft 21 reached by hitting, so the
-model starts a natural in a row of its own, one of the rows no hand can be in
-(a usable ace with a sum of 11: ``NATURAL_SUM``), where either action settles
-it at once, as sticking does (with a natural, sticking is always best). So the
-optimum is exact, and so is the value of any policy that sticks on a soft 21;
-a policy that hits on a natural is scored as if it stuck. With neither rule a
-natural is an ordinary soft 21 and the model is exact for every policy.
+but Gymnasium pays it apart when it sticks: with ``sab=True`` it wins +1
+unless the dealer also has one (a draw); with ``natural=True`` (and
+``sab=False``) a win pays +1.5. A hit on it draws a card, as on any soft 21,
+and the three-card hand is no natural any more. A row cannot tell a natural
+from a soft 21 reached by hitting, so the model holds a natural in a state of
+its own, one of the rows no hand can be in (a usable ace with a sum of 11:
+``NATURAL_SUM``): sticking there pays the natural's reward, hitting goes on
+as from a soft 21. The learner sees a natural as the soft 21 it shows, so the
+MDP's ``observed`` maps that state to the soft 21's row, and
+:func:`~qjax.exact.policy_value` acts there as the policy acts on a soft 21.
+So the model is exact for every policy over the rows, one that hits on a
+soft 21 included. With neither rule a natural is an ordinary soft 21 and the
+model needs no state of its own.
 
 Reference: Sutton & Barto (2018), Example 5.1; Gymnasium,
 ``gymnasium/envs/toy_text/blackjack.py``.
@@ -127,11 +131,13 @@ def blackjack_mdp(*, sab: bool = True, natural: bool = False) -> MDP:
         ``sab``).
 
     Returns:
-      The :class:`~qjax.envs.MDP`, float64.
+      The :class:`~qjax.envs.MDP`, float64; with ``sab`` or ``natural`` its
+      ``observed`` shows each natural's state as the soft 21 it looks like.
     """
     p = np.zeros((NUM_ROWS, 2, NUM_ROWS))
     r = np.zeros((NUM_ROWS, 2, NUM_ROWS))
     open_rows = np.zeros(NUM_ROWS, bool)
+    observed = np.arange(NUM_ROWS)
     hands = [(t, 0) for t in range(MIN_SUM, 22)] + [(t, 1) for t in range(12, 22)]
     for showing in range(1, 11):
         sink = row_of(BUST, showing, 0)
@@ -147,10 +153,14 @@ def blackjack_mdp(*, sab: bool = True, natural: bool = False) -> MDP:
                 if new_total > 21:
                     r[s, HIT, s_next] = -1.0
         if sab or natural:
-            s = row_of(NATURAL_SUM, showing, 1)
+            s, soft_21 = row_of(NATURAL_SUM, showing, 1), row_of(21, showing, 1)
             open_rows[s] = True
-            p[s, :, sink] = 1.0
-            r[s, :, sink] = natural_value(showing, sab=sab, natural=natural)
+            observed[s] = soft_21
+            p[s, STICK] = 0.0
+            p[s, STICK, sink] = 1.0
+            r[s, STICK, sink] = natural_value(showing, sab=sab, natural=natural)
+            # A third card makes it an ordinary hand: the soft 21's hit.
+            p[s, HIT], r[s, HIT] = p[soft_21, HIT], r[soft_21, HIT]
     initial = np.zeros(NUM_ROWS)
     for showing, p_d in zip(CARDS, CARD_PROBS, strict=True):
         for first, p_1 in zip(CARDS, CARD_PROBS, strict=True):
@@ -159,4 +169,11 @@ def blackjack_mdp(*, sab: bool = True, natural: bool = False) -> MDP:
                 if (sab or natural) and {int(first), int(second)} == {1, 10}:
                     total = NATURAL_SUM
                 initial[row_of(total, int(showing), ace)] += p_d * p_1 * p_2
-    return make_mdp(p, r, ~open_rows, initial, where="blackjack_mdp")
+    return make_mdp(
+        p,
+        r,
+        ~open_rows,
+        initial,
+        observed=observed if sab or natural else None,
+        where="blackjack_mdp",
+    )

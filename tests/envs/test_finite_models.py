@@ -13,8 +13,9 @@ FrozenLake on any map), Sutton & Barto's grid worlds.
 * The exact optimum against value iteration written here in NumPy on
   Gymnasium's ``P``; the windy gridworld's 15 steps, the Dyna maze's 14.
 * Blackjack's exact model: policy values against Gymnasium's own Blackjack
-  played many hands (sab and natural rules), the optimum (-0.0431 under
-  sab) against a plain recursion written here.
+  played many hands (sab and natural rules), a policy that hits on a natural
+  included (Gymnasium draws a card), the optimum (-0.0431 under sab) against
+  a plain recursion written here.
 * Short trainings on Taxi and the windy gridworld under jit(vmap(train));
   Taxi's seed as jit(train) gives it.
 """
@@ -478,6 +479,58 @@ def test_blackjack_model_values_policies_as_gymnasium_plays_them(sab, natural):
     exact = float(model.start_value(qjax.exact.policy_value(model, policy, 1.0)))
     hands = 8000
     returns = _gymnasium_returns(policy, hands, sab=sab, natural=natural)
+    error = returns.std() / np.sqrt(hands)
+    assert abs(returns.mean() - exact) < 4 * error, (returns.mean(), exact)
+
+
+def _hits_on_soft_21(model) -> np.ndarray:
+    """The model's optimal policy, except that it hits on every soft 21 (a
+    natural shows as one)."""
+    policy = np.asarray(qjax.exact.value_iteration(model, 1.0).policy).copy()
+    policy[[bj.row_of(21, d, 1) for d in range(1, 11)]] = bj.HIT
+    return policy
+
+
+def test_blackjack_hit_on_a_natural_draws_a_card_as_gymnasium_does():
+    """Blackjack-v1's rules (sab): hitting on a natural draws a card in
+    Gymnasium, so the policy forfeits the natural's +1. Gymnasium's own game
+    is dealt naturals (its player hand set to an ace and a ten after the
+    deal, the dealer's cards left as dealt) and played to the end; the
+    model's value of a natural under the policy is within a few standard
+    errors of it (scoring the hit as a stick gave 0.95, 36 errors off)."""
+    model = bj.blackjack_mdp(sab=True)
+    policy = _hits_on_soft_21(model)
+    v = qjax.exact.policy_value(model, policy, 1.0)
+    naturals = [bj.row_of(bj.NATURAL_SUM, d, 1) for d in range(1, 11)]
+    exact = float(bj.CARD_PROBS @ v[naturals])  # the dealer's showing card
+    env = gymnasium.make("Blackjack-v1").unwrapped
+    env.reset(seed=0)
+    hands = 2000
+    returns = np.zeros(hands)
+    for hand in range(hands):
+        env.reset()
+        env.player = [1, 10]
+        obs, done = env._get_obs(), False
+        while not done:
+            obs, reward, done, _, _ = env.step(int(policy[bj.row_of(*obs)]))
+            returns[hand] += reward
+    error = returns.std() / np.sqrt(hands)
+    assert abs(returns.mean() - exact) < 4 * error, (returns.mean(), exact)
+    # A hit on a natural goes on as one on a soft 21 reached by hitting.
+    np.testing.assert_allclose(
+        v[naturals], v[[bj.row_of(21, d, 1) for d in range(1, 11)]]
+    )
+
+
+def test_blackjack_policy_that_hits_on_soft_21_scores_as_in_gymnasium():
+    """The whole game: -0.0877 per hand (Gymnasium's, 20,000 hands, standard
+    error 0.0067), where scoring a natural's hit as a stick gave -0.0507."""
+    model = bj.blackjack_mdp(sab=True)
+    policy = _hits_on_soft_21(model)
+    exact = float(model.start_value(qjax.exact.policy_value(model, policy, 1.0)))
+    assert exact == pytest.approx(-0.08766, abs=5e-5)
+    hands = 20_000
+    returns = _gymnasium_returns(policy, hands, sab=True, natural=False)
     error = returns.std() / np.sqrt(hands)
     assert abs(returns.mean() - exact) < 4 * error, (returns.mean(), exact)
 
