@@ -173,6 +173,25 @@ def _terminal(outcomes: Outcomes, initial: np.ndarray, where: str) -> np.ndarray
     return ~goes_on
 
 
+def best_return_within(model: MDP, horizon: int) -> float:
+    """The best expected undiscounted return from the start within ``horizon``
+    steps: backward induction, in NumPy float64.
+
+    The environments sit below :mod:`qjax.exact` and may not import its
+    solvers, so the few lines a default needs are written here (FrozenLake's
+    solve threshold must be reachable); ``qjax.optimum`` gives the same value.
+
+    Reference: Puterman (1994), *Markov Decision Processes*, section 4.5.
+    """
+    p = np.asarray(model.transitions, np.float64)
+    r = np.einsum("sat,sat->sa", p, np.asarray(model.rewards, np.float64))
+    ended = np.asarray(model.terminal, bool)
+    v = np.zeros(p.shape[0])
+    for _ in range(horizon):
+        v = np.where(ended, 0.0, (r + p @ v).max(axis=1))
+    return float(np.asarray(model.initial, np.float64) @ v)
+
+
 def mdp_of_gymnasium(env: Any) -> MDP:
     """The exact :class:`~qjax.envs.MDP` of a Gymnasium toy-text environment.
 
@@ -396,7 +415,9 @@ def frozen_lake(
       time_limit: default Gymnasium's: 200 steps for ``map_name="8x8"``
         (``FrozenLake8x8-v1``), 100 otherwise (``FrozenLake-v1``).
       threshold: ``"standard"``: Gymnasium's 0.70 (4x4) and 0.85 (8x8) for
-        the standard maps, None for others; or a number, or None.
+        the standard maps, where the best policy can reach it within the
+        time limit, else None (the 8x8 map with 100 steps: its optimum is
+        0.64); None for other maps; or a number (taken as given), or None.
 
     Returns:
       An :class:`EnvAdapter` for ``qjax.Config(env=adapter)``, with the
@@ -432,7 +453,8 @@ def frozen_lake(
     eight = "8x8" in standard and map_name == "8x8"
     if time_limit is None:
         time_limit = 200 if eight else 100
-    if threshold == "standard":
+    standard_rule = threshold == "standard"
+    if standard_rule:
         threshold = None
         if standard and is_slippery and tuple(reward_schedule) == (1, 0, 0):
             threshold = 0.85 if "8x8" in standard else 0.70
@@ -443,6 +465,11 @@ def frozen_lake(
         success_rate=success_rate,
         reward_schedule=reward_schedule,
     )
+    # Gymnasium's threshold belongs to its map and time limit; on another
+    # limit it may lie above what any policy scores, and no run could solve.
+    if standard_rule and threshold is not None:
+        if best_return_within(mdp_of_gymnasium(env), time_limit) < threshold:
+            threshold = None
     if env_id is None:
         env_id = f"FrozenLake-v1[{'/'.join(tiles)}]" + (
             "" if is_slippery else ",not-slippery"

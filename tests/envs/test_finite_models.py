@@ -11,7 +11,9 @@ FrozenLake on any map), Sutton & Barto's grid worlds.
   steps and of Gymnasium's ``step`` both within a few standard errors of
   Gymnasium's ``P``.
 * The exact optimum against value iteration written here in NumPy on
-  Gymnasium's ``P``; the windy gridworld's 15 steps, the Dyna maze's 14.
+  Gymnasium's ``P``; FrozenLake's standard threshold only where the map's
+  optimum within its time limit reaches it; the windy gridworld's 15 steps,
+  the Dyna maze's 14.
 * Blackjack's exact model: policy values against Gymnasium's own Blackjack
   played many hands (sab and natural rules), a policy that hits on a natural
   included (Gymnasium draws a card), the optimum (-0.0431 under sab) against
@@ -33,7 +35,7 @@ from gymnasium.envs.toy_text.frozen_lake import generate_random_map
 
 import qjax
 from qjax.envs import _blackjack_model as bj
-from qjax.envs import _sutton_barto
+from qjax.envs import _gymnasium, _sutton_barto
 
 NEW_IDS = (
     "Taxi-v3",
@@ -296,6 +298,25 @@ def test_frozen_lake_on_the_4x4_map_is_frozen_lake_v1():
     assert lake.drawing == qjax.envs.env_adapter("FrozenLake-v1").drawing
     eight = qjax.envs.frozen_lake(map_name="8x8")
     assert eight.time_limit == 200 and eight.threshold == 0.85
+
+
+def test_frozen_lake_sets_gymnasiums_threshold_only_where_it_is_reachable():
+    from gymnasium.envs.toy_text.frozen_lake import MAPS
+
+    # The 8x8 map given as desc gets FrozenLake-v1's 100 steps, as
+    # gymnasium.make("FrozenLake-v1", desc=...) does: at best 0.64 < 0.85.
+    short = qjax.envs.frozen_lake(desc=MAPS["8x8"])
+    assert short.time_limit == 100 and short.threshold is None
+    assert qjax.optimum(short).value == pytest.approx(0.6407, abs=5e-5)
+    long = qjax.envs.frozen_lake(desc=MAPS["8x8"], time_limit=200)
+    assert long.threshold == 0.85 and qjax.optimum(long).value > 0.85
+    assert qjax.envs.frozen_lake(time_limit=10).threshold is None
+    assert qjax.envs.frozen_lake(desc=MAPS["8x8"], threshold=0.85).threshold == 0.85
+    # The envs' own backward induction is qjax.optimum's value.
+    for task in (short, qjax.envs.frozen_lake(map_name=None, size=5, seed=3)):
+        assert _gymnasium.best_return_within(
+            qjax.mdp(task), task.time_limit
+        ) == pytest.approx(qjax.optimum(task).value, abs=1e-12)
 
 
 def test_frozen_lake_takes_gymnasiums_arguments():
