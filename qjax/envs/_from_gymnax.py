@@ -12,6 +12,7 @@ Reference: gymnax (Lange, 2022), ``gymnax/environments/environment.py``.
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Callable, Mapping
 from typing import Any
@@ -96,7 +97,8 @@ def from_gymnax(
         for Gymnasium's functional CliffWalking).
       model: ``adapter -> qjax.exact.MDP``, the exact finite model (for
         :func:`qjax.mdp`, :func:`qjax.optimum` and exact scores), e.g. built
-        with :func:`qjax.envs.tabulate`; called when first asked for.
+        with :func:`qjax.envs.tabulate`; called when first asked for, outside
+        any trace (so ``qjax.mdp`` works inside a jitted function).
       episode_steps: the mean episode length under random actions, for a
         task whose episodes are short (see :class:`EnvAdapter`); None: long.
 
@@ -151,9 +153,22 @@ def from_gymnax(
         defaults=dict(defaults or {}),
         drawing=drawing,
         description=description,
-        model=model,
+        model=None if model is None else _eager_model(model),
         episode_steps=None if episode_steps is None else float(episode_steps),
     )
+
+
+def _eager_model(model: Callable[[EnvAdapter], Any]) -> Callable[[EnvAdapter], Any]:
+    """``model``, built outside any trace even when first asked for inside
+    one (``qjax.mdp`` in a jitted function): a model is NumPy tables read from
+    the environment's steps, which a trace would turn into tracers."""
+
+    @functools.wraps(model)
+    def eager(adapter: EnvAdapter) -> Any:
+        with jax.ensure_compile_time_eval():
+            return model(adapter)
+
+    return eager
 
 
 def _check_environment(env_id: str, env: Any) -> None:

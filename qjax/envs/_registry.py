@@ -161,7 +161,11 @@ def _load_builtins() -> None:
     """
     if _BUILTIN:
         return
-    from qjax.envs import _builtin
+    # Eager even under a trace: importing the families imports gymnax and
+    # Gymnasium, whose modules build jnp constants (gymnax's FrozenLake
+    # directions) that a trace would turn into tracers for good.
+    with jax.ensure_compile_time_eval():
+        from qjax.envs import _builtin
 
     _FACTORIES.update(_builtin.BUILTINS)
     _REFUSED.update(_builtin.REFUSED)
