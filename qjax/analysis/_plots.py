@@ -18,8 +18,9 @@ from numpy.typing import ArrayLike
 
 from qjax._atomic import atomic_path
 from qjax._checks import check_array, check_dtype, check_finite, check_suffix
+from qjax._config import Config
 from qjax.analysis._stats import solved_array
-from qjax.envs import env_adapter
+from qjax.envs import EnvAdapter, as_adapter
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
@@ -53,7 +54,7 @@ def plot_learning_curve(
     title: str | None = None,
     score: str = TASK,
     window: int | str = TASK,
-    env_id: str = "CartPole-v0",
+    env: Config | EnvAdapter | str = "CartPole-v0",
     optimum: float | None = None,
 ) -> Axes:
     """Episode length per episode: the median over seeds and its 25-75% band.
@@ -79,7 +80,7 @@ def plot_learning_curve(
       num_episodes: episodes each seed ran, ``(num_seeds,)`` (a scalar for one
         seed); None infers them from the trailing zeros.
       threshold: the dashed "solved" line; None draws none; default: the
-        task's (``env_adapter(env_id).threshold``, 195 for CartPole-v0).
+        task's (its adapter's ``threshold``, 195 for CartPole-v0).
       ax: Axes to draw on; None makes a new figure (``ax.figure``).
       per_seed: also draw each seed's curve as a thin line.
       label: legend label of the median line (to compare studies on one Axes).
@@ -88,7 +89,9 @@ def plot_learning_curve(
         and what is plotted (see above); default: the task's.
       window: episodes per success rate (``score="success"`` only); default:
         the task's solve window.
-      env_id: the task whose defaults apply (CartPole-v0: episode length, 195).
+      env: the task whose defaults apply: a :class:`~qjax.Config` (its
+        ``env``), an :class:`~qjax.envs.EnvAdapter`, registered or not, or a
+        registered id (CartPole-v0: episode length, 195).
       optimum: the best value the plotted score can have in expectation, e.g.
         the optimal policy's success probability computed exactly by value
         iteration; drawn as a dotted "exact optimum" line. None draws none.
@@ -112,7 +115,7 @@ def plot_learning_curve(
     """
     where, name = "plot_learning_curve", "episode_length"
     if TASK in (threshold, score, window):
-        adapter = env_adapter(env_id)
+        adapter = as_adapter(env, where)
         threshold = adapter.threshold if threshold == TASK else threshold
         score = adapter.score if score == TASK else score
         window = adapter.window if window == TASK else window

@@ -14,7 +14,7 @@ from qjax.analysis._plots import save_figure
 from qjax.cli._flags import UsageError, arg, check_int, flag
 from qjax.envs import env_adapter, is_registered, registered_envs
 from qjax.exact import optimum
-from qjax.rendering._policy_map import grid_env_ids, plot_policy_map
+from qjax.rendering._policy_map import grid_env_ids, has_policy_map, plot_policy_map
 
 
 @dataclasses.dataclass(frozen=True)
@@ -71,8 +71,10 @@ def run(args: OptimumOptions, argv: list[str], given: dict[str, list[str]]) -> i
             raise UsageError(
                 f"{flag('horizon')} and {flag('no_time_limit')} cannot be used together"
             )
+    # The id is resolved once, here; the task travels as a value from now on.
+    task = env_adapter(args.env_id)
     if args.out is not None:
-        if args.env_id not in grid_env_ids():
+        if not has_policy_map(task):
             raise UsageError(
                 f"{flag('out')}: {args.env_id} is not a grid task; grid tasks:"
                 f" {', '.join(grid_env_ids())}"
@@ -82,7 +84,7 @@ def run(args: OptimumOptions, argv: list[str], given: dict[str, list[str]]) -> i
     horizon = "task" if args.horizon is None else args.horizon
     if args.no_time_limit:
         horizon = None
-    best = optimum(args.env_id, discount=args.discount, horizon=horizon)
+    best = optimum(task, discount=args.discount, horizon=horizon)
     model = best.mdp
     what = "success probability" if best.score == "success" else "expected return"
     within = (
@@ -102,7 +104,7 @@ def run(args: OptimumOptions, argv: list[str], given: dict[str, list[str]]) -> i
         policy = np.asarray(best.solution.policy)
         first = policy[0] if policy.ndim == 2 else policy
         ax = plot_policy_map(
-            args.env_id,
+            task,
             values=np.asarray(best.solution.v),
             policy=first,
             title=f"{args.env_id}\noptimal policy and values ({within})",

@@ -18,7 +18,7 @@ import tyro
 
 from qjax._config import Config
 from qjax.cli._flags import MAX_SEED, UsageError, arg, check_int
-from qjax.envs import env_adapter, registered_envs
+from qjax.envs import EnvAdapter, registered_envs
 from qjax.rendering import _render as rendering
 from qjax.rundir import _rundir
 from qjax.rundir._rundir import RunInfo
@@ -114,9 +114,10 @@ def policy_episode(
     return np.asarray(trajectory.obs[: length + 1]), ended
 
 
-def random_episode(env_id: str, seed: int, steps: int) -> tuple[np.ndarray, str]:
-    """Random actions for at most ``steps`` steps, as qjax.rollout's random policy."""
-    config = Config(env_id=env_id, max_time_steps=steps)
+def random_episode(config: Config, seed: int) -> tuple[np.ndarray, str]:
+    """Random actions for at most ``config.max_time_steps`` steps, as
+    qjax.rollout's random policy."""
+    steps = config.max_time_steps
     trajectory = _rollout(1.0)(jax.random.key(seed), None, config)
     length = int(trajectory.length)
     if bool(trajectory.terminated):
@@ -129,7 +130,7 @@ def random_episode(env_id: str, seed: int, steps: int) -> tuple[np.ndarray, str]
 
 
 def save_animation(
-    path: pathlib.Path, obs: np.ndarray, env_id: str, fps: float | None, title: str
+    path: pathlib.Path, obs: np.ndarray, config: Config, fps: float | None, title: str
 ) -> None:
     with warnings.catch_warnings():
         # MP4s go through an ffmpeg subprocess (fork + exec at once), which JAX
@@ -137,11 +138,7 @@ def save_animation(
         warnings.filterwarnings(
             "ignore", message=r"os\.fork\(\) was called", category=RuntimeWarning
         )
-        rendering.save_animation(path, obs, env_id=env_id, fps=fps, title=title)
-
-
-def drawable(env_id: str) -> bool:
-    return env_adapter(env_id).drawing is not None
+        rendering.save_animation(path, obs, env=config, fps=fps, title=title)
 
 
 def check_seed_index(index: int, info: RunInfo) -> None:
@@ -170,10 +167,12 @@ def run(args: Any, argv: list[str], given: dict[str, list[str]]) -> int:
 
     if args.run_dir is None:
         env_id = args.env_id or RANDOM_ENV_ID
-        if not drawable(env_id):
-            raise UsageError(f"--env-id {env_id}: {_no_drawing(env_id)}")
         steps = args.steps if args.steps is not None else RANDOM_STEPS
-        obs, ended = random_episode(env_id, args.seed, steps)
+        # The id is resolved once, here; the task travels as the config's value.
+        config = Config(env_id=env_id, max_time_steps=steps)
+        if not rendering.drawable(config):
+            raise UsageError(f"--env-id {env_id}: {_no_drawing(config.env)}")
+        obs, ended = random_episode(config, args.seed)
         title = "random policy"
     else:
         config, info = _rundir.read_run(args.run_dir)
@@ -182,9 +181,8 @@ def run(args: Any, argv: list[str], given: dict[str, list[str]]) -> int:
                 f"--env-id {args.env_id} differs from the run's {config.env_id};"
                 " --env-id is for the random policy"
             )
-        env_id = config.env_id
-        if not drawable(env_id):
-            raise UsageError(f"{args.run_dir} is a run of {_no_drawing(env_id)}")
+        if not rendering.drawable(config):
+            raise UsageError(f"{args.run_dir} is a run of {_no_drawing(config.env)}")
         check_seed_index(args.seed_index, info)
         result, _ = _rundir.read_results(args.run_dir, config, info)
         obs, ended = policy_episode(
@@ -193,7 +191,7 @@ def run(args: Any, argv: list[str], given: dict[str, list[str]]) -> int:
         title = f"greedy policy, seed {args.seed_index}"
 
     args.out.parent.mkdir(parents=True, exist_ok=True)
-    save_animation(args.out, obs, env_id, args.fps, title)
+    save_animation(args.out, obs, config, args.fps, title)
     print(
         f"wrote {args.out}: {len(obs)} frames, one per observation (the initial"
         f" one included) of an episode of {len(obs) - 1} steps ({ended})"
@@ -201,13 +199,16 @@ def run(args: Any, argv: list[str], given: dict[str, list[str]]) -> int:
     return 0
 
 
-def _no_drawing(env_id: str) -> str:
+def _no_drawing(adapter: EnvAdapter) -> str:
     drawn = [e for e in registered_envs() if _safe_drawable(e)]
-    return f"{env_id}, which qjax cannot draw; tasks it can draw: {', '.join(drawn)}"
+    return (
+        f"{adapter.env_id}, which qjax cannot draw; tasks it can draw:"
+        f" {', '.join(drawn)}"
+    )
 
 
 def _safe_drawable(env_id: str) -> bool:
     try:
-        return drawable(env_id)
+        return rendering.drawable(env_id)
     except ValueError:
         return False

@@ -17,15 +17,11 @@ import numpy as np
 from qjax._config import Config
 from qjax.analysis._plots import plot_learning_curve, save_figure
 from qjax.analysis._stats import summarize
-from qjax.cli._render import (
-    POLICY_EPISODE_SEED,
-    drawable,
-    policy_episode,
-    save_animation,
-)
+from qjax.cli._render import POLICY_EPISODE_SEED, policy_episode, save_animation
 from qjax.exact import exact_scores
 from qjax.rendering._policy_map import has_policy_map, plot_policy_map
 from qjax.rendering._q_table import has_q_table_map, plot_q_table
+from qjax.rendering._render import drawable
 from qjax.rundir import _rundir
 from qjax.rundir._rundir import RunInfo
 
@@ -71,16 +67,16 @@ def _draw(run_dir, config, result, summary, exact) -> None:
     """learning_curve.png, policy.gif and policy.png."""
     ax = plot_learning_curve(
         result,
-        env_id=config.env_id,
+        env=config,
         optimum=None if exact is None else exact["optimum"],
         title=f"{config.env_id}, {summary['num_seeds']} seed"
         f"{'s' if summary['num_seeds'] != 1 else ''}",
     )
     save_figure(ax.figure, run_dir / _rundir.CURVE_FILE)
-    if drawable(config.env_id):
+    if drawable(config):
         obs, _ = policy_episode(result.q_table[0], config, POLICY_EPISODE_SEED, None)
         save_animation(
-            run_dir / _rundir.POLICY_FILE, obs, config.env_id, None,
+            run_dir / _rundir.POLICY_FILE, obs, config, None,
             "greedy policy, seed 0",
         )  # fmt: skip
     else:
@@ -111,10 +107,10 @@ def _exact_summary(result: Any, config: Config) -> dict[str, Any] | None:
 
 def _policy_picture(q_table: np.ndarray, config: Config) -> Any:
     """policy.png's figure of one seed's greedy Q-table, or None for no picture."""
-    if has_policy_map(config.env_id):
+    if has_policy_map(config):
         rows = np.asarray(q_table).reshape(config.num_states, -1)
         title = f"{config.env_id}: greedy policy of seed 0 ({config.algorithm})"
-        return plot_policy_map(config.env_id, q_table=rows, title=title).figure
+        return plot_policy_map(config, q_table=rows, title=title).figure
     if has_q_table_map(config):
         return plot_q_table(q_table, config)
     return None

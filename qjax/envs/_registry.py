@@ -125,16 +125,38 @@ def env_adapter(env_id: str) -> EnvAdapter:
     return _ADAPTERS[env_id]
 
 
-def as_adapter(env: Any) -> EnvAdapter:
-    """A task as a value: ``env`` itself if it is an :class:`EnvAdapter`
-    (``config.env``), else the adapter of the registered id ``env``.
+def as_adapter(env: Any, where: str | None = None) -> EnvAdapter:
+    """A task as a value: ``env`` itself if it is an :class:`EnvAdapter`, a
+    :class:`~qjax.Config`'s task (its ``env``, already resolved), else the
+    adapter of the registered id ``env``.
 
-    What the public functions that take a task call, once, at the edge.
+    What the public functions that take a task call, once, at the edge; the
+    code below them passes the adapter on.
+
+    Args:
+      env: an :class:`EnvAdapter`, a :class:`~qjax.Config`, or a registered id.
+      where: the caller's name, which starts the messages.
 
     Raises:
-      ValueError: for an unknown id, or one that cannot be tabulated (why).
+      ValueError: for an unknown id, one that cannot be tabulated (why), or
+        a value that is none of the three.
     """
-    return env if isinstance(env, EnvAdapter) else env_adapter(env)
+    if isinstance(env, EnvAdapter):
+        return env
+    # A Config (qjax._config, a layer above this one) holds its resolved task.
+    held = getattr(env, "env", None)
+    if isinstance(held, EnvAdapter):
+        return held
+    prefix = "" if where is None else f"{where}: "
+    if not isinstance(env, str):
+        raise ValueError(
+            f"{prefix}env={env!r} must be a qjax.Config, a qjax.envs.EnvAdapter"
+            " or a registered id (a str)"
+        )
+    try:
+        return env_adapter(env)
+    except ValueError as error:
+        raise ValueError(f"{prefix}{error}") from None
 
 
 def is_registered(env_id: Any) -> bool:

@@ -5,7 +5,9 @@ For FrozenLake, CliffWalking and FourRooms (the tasks whose
 Barto draw for gridworlds (Figure 4.1, Example 6.6): each cell coloured by
 its value, an arrow the way the policy moves from it. The map and the moves
 come from the task's adapter (its ``drawing``, a :class:`~qjax.envs.GridMap`,
-through :func:`~qjax.rendering.drawing_of`): which action moves which way is
+through :func:`~qjax.rendering.drawing_of`), so a task built with
+:func:`~qjax.envs.from_mdp` and a ``GridMap`` is drawn as the registered grid
+tasks are, registered or not: which action moves which way is
 read from the task's own definition, never from a table here. Only the Agg
 canvas is used (no pyplot, no display), and matplotlib is imported when a
 function first needs it.
@@ -19,11 +21,11 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from qjax._checks import check_array, check_dtype, check_finite
-from qjax.envs import env_adapter, registered_envs
+from qjax.envs import EnvAdapter, as_adapter, registered_envs
 from qjax.rendering._drawing import ink
 from qjax.rendering._grids import Grid, cell_tile
 from qjax.rendering._grids import cell_centre as _centre
-from qjax.rendering._render import drawing_of
+from qjax.rendering._render import Task, drawing_of
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
@@ -45,7 +47,7 @@ _GRID_COLOR = "#9aa5ad"
 
 
 def plot_policy_map(
-    env_id: str,
+    env: Task,
     *,
     q_table: ArrayLike | None = None,
     values: ArrayLike | None = None,
@@ -64,8 +66,11 @@ def plot_policy_map(
     never learned) gets a dot instead of an arrow.
 
     Args:
-      env_id: a grid task: FrozenLake-v1, FrozenLake8x8-v1, FrozenLake-misc,
-        CliffWalking-v1 or FourRooms-misc (any task whose drawing has a grid).
+      env: a grid task (one whose adapter's ``drawing`` is a
+        :class:`~qjax.envs.GridMap`): a :class:`~qjax.Config` (its ``env``),
+        an :class:`~qjax.envs.EnvAdapter`, registered or not, or a registered
+        id such as ``"FrozenLake-v1"``, ``"CliffWalking-v1"`` or
+        ``"FourRooms-misc"``.
       q_table: float ``(num_cells, num_actions)``, row ``row * ncol + col``
         (a ``TrainResult.q_table`` of one seed).
       values: float ``(num_cells,)``, with ``policy``, instead of ``q_table``;
@@ -74,7 +79,7 @@ def plot_policy_map(
         ``values``.
       ax: Axes to draw on (a colorbar is added beside it); None makes a new
         figure (``ax.figure``).
-      title: Axes title; None: the task's id.
+      title: Axes title; None: the task's ``env_id``.
 
     Returns:
       The Axes. Its artists carry gids: ``"values"`` (the heat map image, the
@@ -83,7 +88,7 @@ def plot_policy_map(
       ``"tile"`` (the blocked tiles) and ``"label"`` (S, G).
 
     Raises:
-      ValueError: for an ``env_id`` that is not a grid task, neither or both
+      ValueError: for an ``env`` that is not a grid task, neither or both
         of ``q_table`` and ``values``/``policy``, arrays of the wrong shape,
         non-finite values or actions out of range.
 
@@ -91,14 +96,16 @@ def plot_policy_map(
       >>> import numpy as np, qjax
       >>> q_table = np.zeros((16, 4))
       >>> q_table[:, 2] = 1.0  # always right
-      >>> ax = qjax.plot_policy_map("FrozenLake-v1", q_table=q_table)
+      >>> config = qjax.Config(env_id="FrozenLake-v1")
+      >>> ax = qjax.plot_policy_map(config, q_table=q_table)
       >>> qjax.analysis.save_figure(ax.figure, "policy.png")  # doctest: +SKIP
     """
-    grid = _grid(env_id)
+    adapter = as_adapter(env, _WHERE)
+    grid = _grid(adapter)
     nrow, ncol = grid.blocked.shape
     num_cells, num_actions = nrow * ncol, len(grid.moves)
     values, policy, tied, label = _values_and_policy(
-        env_id, q_table, values, policy, num_cells, num_actions, grid.blocked
+        adapter.env_id, q_table, values, policy, num_cells, num_actions, grid.blocked
     )
     values = values.reshape(nrow, ncol)
     policy = policy.reshape(nrow, ncol)
@@ -206,13 +213,14 @@ def plot_policy_map(
     ax.set_aspect("equal")
     ax.set_xticks([])
     ax.set_yticks([])
-    ax.set_title(env_id if title is None else title)
+    ax.set_title(adapter.env_id if title is None else title)
     return ax
 
 
-def has_policy_map(env_id: str) -> bool:
-    """Whether :func:`plot_policy_map` can draw ``env_id`` (its drawing has a grid)."""
-    return getattr(drawing_of(env_adapter(env_id)), "grid", None) is not None
+def has_policy_map(env: Task) -> bool:
+    """Whether :func:`plot_policy_map` can draw ``env`` (its drawing has a grid)."""
+    adapter = as_adapter(env, "has_policy_map")
+    return getattr(drawing_of(adapter), "grid", None) is not None
 
 
 def grid_env_ids() -> list[str]:
@@ -223,16 +231,14 @@ def grid_env_ids() -> list[str]:
 # --- helpers -------------------------------------------------------------------------
 
 
-def _grid(env_id: str) -> Grid:
-    if not isinstance(env_id, str):
-        raise ValueError(f"{_WHERE}: env_id={env_id!r} must be a registered id (str)")
-    drawing = drawing_of(env_adapter(env_id))
-    grid = getattr(drawing, "grid", None)
+def _grid(adapter: EnvAdapter) -> Grid:
+    grid = getattr(drawing_of(adapter), "grid", None)
     if grid is None:
         raise ValueError(
-            f"{_WHERE}: env_id={env_id!r} is not a grid task; grid tasks:"
-            f" {', '.join(grid_env_ids())} (for a Box task's Q-table, see"
-            " plot_q_table)"
+            f"{_WHERE}: {adapter.env_id} is not a grid task (its adapter's drawing"
+            f" is {type(adapter.drawing).__name__}, not a qjax.envs.GridMap);"
+            f" registered grid tasks: {', '.join(grid_env_ids())} (for a Box"
+            " task's Q-table, see plot_q_table)"
         )
     return grid
 

@@ -4,8 +4,10 @@
 renders an episode's rows to RGB images, :func:`save_animation` writes them
 as a GIF or an MP4, and :func:`drawing_of` picks a task's :class:`Drawing`.
 
-Each public function resolves its ``env_id`` once, here, to a
-:class:`Drawing`, checks its arguments, and hands the drawing on: the
+Each public function takes the task as a value (a :class:`~qjax.Config`,
+whose ``env`` it draws, or an :class:`~qjax.envs.EnvAdapter`; a registered
+id is looked up once, here), picks its :class:`Drawing`, checks its
+arguments, and hands the drawing on: the
 classic-control drawings live in ``_classic_control``, the grid tasks' in
 ``_grids``, Taxi's in ``_taxi``, the engine that draws and blits a scene in
 ``_animation``, and the GIF and MP4 writers in ``_writers``. An adapter
@@ -28,7 +30,15 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from qjax._checks import as_real, check_array, check_suffix
-from qjax.envs import EnvAdapter, GridMap, TaxiMap, env_adapter, registered_envs
+from qjax._config import Config
+from qjax.envs import (
+    EnvAdapter,
+    GridMap,
+    TaxiMap,
+    as_adapter,
+    env_adapter,
+    registered_envs,
+)
 from qjax.rendering._animation import (
     draw_scene,
     iter_frames,
@@ -45,6 +55,10 @@ if TYPE_CHECKING:
     from matplotlib.axes import Axes
 
 DEFAULT_ENV_ID = "CartPole-v0"
+
+# A task as the public functions take it: a Config (its env), an adapter, or a
+# registered id, resolved once at the edge.
+Task = Config | EnvAdapter | str
 
 
 def drawing_of(adapter: EnvAdapter) -> Drawing | None:
@@ -75,35 +89,52 @@ def drawing_of(adapter: EnvAdapter) -> Drawing | None:
     return drawing
 
 
-def _task(env_id: str) -> Drawing:
-    drawing = drawing_of(env_adapter(env_id))
+def task_drawing(where: str, env: Task) -> Drawing:
+    """The :class:`Drawing` of a task given as a value (or an id, looked up once).
+
+    Raises:
+      ValueError: for a value that is not a task, an unknown id, or a task
+        whose adapter carries no drawing (the message lists the registered
+        ones that do).
+    """
+    adapter = as_adapter(env, where)
+    drawing = drawing_of(adapter)
     if drawing is None:
         drawn = [e for e in registered_envs() if env_adapter(e).drawing is not None]
         raise ValueError(
-            f"env_id={env_id!r} has no drawing; tasks qjax can draw: {', '.join(drawn)}"
+            f"{where}: {adapter.env_id} has no drawing (its adapter's drawing is"
+            f" None); registered tasks qjax can draw: {', '.join(drawn)} (or give"
+            " the adapter a drawing: a qjax.envs.GridMap, a drawing key or a"
+            " qjax.rendering.Drawing)"
         )
     return drawing
+
+
+def drawable(env: Task) -> bool:
+    """Whether qjax can draw the task (its adapter carries a drawing)."""
+    return as_adapter(env, "drawable").drawing is not None
 
 
 def render_frame(
     obs: ArrayLike,
     step: int,
     *,
-    env_id: str = DEFAULT_ENV_ID,
+    env: Task = DEFAULT_ENV_ID,
     ax: Axes | None = None,
     title: str | None = None,
 ) -> Axes:
     """Draws one observation on matplotlib axes.
 
     Args:
-      obs: float ``(obs_dim,)`` feature row of ``env_id`` (a row of
+      obs: float ``(obs_dim,)`` feature row of ``env`` (a row of
         ``Trajectory.obs``). For CartPole ``(x, x_dot, theta, theta_dot)``, of
         which ``x`` (metres) and ``theta`` (radians, 0 upright, positive leans
         right) are drawn; for the other tasks see ``_classic_control`` and
         ``_grids``.
       step: the time step shown in the picture's corner.
-      env_id: the task, one of :func:`~qjax.registered_envs` that has a
-        drawing.
+      env: the task: a :class:`~qjax.Config` (its ``env``), an
+        :class:`~qjax.envs.EnvAdapter`, registered or not, or a registered
+        id; its adapter's ``drawing`` says how it is drawn.
       ax: axes to draw on; they are cleared, their limits set and their aspect
         made equal. ``None`` draws on a new 400x300 px Agg figure.
       title: optional text shown at the top, e.g. the policy's name.
@@ -114,10 +145,10 @@ def render_frame(
     Example:
       >>> import qjax
       >>> ax = qjax.rendering.render_frame([0.5, 0.0, 0.1, 0.0], 12, title="greedy")
-      >>> ax = qjax.rendering.render_frame([-0.5, 0.0], 3, env_id="MountainCar-v0")
+      >>> ax = qjax.rendering.render_frame([-0.5, 0.0], 3, env="MountainCar-v0")
       >>> ax.figure.savefig("frame.png")  # doctest: +SKIP
     """
-    task = _task(env_id)
+    task = task_drawing("render_frame", env)
     obs = _check_obs("render_frame", "obs", obs, task, rows=False)
     if ax is None:
         ax = new_figure((400, 300))
@@ -134,7 +165,7 @@ def render_frame(
 def frames(
     obs_sequence: ArrayLike,
     *,
-    env_id: str = DEFAULT_ENV_ID,
+    env: Task = DEFAULT_ENV_ID,
     title: str | None = None,
     size: tuple[int, int] = (400, 300),
 ) -> np.ndarray:
@@ -145,11 +176,11 @@ def frames(
     blits them over the cached background.
 
     Args:
-      obs_sequence: float ``(T, obs_dim)`` feature rows of ``env_id``, e.g.
+      obs_sequence: float ``(T, obs_dim)`` feature rows of ``env``, e.g.
         ``trajectory.obs[: trajectory.length + 1]`` from :func:`~qjax.rollout`.
         Row ``t`` is shown as step ``t``.
-      env_id: the task, one of :func:`~qjax.registered_envs` that has a
-        drawing (``_classic_control`` and ``_grids`` say what is drawn).
+      env: the task, as :func:`render_frame` takes it (``_classic_control``
+        and ``_grids`` say what is drawn).
       title: optional text shown at the top of every frame.
       size: ``(width, height)`` of each frame in pixels.
 
@@ -160,10 +191,10 @@ def frames(
       >>> import qjax
       >>> qjax.rendering.frames([[0.0, 0.0, 0.1, 0.0]] * 3, size=(200, 150)).shape
       (3, 150, 200, 3)
-      >>> qjax.rendering.frames([[3.0, 0.0]], env_id="Pendulum-v1").shape
+      >>> qjax.rendering.frames([[3.0, 0.0]], env="Pendulum-v1").shape
       (1, 300, 400, 3)
     """
-    task = _task(env_id)
+    task = task_drawing("frames", env)
     obs_sequence = _check_obs("frames", "obs_sequence", obs_sequence, task, rows=True)
     width, height = _check_size("frames", size)
     out = np.empty((len(obs_sequence), height, width, 3), np.uint8)
@@ -177,7 +208,7 @@ def save_animation(
     path: str | os.PathLike[str],
     obs_sequence: ArrayLike,
     *,
-    env_id: str = DEFAULT_ENV_ID,
+    env: Task = DEFAULT_ENV_ID,
     fps: float | None = None,
     title: str | None = None,
     size: tuple[int, int] = (400, 300),
@@ -192,10 +223,10 @@ def save_animation(
 
     Args:
       path: output file ending in ``.gif`` or ``.mp4``; its directory must exist.
-      obs_sequence: float ``(T, obs_dim)`` feature rows of ``env_id``, one
+      obs_sequence: float ``(T, obs_dim)`` feature rows of ``env``, one
         frame per row.
-      env_id: the task, one of :func:`~qjax.registered_envs` that has a
-        drawing.
+      env: the task, as :func:`render_frame` takes it: ``config`` (or
+        ``config.env``) of the rollout.
       fps: frames per second; ``None`` plays at Gym's ``render_fps`` for the
         task: 50 for CartPole (its time step is 0.02 s, so real time), 30 for
         MountainCar and Pendulum, 15 for Acrobot. GIF stores delays in 10 ms
@@ -209,7 +240,7 @@ def save_animation(
       The path written.
 
     Raises:
-      ValueError: for an unsupported suffix or ``env_id``, a bad
+      ValueError: for an unsupported suffix, a task with no drawing, a bad
         ``obs_sequence``, ``fps`` or ``size``.
       RuntimeError: for ``.mp4`` when ``imageio-ffmpeg`` is not installed.
 
@@ -217,13 +248,13 @@ def save_animation(
       >>> import jax, jax.numpy as jnp, qjax
       >>> config = qjax.Config()
       >>> traj = qjax.rollout(jax.random.key(0), jnp.zeros((1, 1, 6, 3, 2)), config)
-      >>> qjax.save_animation("episode.gif", traj.obs[: traj.length + 1])
-      ... # doctest: +SKIP
+      >>> obs = traj.obs[: traj.length + 1]
+      >>> qjax.save_animation("episode.gif", obs, env=config)  # doctest: +SKIP
     """
     where = "save_animation"
     path = pathlib.Path(path)
     check_suffix(where, path, SUFFIXES)
-    task = _task(env_id)
+    task = task_drawing(where, env)
     obs_sequence = _check_obs(where, "obs_sequence", obs_sequence, task, rows=True)
     size = _check_size(where, size)
     if fps is None:

@@ -206,7 +206,7 @@ def test_optimum_line_beside_the_threshold_line():
         (
             [[0.0, 1.0, 0.0], [0.0, 0.0, 1.0]],
             {
-                "env_id": "FrozenLake-v1",
+                "env": "FrozenLake-v1",
                 "num_episodes": np.array([3, 3]),
                 "optimum": 0.74,
             },

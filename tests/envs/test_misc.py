@@ -132,5 +132,5 @@ def test_four_rooms_frame():
     q_table = jnp.zeros((config.num_states, config.num_actions))
     trajectory = qjax.rollout(jax.random.key(0), q_table, config)
     obs = np.asarray(trajectory.obs[:4])
-    images = qjax.rendering.frames(obs, env_id="FourRooms-misc", size=(200, 200))
+    images = qjax.rendering.frames(obs, env="FourRooms-misc", size=(200, 200))
     assert images.shape == (4, 200, 200, 3) and images.std() > 0

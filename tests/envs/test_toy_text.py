@@ -312,8 +312,8 @@ def test_grid_frames(env_id, tmp_path):
     q_table = jnp.zeros((config.num_states, config.num_actions))
     trajectory = qjax.rollout(jax.random.key(0), q_table, config)
     obs = np.asarray(trajectory.obs[: int(trajectory.length) + 1])[:6]
-    images = qjax.rendering.frames(obs, env_id=env_id, size=(240, 160))
+    images = qjax.rendering.frames(obs, env=env_id, size=(240, 160))
     assert images.shape == (len(obs), 160, 240, 3)
     assert images.std() > 0
-    path = qjax.save_animation(tmp_path / "episode.gif", obs, env_id=env_id)
+    path = qjax.save_animation(tmp_path / "episode.gif", obs, env=env_id)
     assert path.stat().st_size > 0

@@ -383,7 +383,7 @@ NEW_ENV_IDS = ("MountainCar-v0", "Acrobot-v1", "Pendulum-v1")
 
 
 def _env_single(env_id: str, obs) -> np.ndarray:
-    return frames([obs], env_id=env_id, size=(WIDTH, HEIGHT))[0]
+    return frames([obs], env=env_id, size=(WIDTH, HEIGHT))[0]
 
 
 def _to_pixel(env_id: str, xy) -> np.ndarray:
@@ -415,7 +415,7 @@ def test_render_tasks_are_qjax_envs():
 @pytest.mark.parametrize("env_id", NEW_ENV_IDS)
 def test_new_env_frames_shape_and_step_text(env_id):
     dim = qjax.envs.env_adapter(env_id).obs_dim
-    out = frames(np.zeros((3, dim)), env_id=env_id, title=env_id)
+    out = frames(np.zeros((3, dim)), env=env_id, title=env_id)
     assert out.shape == (3, HEIGHT, WIDTH, 3) and out.dtype == np.uint8
     changed_rows, changed_cols = np.nonzero(np.any(out[0] != out[1], axis=-1))
     # Same features: only the step counter in the top-left corner differs.
@@ -519,11 +519,11 @@ def test_pendulum_angle_wraps():
 def test_new_env_blitted_frames_match_full_redraws(env_id):
     dim = qjax.envs.env_adapter(env_id).obs_dim
     obs = np.random.default_rng(0).uniform(-1, 1, size=(3, dim))
-    out = frames(obs, env_id=env_id)
+    out = frames(obs, env=env_id)
     for t in range(3):
         figure = Figure(figsize=(WIDTH / 100, HEIGHT / 100), dpi=100)
         canvas = FigureCanvasAgg(figure)
-        ax = render_frame(obs[t], t, env_id=env_id, ax=figure.add_axes((0, 0, 1, 1)))
+        ax = render_frame(obs[t], t, env=env_id, ax=figure.add_axes((0, 0, 1, 1)))
         assert ax.get_aspect() == 1.0
         canvas.draw()
         full = np.asarray(canvas.buffer_rgba())[..., :3]
@@ -538,7 +538,7 @@ def test_new_env_gif_from_a_rollout(tmp_path, env_id):
     q_table = jnp.zeros(config.buckets + (config.num_actions,))
     trajectory = qjax.rollout(jax.random.key(0), q_table, config)
     obs = np.asarray(trajectory.obs[:12])
-    path = save_animation(tmp_path / "episode.gif", obs, env_id=env_id)
+    path = save_animation(tmp_path / "episode.gif", obs, env=env_id)
     with Image.open(path) as gif:
         assert gif.n_frames == 12
         assert gif.size == (WIDTH, HEIGHT)
@@ -564,29 +564,38 @@ def test_cartpole_default_fps_is_real_time(tmp_path):
 )
 def test_new_env_bad_shapes_raise(tmp_path, env_id, shape, want):
     with pytest.raises(ValueError, match=r"obs_sequence has shape .*expected " + want):
-        frames(np.zeros(shape), env_id=env_id)
+        frames(np.zeros(shape), env=env_id)
     with pytest.raises(ValueError, match=r"obs has shape"):
-        render_frame(np.zeros(shape[1]), 0, env_id=env_id)
+        render_frame(np.zeros(shape[1]), 0, env=env_id)
     with pytest.raises(ValueError, match="obs_sequence"):
-        save_animation(tmp_path / "x.gif", np.zeros(shape), env_id=env_id)
+        save_animation(tmp_path / "x.gif", np.zeros(shape), env=env_id)
     assert os.listdir(tmp_path) == []
 
 
-@pytest.mark.parametrize("env_id", ["MountainCar-v1", "cartpole", None])
-def test_unknown_env_id_raises(tmp_path, env_id):
-    with pytest.raises(ValueError, match="env_id=.*registered: CartPole-v0"):
-        frames(np.zeros((2, 4)), env_id=env_id)
-    with pytest.raises(ValueError, match="env_id"):
-        render_frame(np.zeros(4), 0, env_id=env_id)
-    with pytest.raises(ValueError, match="env_id"):
-        save_animation(tmp_path / "x.gif", np.zeros((2, 4)), env_id=env_id)
+@pytest.mark.parametrize(
+    ("env", "want"),
+    [
+        ("MountainCar-v1", "env_id='MountainCar-v1' is not registered; registered:"),
+        ("cartpole", "env_id='cartpole' is not registered; registered: CartPole-v0"),
+        (None, "env=None must be a qjax.Config, a qjax.envs.EnvAdapter or a"),
+    ],
+)
+def test_unknown_task_raises(tmp_path, env, want):
+    with pytest.raises(ValueError, match="frames: " + want):
+        frames(np.zeros((2, 4)), env=env)
+    with pytest.raises(ValueError, match="render_frame: " + want):
+        render_frame(np.zeros(4), 0, env=env)
+    with pytest.raises(ValueError, match="save_animation: " + want):
+        save_animation(tmp_path / "x.gif", np.zeros((2, 4)), env=env)
     assert os.listdir(tmp_path) == []
 
 
 def test_a_task_without_drawing_says_which_can_be_drawn(tmp_path):
     assert qjax.envs.env_adapter("Blackjack-v1").drawing is None
-    with pytest.raises(ValueError, match="'Blackjack-v1' has no drawing;.*CartPole-v0"):
-        frames(np.zeros((2, 1)), env_id="Blackjack-v1")
+    with pytest.raises(
+        ValueError, match="frames: Blackjack-v1 has no drawing.*CartPole-v0"
+    ):
+        frames(np.zeros((2, 1)), env="Blackjack-v1")
     with pytest.raises(ValueError, match="has no drawing"):
-        save_animation(tmp_path / "x.gif", np.zeros((2, 1)), env_id="Blackjack-v1")
+        save_animation(tmp_path / "x.gif", np.zeros((2, 1)), env="Blackjack-v1")
     assert os.listdir(tmp_path) == []

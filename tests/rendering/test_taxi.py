@@ -60,7 +60,7 @@ def test_taxi_frame_shows_the_taxi_passenger_and_destination(
     taxi_row, taxi_col, passenger, destination
 ):
     state = GYM.unwrapped.encode(taxi_row, taxi_col, passenger, destination)
-    frame = frames([[state]], env_id="Taxi-v3", size=(WIDTH, HEIGHT))[0]
+    frame = frames([[state]], env="Taxi-v3", size=(WIDTH, HEIGHT))[0]
     cell = 0.8 * WIDTH / 6.4  # a cell's width in pixels, with some slack
     taxi = _centroid(frame, _taxi._TAXI_COLOR)
     assert np.linalg.norm(taxi - _pixel(taxi_row, taxi_col)) < 0.25 * cell
