@@ -37,6 +37,7 @@ Reference: Gymnasium, ``gymnasium/envs/toy_text/`` (``taxi.py``,
 
 from __future__ import annotations
 
+import inspect
 from collections.abc import Sequence
 from typing import Any
 
@@ -221,6 +222,69 @@ def _spec(env: Any, name: str) -> Any:
     return None if spec is None else getattr(spec, name, None)
 
 
+# Options that change how an environment is shown, not what it does.
+_DISPLAY_OPTIONS = ("render_mode",)
+
+
+def variant_id(env: Any) -> str | None:
+    """The id of a Gymnasium environment's task: its spec's id, with the
+    options it was made with that differ from the defaults (its class's, then
+    its registration's) named in brackets, sorted, as
+    ``"CliffWalking-v1[is_slippery=True]"``; the default task keeps the plain
+    id, and an environment without a spec has none (None).
+
+    So a variant and its default never share an id, and neither do a run
+    directory's records of them.
+    """
+    spec = getattr(env, "spec", None)
+    if spec is None or not isinstance(getattr(spec, "id", None), str):
+        return None
+    try:
+        signature = inspect.signature(type(env.unwrapped).__init__)
+    except (TypeError, ValueError):
+        signature = None
+    defaults = {
+        name: p.default
+        for name, p in (signature.parameters.items() if signature else ())
+        if p.default is not inspect.Parameter.empty
+    }
+    try:
+        import gymnasium
+
+        defaults.update(gymnasium.spec(spec.id).kwargs)
+    except Exception:  # noqa: BLE001 - an id Gymnasium's registry does not hold
+        pass
+    changed = [
+        (name, value)
+        for name, value in sorted(dict(spec.kwargs or {}).items())
+        if name not in _DISPLAY_OPTIONS
+        and (name not in defaults or not _same(defaults[name], value))
+    ]
+    if not changed:
+        return spec.id
+    options = ",".join(f"{name}={_option_text(value)}" for name, value in changed)
+    return f"{spec.id}[{options}]"
+
+
+def _same(a: Any, b: Any) -> bool:
+    try:
+        return bool(np.array_equal(np.asarray(a, object), np.asarray(b, object)))
+    except Exception:  # noqa: BLE001 - values NumPy cannot compare
+        return a == b
+
+
+def _option_text(value: Any) -> str:
+    """An option's value in an id: a map's rows joined by ``/``, as
+    :func:`frozen_lake` names its maps; anything else as ``str`` prints it."""
+    if (
+        isinstance(value, list | tuple)
+        and value
+        and all(isinstance(v, str | bytes) for v in value)
+    ):
+        return "/".join(v.decode() if isinstance(v, bytes) else v for v in value)
+    return str(value)
+
+
 def _legal(inner: Any, num_states: int, num_actions: int, terminal, where: str):
     mask = getattr(inner, "action_mask", None)
     if not callable(mask):
@@ -250,7 +314,9 @@ def from_gymnasium_toy_text(
 
     Args:
       env: a Gymnasium environment, e.g. ``gymnasium.make("Taxi-v4")``.
-      env_id: the id to report; default: the spec's.
+      env_id: the id to report; default: the spec's, with the options the
+        environment was made with that differ from its defaults in brackets
+        (``"Taxi-v4[is_rainy=True]"``; the default task's is the plain id).
       time_limit: ``"spec"`` (``spec.max_episode_steps``), an int, or None.
       threshold: ``"spec"`` (``spec.reward_threshold``), a number, or None.
       legal_actions: whether to use the environment's ``action_mask``.
@@ -271,7 +337,7 @@ def from_gymnasium_toy_text(
       >>> taxi.env_id, taxi.time_limit, taxi.features.n
       ('Taxi-v4', 200, 500)
     """
-    env_id = _spec(env, "id") if env_id is None else env_id
+    env_id = variant_id(env) if env_id is None else env_id
     if not isinstance(env_id, str) or not env_id:
         raise ValueError(
             f"from_gymnasium_toy_text: env_id={env_id!r}; give an id for an"

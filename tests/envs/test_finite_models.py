@@ -33,6 +33,8 @@ from gymnasium.envs.toy_text.frozen_lake import generate_random_map
 import qjax
 from qjax.envs import _blackjack_model as bj
 from qjax.envs import _sutton_barto
+from qjax.envs._gymnasium import variant_id
+from qjax.rundir._rundir import config_to_json
 
 NEW_IDS = (
     "Taxi-v3",
@@ -176,6 +178,23 @@ def test_toy_text_without_p_is_refused():
         qjax.envs.from_gymnasium_toy_text(
             gymnasium.make("Taxi-v4", fickle_passenger=True)
         )
+
+
+def test_a_variant_names_its_options_and_the_default_keeps_its_id():
+    def task(gym_id, **options):
+        return qjax.envs.from_gymnasium_toy_text(gymnasium.make(gym_id, **options))
+
+    slippery = task("CliffWalking-v1", is_slippery=True)
+    assert slippery.env_id == "CliffWalking-v1[is_slippery=True]"
+    assert task("CliffWalking-v1").env_id == "CliffWalking-v1"
+    # Naming an option at its default value makes the default task.
+    assert task("CliffWalking-v1", is_slippery=False).env_id == "CliffWalking-v1"
+    rainy = task("Taxi-v4", is_rainy=True, rainy_probability=0.5)
+    assert rainy.env_id == "Taxi-v4[is_rainy=True,rainy_probability=0.5]"
+    assert variant_id(gymnasium.make("Taxi-v4", render_mode="ansi")) == "Taxi-v4"
+    # What a run directory records of a variant is its own id.
+    assert config_to_json(qjax.Config(env=slippery))["env_id"] == slippery.env_id
+    assert slippery.model(slippery).transitions[36, 1].max() < 1.0  # it slips
 
 
 # --- Taxi ---------------------------------------------------------------------------
