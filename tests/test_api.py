@@ -62,7 +62,11 @@ def test_a_config_holds_its_task_and_algorithm_as_values(tmp_path):
     # Flattening and rebuilding a config keeps the same values (no lookup).
     leaves, treedef = jax.tree.flatten(config)
     rebuilt = jax.tree.unflatten(treedef, leaves)
-    assert rebuilt.env is config.env and rebuilt.algorithm is config.algorithm
+    assert rebuilt.env is config.env
+    # The algorithm is a pytree node of its own: its functions are the same,
+    # its hyperparameters (none here) are leaves.
+    assert rebuilt.algorithm == config.algorithm
+    assert rebuilt.algorithm.update is config.algorithm.update
 
 
 def test_a_task_passed_directly_and_its_id_must_agree():

@@ -2,9 +2,12 @@
 
 * ``_algorithm``: the protocol. An :class:`Algorithm` is a NamedTuple of pure
   functions (``init``, ``act``, ``update``, ``greedy_table``) over a per-seed
-  state of its own (one table, two, counts, traces, a model); what the loop
-  hands it (:class:`Decision`, :class:`Transition`) and how it reads its
-  tables (:class:`Tables`, :class:`ArrayTables`);
+  state of its own (one table, two, counts, traces, a model), and a pytree
+  whose leaves are its float ``hyperparameters`` (lambda, kappa, a user's
+  own); what the loop hands it (:class:`Decision`, :class:`Transition`) and
+  how it reads its tables (:class:`Tables`, :class:`ArrayTables`);
+* ``_checks``: a user's algorithm traced once by ``jax.eval_shape`` when a
+  ``Config`` is built (shapes, dtypes, tables used through ``tables``);
 * one file per algorithm, each with its TD error for one transition in rlax's
   conventions: ``_q_learning`` (:func:`q_learning`, the article's, with its
   table update :func:`q_update`), ``_sarsa``, ``_expected_sarsa``,

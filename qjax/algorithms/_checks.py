@@ -1,7 +1,7 @@
 """Checking a user's algorithm against the protocol, before anything runs.
 
 :func:`check_algorithm` traces the algorithm's functions once with
-``jax.eval_shape`` (nothing is compiled or computed) on one seed's state and
+``jax.make_jaxpr`` (nothing is compiled or computed) on one seed's state and
 abstract inputs shaped as the loop will hand them, and raises a
 ``ValueError`` naming the function and what was expected when
 
@@ -13,7 +13,9 @@ abstract inputs shaped as the loop will hand them, and raises a
 * a function reads or writes a table other than through ``tables``
   (``state.q[s]``): the loop may carry a small table cell by cell, where
   such code breaks or silently reads the wrong cells, so the check hands
-  every table in sealed.
+  every table in sealed;
+* a function closes over a traced value (a factory called inside ``vmap``
+  with the value to sweep): the value belongs in ``hyperparameters``.
 
 ``qjax.Config`` calls it for every algorithm that is not a built-in one (the
 built-ins are checked by the test suite). What only a run can show, actions
@@ -123,7 +125,8 @@ def check_algorithm(
     legal: bool = False,
     where: str = "Config.algorithm",
 ) -> None:
-    """Traces ``rule``'s functions once and checks what they return.
+    """Traces ``rule``'s functions once (``jax.make_jaxpr``: nothing is
+    compiled or run) and checks what they return.
 
     Args:
       rule: the algorithm.
@@ -160,13 +163,25 @@ def _check(
 
     def traced(function: str, fn, *args):
         try:
-            return jax.eval_shape(fn, *args)
+            jaxpr, shape = jax.make_jaxpr(fn, return_shape=True)(*args)
         except (DirectTableUse, DirectTableAttribute) as error:
             raise fail(function, f"uses a table directly ({error})") from None
         except Exception as error:  # noqa: BLE001 - the user's code, reported
             raise fail(
                 function, f"failed when traced: {type(error).__name__}: {error}"
             ) from None
+        if any(isinstance(c, jax.core.Tracer) for c in jaxpr.consts):
+            # A factory called under vmap or jit with a traced value: its
+            # functions differ per value, so no one program can sweep them.
+            raise fail(
+                function,
+                "closes over a traced value (a factory called inside jax.vmap"
+                " or jax.jit with the value it is given); declare it in"
+                " Algorithm.hyperparameters and read it from"
+                " Decision/Transition.hyperparameters[name], then sweep it with"
+                " with_hyperparameters and stack_configs",
+            )
+        return shape
 
     state = traced("init", lambda: rule.initial_state(num_states, num_actions))
     leaves = jax.tree.leaves(state)

@@ -106,6 +106,24 @@ def test_a_well_formed_algorithm_passes_and_is_checked_once():
     )
 
 
+def test_a_factory_called_inside_vmap_is_refused_with_the_way_to_sweep():
+    """The value to sweep closed over by the factory, under vmap: one program
+    cannot hold it, and the error says where it belongs."""
+
+    def scaled(temperature):
+        def act(tables, q, d):
+            return jnp.argmax(tables.row(q, d.s) / temperature).astype(jnp.int32)
+
+        return BASE._replace(name="scaled", act=act)
+
+    def build(temperature):
+        return config(scaled(temperature)).num_states
+
+    with pytest.raises(ValueError, match="act closes over a traced value") as error:
+        jax.vmap(build)(jnp.array([0.5, 1.0]))
+    assert "Algorithm.hyperparameters" in str(error.value)
+
+
 def counting(active_aware: bool) -> Algorithm:
     """Q-learning with a visit count; the careless one counts every call."""
 
