@@ -193,3 +193,27 @@ def test_tuned_presets_reach_their_targets(name, max_median, min_success):
     assert summary["success_rate"] >= min_success
     if max_median is not None:
         assert summary["median_episodes_before_solve"] <= max_median
+
+
+def test_an_algorithms_hyperparameter_is_a_grid_key_swept_in_one_program():
+    """A sarsa_lambda base sweeps its lambda by name, like the discount: the
+    grid points share one static group (one compiled call)."""
+    from qjax._config import static_values
+
+    base = qjax.Config(algorithm=qjax.algorithms.sarsa_lambda(), max_episodes=5)
+    fields, values, configs = grid_configs(
+        base, {"trace_decay": [0.5, 0.9], "discount": [0.9, 0.99]}
+    )
+    assert fields == ("trace_decay", "discount")
+    lambdas = [float(c.algorithm.hyperparameters["trace_decay"]) for c in configs]
+    assert lambdas == [0.5, 0.5, 0.9, 0.9]
+    assert len({static_values(c) for c in configs}) == 1
+    stacked = qjax.stack_configs(configs)
+    np.testing.assert_array_equal(
+        stacked.algorithm.hyperparameters["trace_decay"], np.float32(lambdas)
+    )
+    with pytest.raises(ValueError, match="trace_decay=1.5 must be in"):
+        grid_configs(base, {"trace_decay": [1.5]})
+    # A Q-learning base has no lambda: the key is refused, naming what is allowed.
+    with pytest.raises(ValueError, match="nor a hyperparameter of q_learning"):
+        grid_configs(qjax.Config(), {"trace_decay": [0.5]})
