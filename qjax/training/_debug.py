@@ -29,6 +29,18 @@ def _same(new: jax.Array, old: jax.Array) -> jax.Array:
     return jnp.all(same)
 
 
+def logical_state(table: Any, like: Any, state: Any) -> Any:
+    """``state`` with each table as the flat array it stands for: the loop's
+    cell-by-cell form holds a pending write that changes its bits whenever a
+    write (of the same value, too) is made, while the table it stands for
+    does not (``qjax.training._tables.QCells``). ``like`` is the state's
+    shapes (``jax.eval_shape`` of the algorithm's ``init``)."""
+    shape = (table.num_states, table.num_actions)
+    return jax.tree.map(
+        lambda x, b: table.pack(b) if tuple(x.shape) == shape else b, like, state
+    )
+
+
 def check_transition(
     name: str,
     num_actions: int,
@@ -38,7 +50,8 @@ def check_transition(
     old_state: Any,
     new_state: Any,
 ) -> None:
-    """Adds the checks of one transition to the traced program."""
+    """Adds the checks of one transition to the traced program (the states
+    as :func:`logical_state` gives them)."""
     index = jnp.clip(action, 0, num_actions - 1)
     in_range = (action >= 0) & (action < num_actions)
     allowed = in_range if legal is None else in_range & legal[index]

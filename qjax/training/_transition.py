@@ -29,7 +29,7 @@ from qjax._debug import debug_checks_enabled
 from qjax.algorithms import Decision, Transition
 from qjax.algorithms._algorithm import as_hyperparameters
 from qjax.training import _random
-from qjax.training._debug import check_transition
+from qjax.training._debug import check_transition, logical_state
 from qjax.training._rows import table_row
 from qjax.training._state import EpisodeStart, Running
 from qjax.training._tables import QCells
@@ -193,9 +193,13 @@ def transition(config: Config, table: QCells, pool: tuple, carry, bits):
         td_sum, td_abs_sum = td_sum + td, td_abs_sum + jnp.abs(td)
     algorithm_state = rule.update(table, run.algorithm_state, x)
     if debug_checks_enabled():  # qjax.debug_checks(): traced into the program
+        like = jax.eval_shape(
+            lambda: rule.initial_state(config.num_states, config.num_actions)
+        )
         check_transition(
             rule.name, config.num_actions, action, legal, active,
-            run.algorithm_state, algorithm_state,
+            logical_state(table, like, run.algorithm_state),
+            logical_state(table, like, algorithm_state),
         )  # fmt: skip
         if next_action is not None:
             check_transition(

@@ -173,6 +173,23 @@ def test_debug_checks_find_an_action_out_of_range():
     qjax.train(jax.random.key(0), wild)
 
 
+def test_debug_checks_find_an_illegal_action():
+    """A two-state chain whose action 1 is illegal in state 0: an act that
+    ignores Decision.legal is caught, the built-in selector is not."""
+    from qjax.exact import make_mdp
+
+    p = np.zeros((2, 2, 2))
+    p[0, :, 1] = 1.0  # both actions end the episode
+    model = make_mdp(p, np.ones((2, 2, 2)), np.array([False, True]), np.eye(2)[0])
+    legal = np.array([[True, False], [True, True]])
+    task = qjax.envs.from_mdp(model, env_id="test/masked-chain", legal_actions=legal)
+    stubborn = BASE._replace(name="stubborn", act=lambda t, q, d: jnp.int32(1))
+    with qjax.debug_checks():
+        with pytest.raises(ValueError, match="stubborn.act returned action 1, which"):
+            qjax.train(jax.random.key(0), qjax.Config(env=task, algorithm=stubborn))
+        qjax.train(jax.random.key(0), qjax.Config(env=task))
+
+
 def test_debug_checks_pass_the_builtin_algorithms_and_change_no_bit():
     plain = qjax.train(jax.random.key(1), qjax.Config(**LAKE))
     with qjax.debug_checks():
