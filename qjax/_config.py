@@ -31,6 +31,12 @@ from qjax.envs import Discrete, EnvAdapter, env_adapter
 from qjax.features import edges_for, tiles_per_tiling
 
 BOOTSTRAP_MODES = ("article", "textbook")
+# The largest learning rate of a tile-coded table (tilings > 1): there the rate
+# is tilings x the step of each weight, the "alpha x number of tilings" that
+# Sutton & Barto's Figures 10.4, 12.10 and 12.11 sweep up to 2.0 (each weight's
+# own step, rate / tilings, stays small). A plain table's rate is the share of
+# the way to the target a step goes, so more than 1 would overshoot it.
+MAX_TILED_LEARNING_RATE = 2.0
 
 
 class _TaskDefault:
@@ -201,16 +207,25 @@ class Config:
     )
     learning_schedule: Callable[[Any], Any] | None = _static(
         None,
-        "optax-style schedule episode -> learning rate; None: the article's"
-        " log decay with min/max_learning_rate and decay_constant",
+        "optax-style schedule episode -> learning rate (in [0, 1]; tile coded,"
+        " in [0, 2]); None: the article's log decay with min/max_learning_rate"
+        " and decay_constant",
     )
 
     # --- leaves: float hyperparameters that vmap can sweep -----------------------
     discount: float = _leaf(0.99, "discount factor gamma, in [0, 1]")
     min_explore_rate: float = _leaf(0.01, "lower clip of the exploration rate")
     max_explore_rate: float = _leaf(1.0, "upper clip of the exploration rate")
-    min_learning_rate: float = _leaf(0.1, "lower clip of the learning rate")
-    max_learning_rate: float = _leaf(0.5, "upper clip of the learning rate")
+    min_learning_rate: float = _leaf(
+        0.1,
+        "lower clip of the learning rate, in [0, 1]; tile coded (tilings > 1), in"
+        " [0, 2]: the rate is then tilings x the step of each weight, the book's"
+        " 'alpha x number of tilings' that Figures 10.4, 12.10 and 12.11 sweep"
+        " up to 2",
+    )
+    max_learning_rate: float = _leaf(
+        0.5, "upper clip of the learning rate; allowed as min_learning_rate"
+    )
     decay_constant: float = _leaf(
         25.0, "the 25 in 1 - log10((episode + 1) / 25); must be > 0"
     )
@@ -777,10 +792,11 @@ def _validate_schedules(config: Config) -> None:
     """Calls each custom schedule at a few episodes: one finite rate in range."""
     last = config.max_episodes - 1
     episodes = sorted({0, 1, last // 2, last} & set(range(config.max_episodes)))
+    top, what = _learning_rate_range(config)
     allowed = {
         "explore_schedule": ("in [0, 1]", lambda v: 0.0 <= v <= 1.0),
         # A rate of 0 freezes the table (as min_learning_rate=0 may): allowed.
-        "learning_schedule": ("in [0, 1]", lambda v: 0.0 <= v <= 1.0),
+        "learning_schedule": (what, lambda v: 0.0 <= v <= top),
     }
     for name, (what, ok) in allowed.items():
         schedule = getattr(config, name)
@@ -816,6 +832,21 @@ def _validate_schedules(config: Config) -> None:
                 )
 
 
+def _learning_rate_range(config: Config) -> tuple[float, str]:
+    """The largest learning rate ``config`` allows, and the words saying so."""
+    top = MAX_TILED_LEARNING_RATE
+    if config.tiled:
+        return top, (
+            f"in [0, {top:g}] with tile coding (tilings={config.tilings}: the"
+            " rate is tilings x the step of each weight, the book's 'alpha x"
+            " number of tilings')"
+        )
+    return 1.0, (
+        f"in [0, 1] (a rate up to {top:g} is allowed only with tile coding,"
+        " tilings > 1)"
+    )
+
+
 def _validate_leaves(config: Config) -> None:
     validate_hyperparameters(config.algorithm, "Config.algorithm")
     _validate_shapes(config)
@@ -831,8 +862,11 @@ def _validate_leaves(config: Config) -> None:
     for kind in ("explore", "learning"):
         lo_name, hi_name = f"min_{kind}_rate", f"max_{kind}_rate"
         lo, hi = getattr(config, lo_name), getattr(config, hi_name)
+        top, what = (1.0, "in [0, 1]")
+        if kind == "learning":
+            top, what = _learning_rate_range(config)
         for name, value in ((lo_name, lo), (hi_name, hi)):
-            check(name, value, lambda v: (v >= 0) & (v <= 1), "in [0, 1]")
+            check(name, value, lambda v, top=top: (v >= 0) & (v <= top), what)
         lo_a, hi_a = _concrete(lo), _concrete(hi)
         if lo_a is not None and hi_a is not None and np.any(lo_a > hi_a):
             raise ValueError(

@@ -161,28 +161,20 @@ def test_the_updates_are_semi_gradient_steps_of_alpha_over_k(rule):
 # --- the loop ------------------------------------------------------------------------
 
 
-@pytest.mark.parametrize("traces", [None, "replacing", "accumulating"])
-def test_the_loop_learns_as_the_books_semi_gradient_sarsa(traces):
+def _book_sarsa(config, key, traces=None, lam=0.8):
     """Section 10.1's pseudocode in NumPy (and section 12.7's Sarsa(lambda)
     with binary features, ``z_i = 1`` or ``z_i += 1`` for each active tile),
-    on the loop's own episodes.
+    on the loop's own episodes: ``(weights, episode lengths)``.
 
     The episodes start where the loop's start (``episode_start``) and step
     with the task's step function; the NumPy learner picks its greedy actions
     (ties to the first, epsilon 0) from its own weights, so the two only see
     the same transitions if they learn the same values.
     """
-    lam = 0.8
-    if traces is None:
-        config = _config()
-    else:
-        rule = qjax.algorithms.sarsa_lambda(trace_decay=lam, traces=traces)
-        config = _config(algorithm=rule)
-    result = TRAIN(jax.random.key(4), config)
-    _, reset_key = jax.random.split(jax.random.key(4))
+    _, reset_key = jax.random.split(key)
     step = jax.jit(lambda s, a: config.env.step(jax.random.key(0), s, a, 3))
     rows_of = jax.jit(lambda f: table_row(f, config))
-    alpha, k = 0.5, config.tilings
+    alpha, k = float(config.max_learning_rate), config.tilings
     w = np.zeros((config.num_states, 3), np.float32)
     lengths = []
     for episode in range(config.max_episodes):
@@ -213,11 +205,44 @@ def test_the_loop_learns_as_the_books_semi_gradient_sarsa(traces):
             if bool(terminated) or bool(truncated) or t + 1 == config.max_time_steps:
                 break
         lengths.append(t + 1)
+    return w, lengths
+
+
+@pytest.mark.parametrize("traces", [None, "replacing", "accumulating"])
+def test_the_loop_learns_as_the_books_semi_gradient_sarsa(traces):
+    """The loop's weights and episodes are :func:`_book_sarsa`'s."""
+    lam = 0.8
+    if traces is None:
+        config = _config()
+    else:
+        rule = qjax.algorithms.sarsa_lambda(trace_decay=lam, traces=traces)
+        config = _config(algorithm=rule)
+    result = TRAIN(jax.random.key(4), config)
+    w, lengths = _book_sarsa(config, jax.random.key(4), traces, lam)
     np.testing.assert_array_equal(result.episode_length, lengths)
     assert result.q_table.shape == config.table_shape
     np.testing.assert_allclose(
         np.asarray(result.q_table).reshape(-1, 3), w, rtol=1e-5, atol=1e-5
     )
+
+
+def test_a_tile_coded_rate_above_one_trains_as_the_book():
+    """alpha x tilings = 1.5, within Figure 10.4's sweep and above a plain
+    table's limit of 1 (a leaf: the same compiled program as 0.5's).
+
+    Each update then overshoots its target (the value moves 1.5 times the way)
+    and rounding grows from step to step: float32 and float64 transcriptions
+    part by whole units within these 240 steps. So the loop's episodes are
+    compared with the book's, and its weights only for being finite and learned.
+    """
+    config = _config(min_learning_rate=1.5, max_learning_rate=1.5)
+    np.testing.assert_array_equal(config.learning_rates, 1.5)
+    result = TRAIN(jax.random.key(4), config)
+    w, lengths = _book_sarsa(config, jax.random.key(4))
+    np.testing.assert_array_equal(result.episode_length, lengths)
+    np.testing.assert_array_equal(result.learning_rate, 1.5)
+    q = np.asarray(result.q_table)
+    assert np.all(np.isfinite(q)) and np.any(q != 0)
 
 
 def test_train_jit_and_study_give_the_same_bits():
@@ -270,6 +295,46 @@ def test_mountaincar_tiles_reaches_gyms_threshold():
     keys = jax.random.split(jax.random.key(7), 8)
     means = np.asarray(evaluate(keys, result.q_table, config, 100)).mean(axis=1)
     assert (means >= -110.0).sum() >= 7, np.round(means, 1)
+
+
+@pytest.mark.parametrize("name", ["min_learning_rate", "max_learning_rate"])
+def test_a_learning_rate_above_one_needs_tiles(name):
+    """A tile-coded rate may reach 2 (Figures 10.4, 12.10 and 12.11 sweep
+    alpha x tilings that far); a plain table's stays in [0, 1]."""
+    rates = dict(min_learning_rate=0.5, max_learning_rate=1.5)
+    if name == "min_learning_rate":
+        rates = dict(min_learning_rate=1.5, max_learning_rate=1.5)
+    plain = {**BOOK, "tilings": 1, **rates}
+    with pytest.raises(
+        ValueError,
+        match=rf"^Config\.{name}=1\.5 must be in \[0, 1\] \(a rate up to 2 is"
+        r" allowed only with tile coding, tilings > 1\)$",
+    ):
+        qjax.Config(**plain)
+    np.testing.assert_array_equal(_config(**rates).learning_rates[-1], 1.5)
+    assert _config(max_learning_rate=2.0).max_learning_rate == 2.0
+    with pytest.raises(
+        ValueError,
+        match=r"^Config\.max_learning_rate=2\.5 must be in \[0, 2\] with tile"
+        r" coding \(tilings=4: the rate is tilings x the step of each weight",
+    ):
+        _config(max_learning_rate=2.5)
+
+
+@pytest.mark.parametrize("tiled", [False, True])
+def test_a_learning_schedule_is_checked_against_the_same_range(tiled):
+    config = _config(learning_schedule=lambda episode: 1.5 + 0.0 * episode)
+    assert config.learning_schedule is not None
+    what = r"in \[0, 2\] with tile coding" if tiled else r"in \[0, 1\]"
+    with pytest.raises(
+        ValueError,
+        match=r"^Config\.learning_schedule returned 2\.5 at episode 0; the rate"
+        rf" must be finite and {what}",
+    ):
+        qjax.Config(
+            **{**BOOK, "tilings": 4 if tiled else 1},
+            learning_schedule=lambda episode: 2.5 + 0.0 * episode,
+        )
 
 
 @pytest.mark.parametrize("algorithm", ["n_step_sarsa", "dyna_q", "dyna_q_plus"])
