@@ -164,6 +164,14 @@ class Config:
         "steps per episode at most; None: no limit of its own (the task's time"
         " limit, or max_total_steps, bounds an episode)",
     )
+    time_limit: int | None = _static(
+        200,
+        "the task's time limit: steps after which its environment truncates an"
+        " episode (MountainCar-v0's 200; Sutton & Barto lift it); default: the"
+        " task's own; an int replaces it; None lifts it (then max_time_steps or"
+        " max_total_steps must bound an episode). A max_time_steps the task's"
+        " defaults set to its own limit follows the one given",
+    )
     max_total_steps: int | None = _static(
         None,
         "stop after this many transitions in all, as the book's runs of N time"
@@ -273,6 +281,7 @@ class Config:
     def __post_init__(self, trace_decay: Any, exploration_bonus: Any) -> None:
         _refuse_moved(trace_decay=trace_decay, exploration_bonus=exploration_bonus)
         adapter = _resolve_defaults(self)
+        adapter = _resolve_time_limit(self, adapter)
         _validate_static(self, adapter)
         _check_sizes(self)
         if not is_builtin_algorithm(self.algorithm):  # a user's: checked once
@@ -452,18 +461,51 @@ def _resolve_defaults(config: Config) -> EnvAdapter:
             f"Config.env_id={env_id!r}: the task's defaults name unknown fields"
             f" {sorted(unknown)}"
         )
+    own = adapter if adapter.retimed_from is None else adapter.retimed_from
+    given_limit = config.time_limit not in (TASK_DEFAULT, own.time_limit)
     for name in INIT_FIELDS:
         if getattr(config, name) is TASK_DEFAULT:
             value = defaults.get(name, ARTICLE[name])
             discrete = isinstance(adapter.features, Discrete)
             if name == "buckets" and discrete and name not in defaults:
                 value = (adapter.features.n,)
+            if name == "time_limit" and name not in defaults:
+                value = adapter.time_limit  # the task's, re-timed or not
+            if (
+                name == "max_time_steps"
+                and given_limit
+                and "max_time_steps" in defaults
+            ):
+                # A task default that restates the task's own limit
+                # (MountainCar's 200) is the limit: it gives way to the one
+                # given, which then bounds the episode.
+                if value == own.time_limit:
+                    value = None
             object.__setattr__(config, name, value)
     try:
         rule = _algorithm(config.algorithm, "Config.algorithm")
     except ValueError as error:
         raise ValueError(str(error)) from None
     object.__setattr__(config, "algorithm", rule)
+    return adapter
+
+
+def _resolve_time_limit(config: Config, adapter: EnvAdapter) -> EnvAdapter:
+    """The task with ``config.time_limit`` (the task itself for its own limit),
+    held as ``config.env``."""
+    limit = config.time_limit
+    if limit is not None and (not _is_int(limit) or limit < 1 or limit > INT32_MAX):
+        raise ValueError(
+            f"Config.time_limit={limit!r} must be an integer in [1, {INT32_MAX:,}],"
+            f" or None (no time limit); the task's own is {adapter.time_limit!r}"
+        )
+    limit = None if limit is None else int(limit)
+    try:
+        adapter = adapter.with_time_limit(limit)
+    except ValueError as error:
+        raise ValueError(f"Config.time_limit={limit!r}: {error}") from None
+    object.__setattr__(config, "time_limit", limit)
+    object.__setattr__(config, "env", adapter)
     return adapter
 
 
@@ -609,10 +651,12 @@ def _validate_static(config: Config, spec: EnvAdapter) -> None:
     if config.max_time_steps is None and (
         config.max_total_steps is None and spec.time_limit is None
     ):
+        lifted = spec.retimed_from is not None
         raise ValueError(
-            f"Config.max_time_steps=None: {config.env_id} has no time limit, so an"
-            " episode could run forever; set max_time_steps, or bound the run with"
-            " max_total_steps"
+            f"Config.max_time_steps=None: {config.env_id} has no time limit"
+            + (" (time_limit=None lifts it)" if lifted else "")
+            + ", so an episode could run forever; set max_time_steps, or bound the"
+            " run with max_total_steps"
         )
     if config.streak_to_end is not None and (
         not _is_int(config.streak_to_end) or config.streak_to_end < 0

@@ -277,4 +277,11 @@ def config_from_flags(args: Any, given: Any = ()) -> Config:
     """
     rule = algorithm_from_flags(args, given)
     values = _flags.flag_values(args.config) | {"algorithm": rule}
+    if "time_limit" in given and "max_time_steps" not in given:
+        # Config's rule for a max_time_steps left out: one that restates the
+        # task's own limit (MountainCar's 200) follows the limit given, as
+        # Config(time_limit=...) has it, instead of cutting episodes there.
+        own = _flags.build_config(env_id=values["env_id"]).env.time_limit
+        if values["max_time_steps"] == own and values["time_limit"] != own:
+            values["max_time_steps"] = None
     return _flags.build_config(**values)

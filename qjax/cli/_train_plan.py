@@ -188,7 +188,7 @@ def _check_resume_flags(
     not looked at); with --preset, the whole config it makes must."""
     if args.preset is not None:
         names = CONFIG_FLAG_NAMES
-        ours = config_from_flags(args)
+        ours = config_from_flags(args, given)
     else:
         names = tuple(n for n in CONFIG_FLAG_NAMES if n in given)
         ours = args.config

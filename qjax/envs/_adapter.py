@@ -33,6 +33,7 @@ from collections.abc import Callable, Mapping
 from typing import Any, NamedTuple
 
 import jax
+import jax.numpy as jnp
 
 # A Box observation with more features than this is too many to tile.
 MAX_BOX_FEATURES = 6
@@ -126,6 +127,8 @@ class EnvAdapter(NamedTuple):
         that a seed whose episodes end every step or two does not sit idle
         (``qjax.training._transition.reset_pool``). It changes the speed
         only, never a result. ``register_env`` measures it on its random walk.
+      retimed_from: the adapter this one gives another time limit
+        (:meth:`with_time_limit`); None for a task as it was built.
     """
 
     env_id: str
@@ -148,6 +151,7 @@ class EnvAdapter(NamedTuple):
     description: str
     model: Callable[[Any], Any] | None = None
     episode_steps: float | None = None
+    retimed_from: EnvAdapter | None = None
 
     @property
     def obs_dim(self) -> int:
@@ -158,6 +162,86 @@ class EnvAdapter(NamedTuple):
     def max_steps(self) -> int | None:
         """An alias of ``time_limit`` (as Gymnasium's ``max_episode_steps``)."""
         return self.time_limit
+
+    def with_time_limit(self, time_limit: int | None) -> EnvAdapter:
+        """The task with another time limit: ``step`` truncates after
+        ``time_limit`` steps of the environment state's clock (``time``), or
+        never for None; everything else (the dynamics, the model, the solve
+        rule) is the task's. Sutton & Barto lift Mountain Car's 200 steps
+        (Figure 10.2 and after): ``adapter.with_time_limit(None)``.
+
+        The task's own limit gives the task itself back, and each other limit
+        one adapter per task (kept for the life of the process), so that
+        configs of one limit share their compiled programs and stack.
+        ``horizon``, ``qjax.optimum`` and the loop read the new limit from
+        ``time_limit``.
+
+        Args:
+          time_limit: an integer >= 1, or None for no limit.
+
+        Returns:
+          An :class:`EnvAdapter` whose ``retimed_from`` is the task as built.
+
+        Raises:
+          AdapterError: for a limit that is not an integer >= 1 or None, or a
+            limit for an environment state without a ``time`` step counter.
+
+        Example:
+          >>> import qjax
+          >>> car = qjax.envs.env_adapter("MountainCar-v0")
+          >>> car.time_limit, car.with_time_limit(None).time_limit
+          (200, None)
+          >>> car.with_time_limit(200) is car
+          True
+        """
+        own = self if self.retimed_from is None else self.retimed_from
+        if isinstance(time_limit, bool) or not (
+            time_limit is None or (isinstance(time_limit, int) and time_limit >= 1)
+        ):
+            raise AdapterError(
+                f"{own.env_id}: time_limit={time_limit!r} must be an integer >= 1"
+                " or None (no limit)"
+            )
+        if time_limit == own.time_limit:
+            return own
+        key = (id(own), time_limit)
+        if key not in _RETIMED:
+            if time_limit is not None:
+                probe = jax.eval_shape(own.reset, jax.random.key(0))[1]
+                if not hasattr(probe, "time"):
+                    raise AdapterError(
+                        f"{own.env_id}: the environment state has no time field,"
+                        f" so a time limit of {time_limit} cannot be kept;"
+                        " allowed: None (its own)"
+                    )
+            _RETIMED[key] = own._replace(
+                step=_retimed_step(own.step, time_limit),
+                time_limit=time_limit,
+                retimed_from=own,
+            )
+        return _RETIMED[key]
+
+
+# (id of a task as built, time limit) -> the re-timed task. The value holds
+# the task itself (retimed_from), so that an id is never reused while its
+# entry lives.
+_RETIMED: dict[tuple[int, int | None], EnvAdapter] = {}
+
+
+def _retimed_step(step: Callable[..., Any], time_limit: int | None):
+    """``step`` truncated at ``time_limit`` instead of the task's own limit."""
+
+    def retimed(key: jax.Array, env_state: Any, action: jax.Array, count: int):
+        # The task's own truncation is dropped (and compiled away): the
+        # dynamics never read it, so only this flag changes.
+        features, env_state, reward, terminated, _ = step(key, env_state, action, count)
+        if time_limit is None:
+            truncated = jnp.bool_(False)
+        else:
+            truncated = env_state.time >= time_limit
+        return features, env_state, reward, terminated, truncated
+
+    return retimed
 
 
 class AdapterError(ValueError):

@@ -180,6 +180,8 @@ def _first_line(error: BaseException) -> str:
 # Keys that run files written before them lack (their defaults hold).
 HYPERPARAMETERS_KEY = "algorithm_hyperparameters"  # name -> float
 ADDED_FIELDS = (HYPERPARAMETERS_KEY,)
+# Config fields that run files written before them lack: the task's default.
+ADDED_CONFIG_FIELDS = ("time_limit",)
 # Config fields of earlier run files that are the algorithm's hyperparameters
 # now: read into it where it declares them (the others never read them).
 MOVED_FIELDS = ("trace_decay", "exploration_bonus")
@@ -250,7 +252,7 @@ def config_from_json(data: Any, where: str) -> Config:
         raise RunDirError(f"{where} must hold a JSON object of Config fields")
     names = [f.name for f in config_fields()]
     # Fields added since runs were first written take their defaults.
-    missing = [n for n in names if n not in data]
+    missing = [n for n in names if n not in data and n not in ADDED_CONFIG_FIELDS]
     unknown = sorted(set(data) - set(names) - set(ADDED_FIELDS) - set(MOVED_FIELDS))
     if missing or unknown:
         parts = []

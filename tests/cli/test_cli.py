@@ -693,6 +693,30 @@ def test_flags_left_out_keep_the_tasks_or_presets_defaults(in_process):
     )
 
 
+def test_time_limit_flag_overrides_or_lifts_the_tasks_limit(in_process):
+    def config(*args):
+        _, parsed, given = parse(["train", "--env-id", "MountainCar-v0", *args])
+        return _train_flags.config_from_flags(parsed, given)
+
+    assert config().time_limit == 200 and config().env.time_limit == 200
+    short = config("--time-limit", "50")
+    assert short == qjax.Config(env_id="MountainCar-v0", time_limit=50)
+    assert (short.time_limit, short.max_time_steps, short.horizon) == (50, None, 50)
+    lifted = config("--time-limit", "None", "--max-time-steps", "1000")
+    assert lifted.env.time_limit is None and lifted.horizon == 1000
+    # Lifted with no bound of the loop's own, an episode could run forever.
+    refused = in_process(
+        ["train", "--env-id", "MountainCar-v0", "--time-limit", "None"]
+    )
+    assert_one_line_error(refused, 2, "--max-time-steps None", "time-limit None")
+    # config.json records the limit; a run file from before it takes the task's.
+    data = _rundir.config_to_json(short)
+    assert data["time_limit"] == 50
+    assert _rundir.config_from_json(data, "config.json") == short
+    del data["time_limit"]
+    assert _rundir.config_from_json(data, "old").time_limit == 200
+
+
 def test_task_run_with_another_algorithm(in_process, tmp_path):
     """MountainCar keeps its defaults for the flags left out; Sarsa, random ties."""
     args = ["train", "--env-id", "MountainCar-v0", "--max-episodes", "20"]
