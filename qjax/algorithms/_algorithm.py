@@ -190,14 +190,19 @@ class Transition(NamedTuple):
         chunk. The loop still calls ``update`` for it; an algorithm must then
         return its state unchanged (a zero step does that for a TD update;
         counts must be masked).
-      terminated: bool, the step ended the episode (not by the time limit).
-      done: bool, the episode ended (terminated or truncated).
+      terminated: bool, the step reached a terminal state (not the time
+        limit): it ended the episode, or, for a task that restarts itself
+        (``EnvAdapter.restarts``), the value target only.
+      done: bool, the episode ended (terminated or truncated; for a task
+        that restarts itself, truncated).
       tie_break: ``"first"`` or ``"random"`` (static).
       tie_bits: uint32, a random word for a random tie-break.
       coin: uint32, a random word of this transition (Double Q's table).
-      last: bool, the episode is over after this transition: ``done``, or the
-        loop's ``max_time_steps`` ran out; always False where ``active`` is
-        False (traces and n-step buffers are cleared or flushed on it).
+      last: bool, what the value targets follow is over after this
+        transition: the episode (``done``, or the loop's ``max_time_steps``
+        ran out), or a termination of a task that restarts itself; always
+        False where ``active`` is False (traces and n-step buffers are
+        cleared or flushed on it).
       hyperparameters: the algorithm's ``Algorithm.hyperparameters``, name ->
         float32: lambda of eligibility traces (``"trace_decay"``), kappa of
         Dyna-Q+'s bonus (``"exploration_bonus"``), a user's own.

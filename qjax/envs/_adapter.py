@@ -127,6 +127,15 @@ class EnvAdapter(NamedTuple):
         that a seed whose episodes end every step or two does not sit idle
         (``qjax.training._transition.reset_pool``). It changes the speed
         only, never a result. ``register_env`` measures it on its random walk.
+      restarts: whether a termination ends the value target but not the
+        episode: the environment has itself gone back to its start, and its
+        clock (``env_state.time``) runs on. Sutton & Barto's changing mazes
+        (Examples 8.2 and 8.3) count their steps across the book's episodes:
+        the goal is terminal for learning (under ``bootstrap="textbook"`` its
+        target is the reward alone; traces and n-step buffers end there),
+        while one episode of qjax's loop, and of a rollout, is the book's
+        whole run, ended by the time limit only. False: a termination ends
+        the episode, as in every other task.
       retimed_from: the adapter this one gives another time limit
         (:meth:`with_time_limit`); None for a task as it was built.
     """
@@ -151,6 +160,7 @@ class EnvAdapter(NamedTuple):
     description: str
     model: Callable[[Any], Any] | None = None
     episode_steps: float | None = None
+    restarts: bool = False
     retimed_from: EnvAdapter | None = None
 
     @property

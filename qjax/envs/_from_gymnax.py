@@ -60,6 +60,7 @@ def from_gymnax(
     action_shape: tuple[int, ...] = (),
     model: Callable[[EnvAdapter], Any] | None = None,
     episode_steps: float | None = None,
+    restarts: bool = False,
 ) -> EnvAdapter:
     """Builds the :class:`EnvAdapter` of a gymnax ``Environment``.
 
@@ -101,6 +102,9 @@ def from_gymnax(
         any trace (so ``qjax.mdp`` works inside a jitted function).
       episode_steps: the mean episode length under random actions, for a
         task whose episodes are short (see :class:`EnvAdapter`); None: long.
+      restarts: True for an environment that goes back to its start by
+        itself when it terminates, its clock running on: the termination
+        then ends the value target, not the episode (see :class:`EnvAdapter`).
 
     Returns:
       An :class:`EnvAdapter`.
@@ -128,6 +132,8 @@ def from_gymnax(
     _check_model(env_id, model, features)
     _check_score(env_id, score)
     _check_episode_steps(env_id, episode_steps)
+    if not isinstance(restarts, bool):
+        raise AdapterError(f"{env_id}: restarts={restarts!r} must be True or False")
     to_env_action = _env_action_fn(continuous_action, action_shape)
     reset = _reset_fn(env, params, observe)
     step = _step_fn(env, params, observe, to_env_action, time_limit)
@@ -155,6 +161,7 @@ def from_gymnax(
         description=description,
         model=None if model is None else _eager_model(model),
         episode_steps=None if episode_steps is None else float(episode_steps),
+        restarts=restarts,
     )
 
 

@@ -25,12 +25,15 @@ grid or into a wall leaves the agent where it is.
 The walls of the last two change at a step of the *experiment*, counted
 across the book's episodes. qjax's loop starts each episode from a fresh
 ``reset`` (the environment state lives for one episode), so these two tasks
-are written as the book's experiment itself: reaching the goal pays +1 and
-puts the agent back at the start without ending the episode, and one
-episode of qjax's loop is one run of the book's experiment, truncated after
-3,000 (blocking) or 6,000 (shortcut) steps, the lengths of Figures 8.4 and
-8.5. The clock is the environment state's step counter ``time``, so the walls
-change at the right step of each run; an episode's return is the book's
+are written as the book's experiment itself: reaching the goal pays +1,
+terminates the book's episode and puts the agent back at the start, and the
+task restarts itself (``EnvAdapter.restarts``): the move into the goal is
+terminal for learning (under ``bootstrap="textbook"``, their default, its
+target is the +1 alone, as the book's), while one episode of qjax's loop is
+one run of the book's experiment, truncated after 3,000 (blocking) or 6,000
+(shortcut) steps, the lengths of Figures 8.4 and 8.5. The clock is the
+environment state's step counter ``time``, so the walls change at the right
+step of each run; an episode's return is the book's
 cumulative reward at its end (the goals reached). A second episode repeats
 the experiment from the original walls with the table learned so far. They
 have no exact model (the task is not stationary); their drawing shows the
@@ -179,7 +182,12 @@ def dyna_maze() -> EnvAdapter:
 
 
 def _continuing_maze(tiles: Sequence[str]) -> Outcomes:
-    """A maze's outcomes with the goal sending the agent back to the start."""
+    """A maze's outcomes with the goal sending the agent back to the start.
+
+    The move into the goal terminates (``done``), as the book's episode does;
+    its next row is already the start, where the task (``restarts=True``)
+    goes on.
+    """
     next_cell = grid_moves(tiles)
     goal, start = _cell(tiles, "G"), _cell(tiles, "S")
     at_goal = next_cell == goal
@@ -188,7 +196,7 @@ def _continuing_maze(tiles: Sequence[str]) -> Outcomes:
         prob=np.ones(shape),
         next_row=np.where(at_goal, start, next_cell)[..., None],
         reward=at_goal.astype(np.float64)[..., None],
-        done=np.zeros(shape, bool),
+        done=at_goal[..., None],
     )
 
 
@@ -206,7 +214,9 @@ def _changing_maze(
         state_name="cell of the 6x9 maze (row * 9 + col)",
         time_limit=steps,
         score="return",
-        terminated="never: the goal sends the agent back to the start",
+        terminated="never: the goal ends the book's episode (for learning) and"
+        " sends the agent back to the start",
+        restarts=True,
         drawing=grid_map("maze", first, MOVES),
         description=f"Sutton & Barto's {what}: one episode is the book's run of"
         f" {steps} steps, +1 for each goal reached; the wall moves at step {switch}",

@@ -110,7 +110,10 @@ def rollout(
             env_key, env_state, action, config.num_actions
         )
         cut = t + 1 >= config.horizon
-        now_done = terminated | truncated | cut
+        if spec.restarts:  # the task restarts itself: the run goes on
+            now_done, terminated = truncated | cut, jnp.bool_(False)
+        else:
+            now_done = terminated | truncated | cut
 
         def keep(new, old):
             return jnp.where(done, old, new)

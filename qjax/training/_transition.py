@@ -157,7 +157,14 @@ def transition(config: Config, table: QCells, pool: tuple, carry, bits):
     features, env_state, reward, terminated, truncated = spec.step(
         env_key, run.env_state, action, config.num_actions
     )
-    done = terminated | truncated
+    if spec.restarts:
+        # The task went back to its start by itself and its clock runs on
+        # (Sutton & Barto's changing mazes): a termination ends the value
+        # target (the discount below, and `last` for traces and n-step
+        # buffers), not the episode, which only the time limit ends.
+        done = truncated
+    else:
+        done = terminated | truncated
     next_state = table_row(features, config)
 
     discount = jnp.asarray(config.discount, jnp.float32)
@@ -179,13 +186,17 @@ def transition(config: Config, table: QCells, pool: tuple, carry, bits):
         else done | (length >= config.max_time_steps)
     )
     over = active & ends
+    # What ends here for learning: the episode, or a restarting task's
+    # termination inside it.
+    learning_ends = over | (active & terminated) if spec.restarts else over
     x = Transition(
         s_tm1=run.state, a_tm1=action, r_t=reward, discount_t=discount,
         s_t=next_state, a_t=next_action,
         learning_rate=jnp.where(active, run.learning_rate, 0.0),
         epsilon_t=run.explore_rate, legal_t=legal_t, active=active,
         terminated=terminated, done=done, tie_break=config.tie_break,
-        tie_bits=tie_bits, coin=coin, last=over, hyperparameters=hyperparameters,
+        tie_bits=tie_bits, coin=coin, last=learning_ends,
+        hyperparameters=hyperparameters,
     )  # fmt: skip
     td_sum, td_abs_sum = run.td_sum, run.td_abs_sum
     if config.record_td_error:  # before the update, of the state it changes

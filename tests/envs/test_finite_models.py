@@ -460,7 +460,8 @@ def test_changing_mazes_send_the_agent_back_to_the_start():
         jax.random.key(0), state, jnp.int32(0), 4
     )
     assert int(row) == 5 * 9 + 3 and float(reward) == 1.0
-    assert not bool(terminated) and int(state.time) == 1
+    # The goal terminates the book's episode; the task restarts itself.
+    assert bool(terminated) and adapter.restarts and int(state.time) == 1
     assert not bool(truncated)
     state = state.replace(time=jnp.int32(2999))
     truncated = adapter.step(jax.random.key(0), state, jnp.int32(1), 4)[-1]
