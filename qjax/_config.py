@@ -31,6 +31,12 @@ from qjax.envs import Discrete, EnvAdapter, env_adapter
 from qjax.features import edges_for, tiles_per_tiling
 
 BOOTSTRAP_MODES = ("article", "textbook")
+# The largest learning rate of a tile-coded table (tilings > 1): there the rate
+# is tilings x the step of each weight, the "alpha x number of tilings" that
+# Sutton & Barto's Figures 10.4, 12.10 and 12.11 sweep up to 2.0 (each weight's
+# own step, rate / tilings, stays small). A plain table's rate is the share of
+# the way to the target a step goes, so more than 1 would overshoot it.
+MAX_TILED_LEARNING_RATE = 2.0
 
 
 class _TaskDefault:
@@ -158,6 +164,14 @@ class Config:
         "steps per episode at most; None: no limit of its own (the task's time"
         " limit, or max_total_steps, bounds an episode)",
     )
+    time_limit: int | None = _static(
+        200,
+        "the task's time limit: steps after which its environment truncates an"
+        " episode (MountainCar-v0's 200; Sutton & Barto lift it); default: the"
+        " task's own; an int replaces it; None lifts it (then max_time_steps or"
+        " max_total_steps must bound an episode). A max_time_steps the task's"
+        " defaults set to its own limit follows the one given",
+    )
     max_total_steps: int | None = _static(
         None,
         "stop after this many transitions in all, as the book's runs of N time"
@@ -201,16 +215,25 @@ class Config:
     )
     learning_schedule: Callable[[Any], Any] | None = _static(
         None,
-        "optax-style schedule episode -> learning rate; None: the article's"
-        " log decay with min/max_learning_rate and decay_constant",
+        "optax-style schedule episode -> learning rate (in [0, 1]; tile coded,"
+        " in [0, 2]); None: the article's log decay with min/max_learning_rate"
+        " and decay_constant",
     )
 
     # --- leaves: float hyperparameters that vmap can sweep -----------------------
     discount: float = _leaf(0.99, "discount factor gamma, in [0, 1]")
     min_explore_rate: float = _leaf(0.01, "lower clip of the exploration rate")
     max_explore_rate: float = _leaf(1.0, "upper clip of the exploration rate")
-    min_learning_rate: float = _leaf(0.1, "lower clip of the learning rate")
-    max_learning_rate: float = _leaf(0.5, "upper clip of the learning rate")
+    min_learning_rate: float = _leaf(
+        0.1,
+        "lower clip of the learning rate, in [0, 1]; tile coded (tilings > 1), in"
+        " [0, 2]: the rate is then tilings x the step of each weight, the book's"
+        " 'alpha x number of tilings' that Figures 10.4, 12.10 and 12.11 sweep"
+        " up to 2",
+    )
+    max_learning_rate: float = _leaf(
+        0.5, "upper clip of the learning rate; allowed as min_learning_rate"
+    )
     decay_constant: float = _leaf(
         25.0, "the 25 in 1 - log10((episode + 1) / 25); must be > 0"
     )
@@ -258,6 +281,7 @@ class Config:
     def __post_init__(self, trace_decay: Any, exploration_bonus: Any) -> None:
         _refuse_moved(trace_decay=trace_decay, exploration_bonus=exploration_bonus)
         adapter = _resolve_defaults(self)
+        adapter = _resolve_time_limit(self, adapter)
         _validate_static(self, adapter)
         _check_sizes(self)
         if not is_builtin_algorithm(self.algorithm):  # a user's: checked once
@@ -437,18 +461,51 @@ def _resolve_defaults(config: Config) -> EnvAdapter:
             f"Config.env_id={env_id!r}: the task's defaults name unknown fields"
             f" {sorted(unknown)}"
         )
+    own = adapter if adapter.retimed_from is None else adapter.retimed_from
+    given_limit = config.time_limit not in (TASK_DEFAULT, own.time_limit)
     for name in INIT_FIELDS:
         if getattr(config, name) is TASK_DEFAULT:
             value = defaults.get(name, ARTICLE[name])
             discrete = isinstance(adapter.features, Discrete)
             if name == "buckets" and discrete and name not in defaults:
                 value = (adapter.features.n,)
+            if name == "time_limit" and name not in defaults:
+                value = adapter.time_limit  # the task's, re-timed or not
+            if (
+                name == "max_time_steps"
+                and given_limit
+                and "max_time_steps" in defaults
+            ):
+                # A task default that restates the task's own limit
+                # (MountainCar's 200) is the limit: it gives way to the one
+                # given, which then bounds the episode.
+                if value == own.time_limit:
+                    value = None
             object.__setattr__(config, name, value)
     try:
         rule = _algorithm(config.algorithm, "Config.algorithm")
     except ValueError as error:
         raise ValueError(str(error)) from None
     object.__setattr__(config, "algorithm", rule)
+    return adapter
+
+
+def _resolve_time_limit(config: Config, adapter: EnvAdapter) -> EnvAdapter:
+    """The task with ``config.time_limit`` (the task itself for its own limit),
+    held as ``config.env``."""
+    limit = config.time_limit
+    if limit is not None and (not _is_int(limit) or limit < 1 or limit > INT32_MAX):
+        raise ValueError(
+            f"Config.time_limit={limit!r} must be an integer in [1, {INT32_MAX:,}],"
+            f" or None (no time limit); the task's own is {adapter.time_limit!r}"
+        )
+    limit = None if limit is None else int(limit)
+    try:
+        adapter = adapter.with_time_limit(limit)
+    except ValueError as error:
+        raise ValueError(f"Config.time_limit={limit!r}: {error}") from None
+    object.__setattr__(config, "time_limit", limit)
+    object.__setattr__(config, "env", adapter)
     return adapter
 
 
@@ -594,10 +651,12 @@ def _validate_static(config: Config, spec: EnvAdapter) -> None:
     if config.max_time_steps is None and (
         config.max_total_steps is None and spec.time_limit is None
     ):
+        lifted = spec.retimed_from is not None
         raise ValueError(
-            f"Config.max_time_steps=None: {config.env_id} has no time limit, so an"
-            " episode could run forever; set max_time_steps, or bound the run with"
-            " max_total_steps"
+            f"Config.max_time_steps=None: {config.env_id} has no time limit"
+            + (" (time_limit=None lifts it)" if lifted else "")
+            + ", so an episode could run forever; set max_time_steps, or bound the"
+            " run with max_total_steps"
         )
     if config.streak_to_end is not None and (
         not _is_int(config.streak_to_end) or config.streak_to_end < 0
@@ -777,10 +836,11 @@ def _validate_schedules(config: Config) -> None:
     """Calls each custom schedule at a few episodes: one finite rate in range."""
     last = config.max_episodes - 1
     episodes = sorted({0, 1, last // 2, last} & set(range(config.max_episodes)))
+    top, what = _learning_rate_range(config)
     allowed = {
         "explore_schedule": ("in [0, 1]", lambda v: 0.0 <= v <= 1.0),
         # A rate of 0 freezes the table (as min_learning_rate=0 may): allowed.
-        "learning_schedule": ("in [0, 1]", lambda v: 0.0 <= v <= 1.0),
+        "learning_schedule": (what, lambda v: 0.0 <= v <= top),
     }
     for name, (what, ok) in allowed.items():
         schedule = getattr(config, name)
@@ -816,6 +876,21 @@ def _validate_schedules(config: Config) -> None:
                 )
 
 
+def _learning_rate_range(config: Config) -> tuple[float, str]:
+    """The largest learning rate ``config`` allows, and the words saying so."""
+    top = MAX_TILED_LEARNING_RATE
+    if config.tiled:
+        return top, (
+            f"in [0, {top:g}] with tile coding (tilings={config.tilings}: the"
+            " rate is tilings x the step of each weight, the book's 'alpha x"
+            " number of tilings')"
+        )
+    return 1.0, (
+        f"in [0, 1] (a rate up to {top:g} is allowed only with tile coding,"
+        " tilings > 1)"
+    )
+
+
 def _validate_leaves(config: Config) -> None:
     validate_hyperparameters(config.algorithm, "Config.algorithm")
     _validate_shapes(config)
@@ -831,8 +906,11 @@ def _validate_leaves(config: Config) -> None:
     for kind in ("explore", "learning"):
         lo_name, hi_name = f"min_{kind}_rate", f"max_{kind}_rate"
         lo, hi = getattr(config, lo_name), getattr(config, hi_name)
+        top, what = (1.0, "in [0, 1]")
+        if kind == "learning":
+            top, what = _learning_rate_range(config)
         for name, value in ((lo_name, lo), (hi_name, hi)):
-            check(name, value, lambda v: (v >= 0) & (v <= 1), "in [0, 1]")
+            check(name, value, lambda v, top=top: (v >= 0) & (v <= top), what)
         lo_a, hi_a = _concrete(lo), _concrete(hi)
         if lo_a is not None and hi_a is not None and np.any(lo_a > hi_a):
             raise ValueError(
