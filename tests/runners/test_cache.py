@@ -75,17 +75,24 @@ def test_default_cache_is_under_xdg_cache_home_and_a_second_process_hits_it(
     where = tmp_path / "xdg" / "qjax"
     assert cold["dir"] == str(where)
     names = _entries(where)
-    # The study's setup, device call and result programs are all kept.
-    for program in ("jit_init", "jit_local", "jit_finalize"):
+    # The study's setup and device call are kept; its result program (a
+    # reshape of the tables, tens of milliseconds) only where its compile
+    # takes the cache's 0.1 s threshold, which depends on the machine.
+    for program in ("jit_init", "jit_local"):
         assert any(name.startswith(program) for name in names), names
+    # Every program of the study, the result's included, is in the export
+    # cache, which a second process loads instead of tracing.
+    exported = _entries(where / "export")
+    for program in ("init", "local", "finalize"):
+        assert any(name.startswith(program + "-") for name in exported), exported
     warm = _probe(tmp_path, study=True)
-    assert warm["hits"] >= 3  # the three programs came from the cache
+    assert warm["hits"] >= 2  # the two programs came from the cache
     assert warm["steps"] == cold["steps"] and warm["q"] == cold["q"]
     # The cold process compiled them itself. (On a loaded machine a small
     # eager program can take over the cache's 0.1 s threshold to compile and
     # be served from the cache to its own process later, so a cold process may
-    # see a hit or two of its own; the study's three come on top in the warm.)
-    assert cold["hits"] + 3 <= warm["hits"]
+    # see a hit or two of its own; the study's two come on top in the warm.)
+    assert cold["hits"] + 2 <= warm["hits"]
 
 
 def test_qjax_cache_dir_moves_the_cache(tmp_path):
