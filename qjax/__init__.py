@@ -53,7 +53,14 @@ from qjax import features as features
 from qjax import internal as internal
 from qjax import rendering as rendering
 from qjax import training as training
-from qjax._config import TASK_DEFAULT, Config, stack_configs
+from qjax._config import (
+    TASK_DEFAULT,
+    Budget,
+    Config,
+    Features,
+    Schedules,
+    stack_configs,
+)
 from qjax._debug import debug_checks
 from qjax._presets import preset, preset_names
 from qjax._registration import register_env
@@ -71,7 +78,10 @@ from qjax.training import TrainResult, Trajectory, evaluate, rollout, train
 # qjax.features) and qjax.internal.
 __all__ = [
     "TASK_DEFAULT",
+    "Budget",
     "Config",
+    "Features",
+    "Schedules",
     "Study",
     "StudyProgress",
     "SweepResult",

@@ -25,7 +25,7 @@ SUBPACKAGES = (
 
 def test_the_top_level_holds_what_a_user_calls():
     names = qjax.__all__
-    assert 25 <= len(names) <= 36
+    assert 25 <= len(names) <= 40
     assert len(set(names)) == len(names)
     for name in names:
         assert not name.startswith("_"), name

@@ -436,3 +436,51 @@ def test_numpy_and_jax_scalars_are_accepted_where_a_number_is():
         qjax.Config(streak_return=True)
     with pytest.raises(ValueError, match="Config.streak_return=array"):
         qjax.Config(streak_return=np.ones(2))
+
+
+# --- the parts --------------------------------------------------------------------
+
+
+def test_a_config_is_composed_of_its_parts_and_gives_them_back():
+    """Config.of(task, algorithm, features, schedules, budget) is the same
+    value as the flat keywords, and each part comes back as a value."""
+    steady = optax.constant_schedule(0.2)
+    parts = dict(
+        features=qjax.Features(buckets=(1, 1, 6, 5)),
+        schedules=qjax.Schedules(learning_schedule=steady),
+        budget=qjax.Budget(max_episodes=40, streak_to_end=None),
+    )
+    composed = qjax.Config.of("CartPole-v0", "sarsa", discount=0.95, **parts)
+    flat = qjax.Config(
+        env_id="CartPole-v0", algorithm="sarsa", buckets=(1, 1, 6, 5),
+        learning_schedule=steady, max_episodes=40, streak_to_end=None,
+        discount=0.95,
+    )  # fmt: skip
+    assert composed == flat
+    assert jax.tree.structure(composed) == jax.tree.structure(flat)
+    assert composed.features == qjax.Features(
+        buckets=(1, 1, 6, 5), tilings=1, obs_low=flat.obs_low, obs_high=flat.obs_high
+    )
+    assert composed.budget.max_episodes == 40 and composed.budget.solved_time == 199
+    assert composed.schedules.learning_schedule is steady
+    # A part taken from one config builds another.
+    again = qjax.Config.of("CartPole-v0", budget=composed.budget)
+    assert (again.max_episodes, again.streak_to_end) == (40, None)
+    # The article's config, composed of its own parts, keeps its bits.
+    article = qjax.Config()
+    rebuilt = qjax.Config.of(
+        article.env, article.algorithm, features=article.features,
+        schedules=article.schedules, budget=article.budget,
+    )  # fmt: skip
+    np.testing.assert_array_equal(rebuilt.explore_rates, article.explore_rates)
+    assert rebuilt == article
+
+
+def test_parts_given_badly_are_refused_naming_them():
+    with pytest.raises(ValueError, match="max_episodes given twice"):
+        qjax.Config.of(budget=qjax.Budget(max_episodes=5), max_episodes=6)
+    with pytest.raises(ValueError, match="features=.* must be a qjax.Features"):
+        qjax.Config.of(features=qjax.Budget())
+    # Each field is still checked by the config, and named as its field.
+    with pytest.raises(ValueError, match="Config.tilings=0"):
+        qjax.Config.of(features=qjax.Features(tilings=0))

@@ -1,0 +1,99 @@
+"""The learner: the algorithm, as a value, and the options of its policy.
+
+``algorithm`` is a :class:`~qjax.algorithms.Algorithm` (its hyperparameters
+are its own leaves), given as a value or as a built-in name resolved once,
+here; a user's is traced once to check it against the protocol
+(``qjax.algorithms._checks``). ``tie_break`` says how the greedy policy
+breaks ties, ``record_td_error`` whether the loop records its TD errors.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from qjax.algorithms import TIE_BREAKS
+from qjax.algorithms import algorithm as _algorithm
+from qjax.algorithms._algorithm import validate_hyperparameters
+from qjax.algorithms._checks import check_algorithm
+from qjax.algorithms._names import is_builtin_algorithm
+from qjax.envs import EnvAdapter
+
+DOCS = {
+    "algorithm": "the algorithm: a qjax.algorithms.Algorithm, or the name of a"
+    " built-in one: q_learning (the article's), sarsa, expected_sarsa,"
+    " double_q_learning, n_step_sarsa, sarsa_lambda, watkins_q_lambda, dyna_q or"
+    " dyna_q_plus (a name may give the factory's static arguments:"
+    " 'n_step_sarsa(n=4)')",
+    "tie_break": "greedy ties: 'first' (the lowest action, like the article's"
+    " np.argmax) or 'random' (uniform among the maximizers, as Sutton & Barto"
+    " assume)",
+    "record_td_error": "also record each episode's mean TD error and mean"
+    " absolute TD error (TrainResult.td_error, td_error_abs): the training error"
+    " of Gymnasium's tutorials",
+}
+
+# The factory that takes each hyperparameter that has left Config.
+_MOVED = {
+    "trace_decay": "sarsa_lambda(trace_decay=...) or watkins_q_lambda(trace_decay=...)",
+    "exploration_bonus": "dyna_q_plus(exploration_bonus=...)",
+}
+
+
+def refuse_moved(**given: Any) -> None:
+    """Refuses the fields that are the algorithm's hyperparameters now."""
+    for name, value in given.items():
+        if value is None:
+            continue
+        raise ValueError(
+            f"Config.{name}={value!r}: {name} is a hyperparameter of the algorithm"
+            f" now, not a Config field; pass it to the algorithm:"
+            f" Config(algorithm=qjax.algorithms.{_MOVED[name]})"
+        )
+
+
+def resolve_algorithm(config: Any) -> None:
+    """The algorithm's value, for a built-in name too."""
+    try:
+        rule = _algorithm(config.algorithm, "Config.algorithm")
+    except ValueError as error:
+        raise ValueError(str(error)) from None
+    object.__setattr__(config, "algorithm", rule)
+
+
+def validate_tie_break(config: Any) -> None:
+    if config.tie_break not in TIE_BREAKS:
+        raise ValueError(
+            f"Config.tie_break={config.tie_break!r} is not supported; allowed:"
+            f" {', '.join(repr(t) for t in TIE_BREAKS)}"
+        )
+
+
+def validate_records(config: Any) -> None:
+    """``record_td_error`` is a bool, and True only for an algorithm that
+    reports its TD error."""
+    if not isinstance(config.record_td_error, bool | np.bool_):
+        raise ValueError(
+            f"Config.record_td_error={config.record_td_error!r} must be True or False"
+        )
+    object.__setattr__(config, "record_td_error", bool(config.record_td_error))
+    if config.record_td_error and config.algorithm.td_error is None:
+        raise ValueError(
+            f"Config.record_td_error=True: {config.algorithm.name} reports no TD"
+            " error (Algorithm.td_error is None); allowed: False"
+        )
+
+
+def check_users_algorithm(config: Any, adapter: EnvAdapter) -> None:
+    """Traces a user's algorithm once against the protocol (a built-in one is
+    checked by the test suite)."""
+    if not is_builtin_algorithm(config.algorithm):
+        check_algorithm(
+            config.algorithm, config.num_states, config.num_actions,
+            tilings=config.tilings, legal=adapter.legal_actions is not None,
+        )  # fmt: skip
+
+
+def validate_hyperparameter_values(config: Any) -> None:
+    validate_hyperparameters(config.algorithm, "Config.algorithm")
