@@ -228,6 +228,22 @@ def test_user_algorithm_through_vmap_stacked_configs_and_study():
         assert int(study.num_episodes[i]) == int(single.num_episodes)
 
 
+def test_user_hyperparameter_swept_by_qjax_sweep_in_one_program():
+    """``qjax.sweep`` takes the algorithm's own hyperparameter as a grid key,
+    as it takes the discount: one static group, each row the single run."""
+    base = corridor_config(SIZES[0])
+    keys = jax.random.split(jax.random.key(2), 2)
+    result = qjax.sweep(jax.random.key(2), base, {"c": [0.05, 2.0]}, 2)
+    assert result.fields == ("c",)
+    for row, c in enumerate((0.05, 2.0)):
+        config = result.configs[row]
+        assert float(config.algorithm.hyperparameters["c"]) == c
+        _, _, lengths = numpy_ucb(SIZES[0], config, c)
+        single = qjax.train(keys[0], config)
+        assert int(result.num_steps[row, 0]) == int(single.num_steps)
+        assert int(single.num_steps) == int(lengths.sum())
+
+
 def test_a_factory_called_twice_does_not_stack_and_says_why():
     """Two calls of a factory make two sets of functions (two programs):
     stacking them is refused with the way to one program."""
