@@ -22,13 +22,36 @@ from collections.abc import Sequence
 from typing import Any
 
 import chex
+import jax
 import jax.numpy as jnp
 import numpy as np
 
 
+def as_int(value: Any) -> int | None:
+    """``value`` as a Python int if it is one integer, else None.
+
+    An integer is a Python or NumPy int, or a concrete JAX integer scalar (a
+    0-d integer ``jax.Array``, as ``jnp.int32(4)``); not a bool, a float, or
+    a tracer (whose value is unknown until the function runs).
+    """
+    if isinstance(value, bool | np.bool_):
+        return None
+    if isinstance(value, int | np.integer):
+        return int(value)
+    if (
+        isinstance(value, jax.Array)
+        and not isinstance(value, jax.core.Tracer)
+        and value.ndim == 0
+        and jnp.issubdtype(value.dtype, jnp.integer)
+    ):
+        return int(value)
+    return None
+
+
 def is_int(value: Any) -> bool:
-    """Whether ``value`` is an integer (Python or NumPy), not a bool."""
-    return isinstance(value, int | np.integer) and not isinstance(value, bool)
+    """Whether ``value`` is an integer (see :func:`as_int`); callers store
+    ``int(value)``, so that a JAX scalar does not travel on as an array."""
+    return as_int(value) is not None
 
 
 def as_real(value: Any) -> float | None:

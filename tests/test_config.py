@@ -371,8 +371,21 @@ def test_every_built_in_task_has_its_learners_settings_in_one_table():
         ({"learning_schedule": lambda e: 1.5}, r"learning_schedule.*\[0, 1\]"),
         ({"explore_schedule": lambda e: e > 3}, r"explore_schedule.*dtype bool"),
         ({"learning_schedule": lambda e: 1 / 0}, r"learning_schedule failed.*Zero"),
-        # A schedule that goes wrong late is caught at the last episode too.
-        ({"learning_schedule": lambda e: 0.5 - e / 1500.0}, r"at episode 999"),
+        # Every episode is checked, and the first bad one named: a schedule
+        # that goes wrong late, or at one episode only.
+        (
+            {"learning_schedule": lambda e: 0.5 - e / 1500.0},
+            r"returned -0\.000666.* at episode 751;",
+        ),
+        (
+            {"learning_schedule": lambda e: jnp.where(e == 137, jnp.nan, 0.1)},
+            r"learning_schedule returned nan at episode 137;",
+        ),
+        # One vmap cannot batch (Python control flow) is called episode by episode.
+        (
+            {"explore_schedule": lambda e: 0.1 if e < 50 else 2.0},
+            r"explore_schedule returned 2\.0 at episode 50;",
+        ),
     ],
 )
 def test_schedules_are_checked_at_construction(changes, match):
@@ -436,6 +449,60 @@ def test_numpy_and_jax_scalars_are_accepted_where_a_number_is():
         qjax.Config(streak_return=True)
     with pytest.raises(ValueError, match="Config.streak_return=array"):
         qjax.Config(streak_return=np.ones(2))
+
+
+@pytest.mark.parametrize("integer", [jnp.int32, np.int64])
+def test_numpy_and_jax_integers_are_accepted_where_an_int_is(integer):
+    config = qjax.Config(
+        env_id="CartPole-v1",
+        max_episodes=integer(30),
+        max_time_steps=integer(50),
+        max_total_steps=integer(900),
+        streak_to_end=integer(5),
+        solved_time=integer(40),
+        buckets=(integer(1), 1, integer(6), 3),
+        tilings=integer(1),
+        time_limit=integer(100),
+    )
+    held = {
+        name: getattr(config, name)
+        for name in (
+            "max_episodes",
+            "max_time_steps",
+            "max_total_steps",
+            "streak_to_end",
+            "solved_time",
+            "tilings",
+            "time_limit",
+        )
+    }
+    assert held == dict(
+        max_episodes=30,
+        max_time_steps=50,
+        max_total_steps=900,
+        streak_to_end=5,
+        solved_time=40,
+        tilings=1,
+        time_limit=100,
+    )
+    # Held as Python ints: a JAX scalar would not hash in the tree definition.
+    assert all(type(v) is int for v in (*held.values(), *config.buckets))
+    assert config.buckets == (1, 1, 6, 3)
+    assert qjax.algorithms.n_step_sarsa(n=integer(3)).name == "n_step_sarsa(n=3)"
+    planning = qjax.algorithms.dyna_q(planning_steps=integer(3))
+    assert planning.name == "dyna_q(planning_steps=3)"
+
+
+@pytest.mark.parametrize(
+    "value", [True, jnp.bool_(True), 3.0, jnp.float32(3.0), jnp.ones(2, jnp.int32)]
+)
+def test_integer_fields_refuse_bools_floats_and_arrays(value):
+    with pytest.raises(ValueError, match=r"Config\.max_episodes=.* must be an integer"):
+        qjax.Config(max_episodes=value)
+    with pytest.raises(ValueError, match=r"Config\.tilings=.* must be an integer"):
+        qjax.Config(env_id="CartPole-v1", tilings=value)
+    with pytest.raises(ValueError, match=r"n_step_sarsa: n=.* must be an integer"):
+        qjax.algorithms.n_step_sarsa(n=value)
 
 
 # --- the parts --------------------------------------------------------------------

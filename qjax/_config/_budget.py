@@ -71,6 +71,7 @@ def validate_lengths(config: Any, spec: EnvAdapter) -> None:
                 f"Config.{name}={value!r} must be at most {INT32_MAX:,} (the loop"
                 " counts episodes and steps in int32)"
             )
+        object.__setattr__(config, name, int(value))
     if config.max_time_steps is None and (
         config.max_total_steps is None and spec.time_limit is None
     ):
@@ -96,6 +97,9 @@ def validate_stop_rule(config: Any) -> None:
         raise ValueError(
             f"Config.solved_time={config.solved_time!r} must be an integer >= 0"
         )
+    if config.streak_to_end is not None:
+        object.__setattr__(config, "streak_to_end", int(config.streak_to_end))
+    object.__setattr__(config, "solved_time", int(config.solved_time))
 
 
 def validate_streak_return(config: Any) -> None:

@@ -175,7 +175,9 @@ def bootstrap_ci(
       True
     """
     values = _values(values, "bootstrap_ci", min_size=2)
-    _check_bootstrap_args("bootstrap_ci", confidence, num_resamples, seed)
+    num_resamples, seed = _check_bootstrap_args(
+        "bootstrap_ci", confidence, num_resamples, seed
+    )
     vectorized = _VECTORIZED.get(statistic)
     stat = statistic if vectorized is None else vectorized
     return _bootstrap(
@@ -272,7 +274,7 @@ def probability_of_improvement_ci(
     """
     x = _values(x, "probability_of_improvement_ci", name="x", min_size=2)
     y = _values(y, "probability_of_improvement_ci", name="y", min_size=2)
-    _check_bootstrap_args(
+    num_resamples, seed = _check_bootstrap_args(
         "probability_of_improvement_ci", confidence, num_resamples, seed
     )
 
@@ -430,7 +432,9 @@ def _bootstrap(
 
 def _check_bootstrap_args(
     where: str, confidence: Any, num_resamples: Any, seed: Any
-) -> None:
+) -> tuple[int, int]:
+    """Checks the bootstrap's arguments; returns ``num_resamples`` and ``seed``
+    as Python ints."""
     if (
         isinstance(confidence, bool)
         or not isinstance(confidence, int | float | np.floating)
@@ -446,6 +450,7 @@ def _check_bootstrap_args(
         )
     if not _is_int(seed) or seed < 0:
         raise ValueError(f"{where}: seed={seed!r} must be an integer >= 0")
+    return int(num_resamples), int(seed)
 
 
 def _values(

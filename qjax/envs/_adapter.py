@@ -35,6 +35,8 @@ from typing import Any, NamedTuple
 import jax
 import jax.numpy as jnp
 
+from qjax._checks import as_int
+
 # A Box observation with more features than this is too many to tile.
 MAX_BOX_FEATURES = 6
 # A Discrete observation (or derived state) with more rows than this is refused.
@@ -205,13 +207,14 @@ class EnvAdapter(NamedTuple):
           True
         """
         own = self if self.retimed_from is None else self.retimed_from
-        if isinstance(time_limit, bool) or not (
-            time_limit is None or (isinstance(time_limit, int) and time_limit >= 1)
-        ):
-            raise AdapterError(
-                f"{own.env_id}: time_limit={time_limit!r} must be an integer >= 1"
-                " or None (no limit)"
-            )
+        if time_limit is not None:
+            limit = as_int(time_limit)
+            if limit is None or limit < 1:
+                raise AdapterError(
+                    f"{own.env_id}: time_limit={time_limit!r} must be an integer"
+                    " >= 1 or None (no limit)"
+                )
+            time_limit = limit
         if time_limit == own.time_limit:
             return own
         key = (id(own), time_limit)

@@ -90,6 +90,8 @@ class Solution(NamedTuple):
 
 
 def _check_args(where: str, mdp: MDP, discount, horizon, tol, max_iterations):
+    """Checks the solvers' arguments; returns ``horizon`` and
+    ``max_iterations`` as Python ints (``horizon`` None where it is)."""
     if not isinstance(mdp, MDP):
         raise ValueError(
             f"{where}: mdp is a {type(mdp).__name__}; expected a qjax.exact.MDP (from"
@@ -106,6 +108,7 @@ def _check_args(where: str, mdp: MDP, discount, horizon, tol, max_iterations):
         raise ValueError(f"{where}: tol={tol!r} must be > 0")
     if not is_int(max_iterations) or max_iterations < 1:
         raise ValueError(f"{where}: max_iterations={max_iterations!r} must be >= 1")
+    return (None if horizon is None else int(horizon)), int(max_iterations)
 
 
 def _float64(mdp: MDP) -> MDP:
@@ -212,7 +215,9 @@ def value_iteration(
       >>> round(float(lake.initial @ solution.v), 3)  # success within 100 steps
       0.744
     """
-    _check_args("value_iteration", mdp, discount, horizon, tol, max_iterations)
+    horizon, max_iterations = _check_args(
+        "value_iteration", mdp, discount, horizon, tol, max_iterations
+    )
     mdp = _float64(mdp)
     discount = jnp.asarray(discount, jnp.float64)
     v0 = jnp.zeros((mdp.num_states,), jnp.float64)
@@ -332,7 +337,9 @@ def policy_value(
       >>> float(lake.initial @ qjax.policy_value(lake, always_left, 1.0, 100))
       0.0
     """
-    _check_args("policy_value", mdp, discount, horizon, tol, max_iterations)
+    horizon, max_iterations = _check_args(
+        "policy_value", mdp, discount, horizon, tol, max_iterations
+    )
     mdp = _float64(mdp)
     probs = _policy_probs("policy_value", jnp.asarray(policy), mdp, horizon)
     if mdp.observed is not None:

@@ -215,6 +215,7 @@ class Study:
             block_seeds = schedule.block_seeds
         if not is_int(block_seeds) or block_seeds < 1:
             raise ValueError(f"block_seeds={block_seeds!r} must be an integer >= 1")
+        block_seeds = int(block_seeds)
         self.config = config
         self.num_seeds = int(num_seeds)
         self.summary_only = summary_only

@@ -9,6 +9,7 @@ import sys
 import textwrap
 
 import jax
+import jax.numpy as jnp
 import numpy as np
 import pytest
 from agreement import assert_same
@@ -201,6 +202,18 @@ def test_bad_num_seeds_raise(num_seeds):
     with pytest.raises(ValueError, match="num_seeds"):
         qjax.study(jax.random.key(0), SMALL, num_seeds)
     with pytest.raises(ValueError, match="num_seeds"):
+        qjax.Study(jax.random.key(0), SMALL, num_seeds)
+
+
+@pytest.mark.parametrize("num_seeds", [jnp.int32(2), np.int64(2)])
+def test_numpy_and_jax_integer_num_seeds_are_accepted(num_seeds):
+    study = qjax.Study(jax.random.key(0), SMALL, num_seeds)
+    assert study.num_seeds == 2 and type(study.num_seeds) is int
+
+
+@pytest.mark.parametrize("num_seeds", [True, jnp.float32(2.0), jnp.ones(2, jnp.int32)])
+def test_bool_float_and_array_num_seeds_are_refused(num_seeds):
+    with pytest.raises(ValueError, match="num_seeds=.* must be an integer >= 1"):
         qjax.Study(jax.random.key(0), SMALL, num_seeds)
 
 
