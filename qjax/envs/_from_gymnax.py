@@ -21,6 +21,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from qjax._checks import as_int, as_real
+from qjax._memory import INT32_MAX
 from qjax.envs._adapter import (
     MAX_BOX_FEATURES,
     MAX_ROWS,
@@ -129,6 +131,7 @@ def from_gymnax(
         names=feature_names,
     )
     time_limit = _time_limit(env_id, params, time_limit)
+    threshold, window = _solve_rule(env_id, threshold, window)
     _check_model(env_id, model, features)
     _check_score(env_id, score)
     _check_episode_steps(env_id, episode_steps)
@@ -151,8 +154,8 @@ def from_gymnax(
         num_actions=int(num_actions),
         continuous_action=continuous_action,
         time_limit=time_limit,
-        threshold=None if threshold is None else float(threshold),
-        window=int(window),
+        threshold=threshold,
+        window=window,
         legal_actions=legal_actions,
         score=score,
         terminated=terminated,
@@ -311,14 +314,46 @@ def _time_limit(env_id: str, params: Any, time_limit: int | None | str) -> int |
     none).
 
     Raises:
-      AdapterError: for a limit that is not an int >= 1.
+      AdapterError: for a limit that is not an int in ``[1, 2**31 - 1]`` (the
+        loop counts steps in int32).
     """
-    if time_limit == "params":
+    if isinstance(time_limit, str) and time_limit == "params":
         limit = getattr(params, "max_steps_in_episode", None)
         time_limit = None if limit is None else int(limit)
-    if time_limit is not None and (not isinstance(time_limit, int) or time_limit < 1):
-        raise AdapterError(f"{env_id}: time_limit={time_limit!r} must be an int >= 1")
-    return time_limit
+    if time_limit is None:
+        return None
+    limit = as_int(time_limit)
+    if limit is None or not 1 <= limit <= INT32_MAX:
+        raise AdapterError(
+            f"{env_id}: time_limit={time_limit!r} must be an integer in"
+            f" [1, {INT32_MAX:,}] (the loop counts steps in int32), or None"
+            " (no limit)"
+        )
+    return limit
+
+
+def _solve_rule(env_id: str, threshold: Any, window: Any) -> tuple[float | None, int]:
+    """The solve rule's threshold (a finite float or None) and window (an
+    int >= 1: the episodes its average return spans).
+
+    Raises:
+      AdapterError: naming the argument, for any other value.
+    """
+    if threshold is not None:
+        value = as_real(threshold)
+        if value is None or not math.isfinite(value):
+            raise AdapterError(
+                f"{env_id}: threshold={threshold!r} must be a finite float, or None"
+                " (no solve rule)"
+            )
+        threshold = value
+    size = as_int(window)
+    if size is None or size < 1:
+        raise AdapterError(
+            f"{env_id}: window={window!r} must be an integer >= 1 (the episodes"
+            " whose average return the solve rule compares with threshold)"
+        )
+    return threshold, size
 
 
 def _check_episode_steps(env_id: str, episode_steps: Any) -> None:

@@ -38,11 +38,13 @@ Reference: Gymnasium, ``gymnasium/envs/toy_text/`` (``taxi.py``,
 from __future__ import annotations
 
 import inspect
+import math
 from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
 
+from qjax._checks import as_int, as_real, check_finite
 from qjax.envs._adapter import EnvAdapter
 from qjax.envs._finite import Outcomes, check_legal, finite_adapter
 from qjax.envs._grids import TaxiMap, grid_map
@@ -105,11 +107,9 @@ def gymnasium_outcomes(env: Any, *, where: str = "gymnasium") -> Outcomes:
     done = np.ones(shape, bool)
     for index, entries in enumerate(lists):
         s, a = divmod(index, num_actions)
-        for k, (p, s_next, r, terminated) in enumerate(entries):
-            prob[s, a, k], next_row[s, a, k] = p, s_next
-            reward[s, a, k], done[s, a, k] = r, terminated
-    if np.any(prob < 0) or not np.all(np.isfinite(prob)):
-        raise ValueError(f"{where}: P lists a negative or non-finite probability")
+        for k, entry in enumerate(entries):
+            values = _entry(entry, num_states, f"{where}: P[{s}][{a}][{k}]")
+            prob[s, a, k], next_row[s, a, k], reward[s, a, k], done[s, a, k] = values
     sums = prob.sum(-1)
     bad = np.argwhere(np.abs(sums - 1.0) > _SUM_TOLERANCE)
     if bad.size:
@@ -117,22 +117,73 @@ def gymnasium_outcomes(env: Any, *, where: str = "gymnasium") -> Outcomes:
         raise ValueError(
             f"{where}: the probabilities of P[{s}][{a}] sum to {sums[s, a]:.6g}, not 1"
         )
-    if np.any((next_row < 0) | (next_row >= num_states)):
-        raise ValueError(f"{where}: P lists a next state outside [0, {num_states})")
-    if not np.all(np.isfinite(reward)):
-        raise ValueError(f"{where}: P lists a non-finite reward")
     return Outcomes(prob, next_row, np.where(prob > 0, reward, 0.0), done)
+
+
+def _entry(entry: Any, num_states: int, where: str) -> tuple[float, int, float, bool]:
+    """One outcome of ``P[s][a]``, checked: ``(prob, next_state, reward,
+    terminated)`` with a finite probability >= 0, a next state in ``[0, S)``
+    (an integer, or a float that is one), a finite reward and a bool (or 0/1).
+
+    Raises:
+      ValueError: starting with ``where`` (``"... P[s][a][k]"``), showing the
+        entry and what is wrong with it.
+    """
+    shown = _brief(entry)
+    if not isinstance(entry, tuple | list) or len(entry) != 4:
+        size = f" of {len(entry)}" if isinstance(entry, tuple | list) else ""
+        raise ValueError(
+            f"{where}={shown} is a {type(entry).__name__}{size}; expected a"
+            " 4-tuple (prob, next_state, reward, terminated)"
+        )
+    p, s_next, r, terminated = entry
+    prob = as_real(p)
+    if prob is None or not math.isfinite(prob) or prob < 0:
+        raise ValueError(f"{where}={shown}: prob={p!r} must be a finite number >= 0")
+    row = as_int(s_next)
+    number = as_real(s_next)
+    if row is None and number is not None and number.is_integer():
+        row = int(number)
+    if row is None or not 0 <= row < num_states:
+        raise ValueError(
+            f"{where}={shown}: next_state={s_next!r} must be an integer in"
+            f" [0, {num_states})"
+        )
+    paid = as_real(r)
+    if paid is None or not math.isfinite(paid):
+        raise ValueError(f"{where}={shown}: reward={r!r} must be a finite number")
+    if isinstance(terminated, bool | np.bool_):
+        ended = bool(terminated)
+    else:
+        ended = {0: False, 1: True}.get(as_int(terminated))
+    if ended is None:
+        raise ValueError(
+            f"{where}={shown}: terminated={terminated!r} must be True or False"
+        )
+    return prob, row, paid, ended
+
+
+def _brief(value: Any) -> str:
+    text = repr(value)
+    return text if len(text) <= 60 else text[:57] + "..."
 
 
 def _initial(inner: Any, num_states: int, where: str) -> np.ndarray:
     for name in ("initial_state_distrib", "isd"):
         start = getattr(inner, name, None)
         if start is not None:
-            start = np.asarray(start, np.float64)
+            try:
+                start = np.asarray(start, np.float64)
+            except (TypeError, ValueError):
+                raise ValueError(
+                    f"{where}: {name}={_brief(start)} must be ({num_states},)"
+                    " probabilities"
+                ) from None
             if start.shape != (num_states,):
                 raise ValueError(
                     f"{where}: {name} has shape {start.shape}; expected ({num_states},)"
                 )
+            check_finite(where, name, start)
             return start
     raise ValueError(
         f"{where}: the environment has no initial_state_distrib (or isd), so its"
@@ -221,7 +272,11 @@ def mdp_of_gymnasium(env: Any) -> MDP:
       >>> taxi.transitions.shape, int((taxi.initial > 0).sum())
       ((500, 6, 500), 300)
     """
-    where = "mdp_of_gymnasium"
+    return _model(env, "mdp_of_gymnasium")
+
+
+def _model(env: Any, where: str) -> MDP:
+    """:func:`mdp_of_gymnasium`, its messages starting with ``where``."""
     outcomes = gymnasium_outcomes(env, where=where)
     inner = _unwrapped(env, where)
     num_states, num_actions, _ = outcomes.prob.shape
@@ -364,7 +419,7 @@ def from_gymnasium_toy_text(
         )
     where = f"from_gymnasium_toy_text({env_id!r})"
     outcomes = gymnasium_outcomes(env, where=where)
-    model = mdp_of_gymnasium(env)
+    model = _model(env, where)
     inner = _unwrapped(env, where)
     on_terminal = np.flatnonzero((model.initial > 0) & model.terminal)
     if on_terminal.size:
@@ -385,7 +440,7 @@ def from_gymnasium_toy_text(
         model.initial,
         env_id=env_id,
         legal=legal,
-        time_limit=None if time_limit is None else int(time_limit),
+        time_limit=time_limit,
         threshold=threshold,
         score=score,
         model=lambda adapter: model,

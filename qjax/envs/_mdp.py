@@ -47,6 +47,7 @@ import jax.numpy as jnp
 import numpy as np
 from jax.typing import ArrayLike
 
+from qjax._checks import check_finite
 from qjax._float64 import exact
 
 # How far a probability row may be from summing to 1 (a model written by hand
@@ -159,7 +160,10 @@ def make_mdp(
             " S, A >= 1"
         )
     num_states, num_actions, _ = p.shape
+    check_finite(where, "transitions", p)
     r = np.asarray(rewards, np.float64)
+    if r.shape in ((num_states, num_actions), p.shape):
+        check_finite(where, "rewards", r)
     if r.shape == (num_states, num_actions):
         r = np.broadcast_to(r[:, :, None], p.shape)
     if r.shape != p.shape:
@@ -178,10 +182,13 @@ def make_mdp(
         raise ValueError(
             f"{where}: initial has shape {start.shape}; expected ({num_states},)"
         )
-    if not np.all(np.isfinite(p)) or np.any(p < 0):
-        raise ValueError(f"{where}: transitions must be finite and non-negative")
-    if not np.all(np.isfinite(r)):
-        raise ValueError(f"{where}: rewards must be finite")
+    check_finite(where, "initial", start)
+    if np.any(p < 0):
+        s, a, s_next = (int(i) for i in np.argwhere(p < 0)[0])
+        raise ValueError(
+            f"{where}: transitions[{s}, {a}, {s_next}]={p[s, a, s_next]!r} is"
+            " negative; probabilities must be >= 0"
+        )
     sums = p.sum(axis=-1)
     bad = np.argwhere(~done[:, None] & (np.abs(sums - 1.0) > _SUM_TOLERANCE))
     if bad.size:

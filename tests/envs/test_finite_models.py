@@ -24,6 +24,7 @@ FrozenLake on any map), Sutton & Barto's grid worlds.
 
 from __future__ import annotations
 
+import copy
 import functools
 
 import gymnasium
@@ -135,6 +136,12 @@ def test_from_mdp_steps_are_pure_functions_of_the_key():
     assert len(set(first.tolist())) > 1  # the keys do matter
 
 
+def _with(array, index, value):
+    array = np.array(array)
+    array[index] = value
+    return array
+
+
 def _bad(**changes):
     model = _random_mdp()._asdict()
     model.update(changes)
@@ -161,11 +168,95 @@ def _bad(**changes):
             "legal_actions allows no action in row 3",
         ),
         ("not an MDP", {}, "mdp is str; expected a qjax.envs.MDP"),
+        # NaN passes a sum's tolerance and a sign test: refused by name and index.
+        (_bad(initial=[np.nan, 0, 1, 0, 0]), {}, r"initial\[0\]=nan"),
+        (
+            _bad(transitions=_with(_random_mdp().transitions, (2, 1, 3), np.nan)),
+            {},
+            r"transitions has 1 non-finite value .*transitions\[2, 1, 3\]=nan",
+        ),
+        (
+            _bad(rewards=_with(_random_mdp().rewards, (1, 0, 4), np.inf)),
+            {},
+            r"rewards\[1, 0, 4\]=inf",
+        ),
+        (_random_mdp(), {"window": 0}, r"window=0 must be an integer >= 1"),
+        (_random_mdp(), {"window": -3}, r"window=-3 must be an integer >= 1"),
+        (_random_mdp(), {"window": 2.5}, r"window=2.5 must be an integer >= 1"),
+        (
+            _random_mdp(),
+            {"time_limit": 2**40},
+            r"time_limit=1099511627776 must be"
+            r" an integer in \[1, 2,147,483,647\]",
+        ),
+        (_random_mdp(), {"time_limit": 0}, r"time_limit=0 must be an integer in"),
+        (_random_mdp(), {"threshold": np.nan}, r"threshold=nan must be a finite"),
+        (_random_mdp(), {"threshold": "high"}, r"threshold='high' must be a finite"),
     ],
 )
 def test_bad_mdps_are_refused_naming_the_field(mdp, options, match):
     with pytest.raises(ValueError, match=match):
         qjax.envs.from_mdp(mdp, env_id="test/bad", **options)
+
+
+def test_from_mdp_takes_numpy_and_jax_scalars_for_its_numbers():
+    task = qjax.envs.from_mdp(
+        _random_mdp(),
+        env_id="test/scalars",
+        time_limit=jnp.int32(7),
+        window=np.int64(5),
+        threshold=jnp.float32(0.5),
+    )
+    assert (task.time_limit, task.window, task.threshold) == (7, 5, 0.5)
+    assert type(task.time_limit) is int and type(task.window) is int
+
+
+def _lake_with(change):
+    """Gymnasium's FrozenLake with ``change(unwrapped)`` applied to a copy of P."""
+    env = gymnasium.make("FrozenLake-v1")
+    env.unwrapped.P = copy.deepcopy(env.unwrapped.P)
+    change(env.unwrapped)
+    return env
+
+
+def _set(s, a, k, entry):
+    def change(inner):
+        inner.P[s][a][k] = entry
+
+    return change
+
+
+@pytest.mark.parametrize(
+    ("change", "match"),
+    [
+        # Read as an int64 table, 1.7 used to become state 1.
+        (
+            _set(3, 1, 0, (1 / 3, 1.7, 0.0, False)),
+            r"P\[3\]\[1\]\[0\]=\(.*, 1\.7, "
+            r".*\): next_state=1\.7 must be an integer in \[0, 16\)",
+        ),
+        (_set(3, 1, 0, (np.nan, 2, 0.0, False)), r"P\[3\]\[1\]\[0\]=.*prob=nan"),
+        (_set(3, 1, 1, (1 / 3, 7, np.nan, False)), r"P\[3\]\[1\]\[1\]=.*reward=nan"),
+        (
+            _set(3, 1, 2, (1 / 3, 7, 0.0)),
+            r"P\[3\]\[1\]\[2\]=.* is a tuple of 3;"
+            r" expected a 4-tuple \(prob, next_state, reward, terminated\)",
+        ),
+        (_set(0, 2, 0, (1 / 3, 1, 0.0, "no")), r"P\[0\]\[2\]\[0\]=.*terminated="),
+        (
+            lambda inner: setattr(
+                inner, "initial_state_distrib", np.r_[np.nan, np.zeros(15)]
+            ),
+            r"from_gymnasium_toy_text\('FrozenLake-v1'\): initial_state_distrib has"
+            r" 1 non-finite value .*initial_state_distrib\[0\]=nan",
+        ),
+    ],
+)
+def test_a_bad_gymnasium_table_is_refused_naming_the_entry(change, match):
+    env = _lake_with(change)
+    with pytest.raises(ValueError, match=match) as error:
+        qjax.envs.from_gymnasium_toy_text(env)
+    assert "\n" not in str(error.value)
 
 
 def test_cliff_walking_read_from_p_is_the_built_in_model():
