@@ -13,7 +13,6 @@ rounded to float32 however the loop is compiled or batched.
 from __future__ import annotations
 
 import dataclasses
-import math
 from typing import Any
 
 import jax
@@ -138,47 +137,93 @@ def validate_rates(config: Any) -> None:
 
 
 def validate_schedules(config: Any) -> None:
-    """Calls each custom schedule at a few episodes: one finite rate in range."""
-    last = config.max_episodes - 1
-    episodes = sorted({0, 1, last // 2, last} & set(range(config.max_episodes)))
+    """Calls each custom schedule at every episode: one finite rate in range.
+
+    One vectorized call per block of :data:`SCHEDULE_BLOCK` episodes
+    (``jax.vmap(schedule)``, run eagerly on the host); a schedule that vmap
+    cannot batch is called episode by episode instead. The message names the
+    first episode whose rate is wrong. A schedule built under a trace (its
+    rate a tracer) is checked when it runs.
+    """
     top, what = learning_rate_range(config)
     allowed = {
-        "explore_schedule": ("in [0, 1]", lambda v: 0.0 <= v <= 1.0),
+        "explore_schedule": ("in [0, 1]", lambda v: (v >= 0.0) & (v <= 1.0)),
         # A rate of 0 freezes the table (as min_learning_rate=0 may): allowed.
-        "learning_schedule": (what, lambda v: 0.0 <= v <= top),
+        "learning_schedule": (what, lambda v: (v >= 0.0) & (v <= top)),
     }
     for name, (what, ok) in allowed.items():
         schedule = getattr(config, name)
         if schedule is None:
             continue
-        for episode in episodes:
-            try:
-                value = schedule(jnp.int32(episode))
-            except Exception as error:  # noqa: BLE001 - reported with the field
+        first = _rate_at(name, schedule, 0)
+        if first is None:
+            return  # built under a trace: checked when it runs
+        for start, rates in _rates_by_block(name, schedule, config.max_episodes):
+            bad = ~(np.isfinite(rates) & ok(rates))
+            if bad.any():
+                index = int(np.argmax(bad))
                 raise ValueError(
-                    f"Config.{name} failed at episode {episode}:"
-                    f" {type(error).__name__}: {error}"
-                ) from None
-            if isinstance(value, jax.core.Tracer):
-                return  # built under a trace: checked when it runs
-            array = np.asarray(value)
-            if array.shape != ():
-                raise ValueError(
-                    f"Config.{name} returned shape {array.shape} at episode"
-                    f" {episode}; a schedule returns one rate (a scalar) per"
-                    " episode"
+                    f"Config.{name} returned {float(rates[index])!r} at episode"
+                    f" {start + index}; the rate must be finite and {what}"
                 )
-            if array.dtype == bool or not np.issubdtype(array.dtype, np.number):
-                raise ValueError(
-                    f"Config.{name} returned dtype {array.dtype} at episode"
-                    f" {episode}; a schedule returns a float rate"
-                )
-            rate = float(array)
-            if not (math.isfinite(rate) and ok(rate)):
-                raise ValueError(
-                    f"Config.{name} returned {rate!r} at episode {episode}; the"
-                    f" rate must be finite and {what}"
-                )
+
+
+# Episodes a schedule is checked on in one vectorized call (int32 episodes and
+# float rates: 32 MiB at most, each block a few milliseconds).
+SCHEDULE_BLOCK = 1 << 22
+
+
+def _rate_at(name: str, schedule: Any, episode: int) -> np.ndarray | None:
+    """``schedule``'s rate at ``episode``, a NumPy scalar; None for a tracer.
+
+    Raises:
+      ValueError: naming the field and the episode, where the schedule fails
+        or returns anything but one number.
+    """
+    try:
+        value = schedule(jnp.int32(episode))
+    except Exception as error:  # noqa: BLE001 - reported with the field
+        raise ValueError(
+            f"Config.{name} failed at episode {episode}:"
+            f" {type(error).__name__}: {error}"
+        ) from None
+    if isinstance(value, jax.core.Tracer):
+        return None
+    array = np.asarray(value)
+    if array.shape != ():
+        raise ValueError(
+            f"Config.{name} returned shape {array.shape} at episode"
+            f" {episode}; a schedule returns one rate (a scalar) per episode"
+        )
+    if array.dtype == bool or not np.issubdtype(array.dtype, np.number):
+        raise ValueError(
+            f"Config.{name} returned dtype {array.dtype} at episode"
+            f" {episode}; a schedule returns a float rate"
+        )
+    return array.astype(np.float64)
+
+
+def _rates_by_block(name: str, schedule: Any, max_episodes: int):
+    """Yields ``(first episode, float64 rates)`` over every episode: blocks of
+    one vmapped call each, or, where vmap cannot batch the schedule (Python
+    control flow on the episode), one episode at a time."""
+    for start in range(0, max_episodes, SCHEDULE_BLOCK):
+        stop = min(start + SCHEDULE_BLOCK, max_episodes)
+        try:
+            rates = np.asarray(
+                jax.vmap(schedule)(jnp.arange(start, stop, dtype=jnp.int32))
+            )
+            usable = rates.shape == (stop - start,) and rates.dtype != bool
+            usable = usable and np.issubdtype(rates.dtype, np.number)
+        except Exception:  # noqa: BLE001 - called one episode at a time below
+            usable = False
+        if usable:
+            yield start, rates.astype(np.float64)
+            continue
+        for episode in range(start, stop):
+            rate = _rate_at(name, schedule, episode)
+            if rate is not None:
+                yield episode, rate[None]
 
 
 def rate_tables(config: Any) -> None:
