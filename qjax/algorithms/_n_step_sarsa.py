@@ -56,26 +56,36 @@ def _n_step_sarsa(n: int) -> Algorithm:
         r = jnp.where(here, x.r_t, state.r)
         discount = jnp.where(here, x.discount_t, state.discount)
         filled = state.pending + 1
+
         # Slot i's return up to the newest step, and the discount that the
         # bootstrap Q(s_t, a_t) gets: R_i = r_i + d_i R_{i+1}, D_i = d_i D_{i+1}.
-        rewards, discounts = [None] * n, [None] * n
-        total, product = jnp.float32(0.0), jnp.float32(1.0)
-        for i in reversed(range(n)):
+        # Loops (a scan, a fori_loop) rather than Python ones, so that the
+        # program's size does not grow with n.
+        def back(carry, slot):
+            total, product = carry
+            r_i, d_i, i = slot
             inside = i < filled
-            total = jnp.where(inside, r[i] + discount[i] * total, total)
-            product = jnp.where(inside, discount[i] * product, product)
-            rewards[i], discounts[i] = total, product
+            total = jnp.where(inside, r_i + d_i * total, total)
+            product = jnp.where(inside, d_i * product, product)
+            return (total, product), (total, product)
+
+        start = (jnp.float32(0.0), jnp.float32(1.0))
+        _, (rewards, discounts) = jax.lax.scan(
+            back, start, (r, discount, slots), reverse=True
+        )
         # Once n steps wait, the oldest is updated; when the episode is over,
         # every one, oldest first, so that no reward is lost.
         updates = jnp.where(x.last, filled, (filled == n).astype(jnp.int32))
         updates = jnp.where(x.active, updates, 0)
-        q = state.q
-        for i in range(n):
+
+        def update_slot(i, q):
             q_t = take(tables.row(q, x.s_t), x.a_t)
             q_i = tables.row(q, s[i])
             td = bootstrapped_td(q_i, a[i], rewards[i], discounts[i], q_t)
             step = jax.lax.optimization_barrier(x.learning_rate * td)
-            q = tables.set_where(q, s[i], a[i], take(q_i, a[i]) + step, i < updates)
+            return tables.set_where(q, s[i], a[i], take(q_i, a[i]) + step, i < updates)
+
+        q = jax.lax.fori_loop(0, n, update_slot, state.q)
 
         def shift(buffer):  # the oldest slot leaves
             return jnp.concatenate([buffer[1:], buffer[-1:]])
@@ -120,7 +130,9 @@ def n_step_sarsa(*, n: int = DEFAULT_N) -> Algorithm:
 
     Args:
       n: the number of rewards per update, an integer >= 1 (static: each
-        ``n`` is a value of its own, and a program of its own).
+        ``n`` is a value of its own, and a program of its own, whose size
+        does not grow with ``n``: the buffer is walked by a scan and a
+        ``fori_loop``).
 
     Returns:
       The :class:`Algorithm`; one value per ``n``.

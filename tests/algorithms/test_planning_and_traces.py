@@ -502,6 +502,19 @@ def test_dyna_q_reaches_the_goal_in_fewer_steps_than_q_learning():
     assert planned[:, 1:].sum() < plain.episode_length[:, 1:].sum()
 
 
+def test_n_step_sarsas_program_does_not_grow_with_n():
+    """The buffer is walked by loops, not unrolled: n=512 lowers to the program
+    of n=2 (to within its (n,) constants), so its compile time is n=2's."""
+
+    def program(n):
+        config = qjax.Config(
+            env_id="FrozenLake-v1", algorithm=n_step_sarsa(n=n), max_episodes=3
+        )
+        return jax.jit(qjax.train).lower(jax.random.key(0), config).as_text()
+
+    assert len(program(512)) < 1.05 * len(program(2))
+
+
 # --- values, names and refusals ----------------------------------------------------
 
 
