@@ -36,11 +36,12 @@ def memory_limit() -> MemoryLimit:
     if value is not None and value.strip():
         try:
             limit = int(float(value))
-        except ValueError:
+        except (ValueError, OverflowError):  # not a number; inf
             limit = 0
         if limit <= 0:
             raise ValueError(
-                f"{MEMORY_ENV}={value!r} must be a number of bytes > 0 (e.g. 8e9)"
+                f"{MEMORY_ENV}={value!r} must be a finite number of bytes > 0"
+                " (e.g. 8e9), or unset for this machine's memory"
             )
         return MemoryLimit(limit, f"{MEMORY_ENV} allows {format_bytes(limit)}")
     try:

@@ -423,9 +423,10 @@ def test_config_sizes_follow_the_memory_limit(monkeypatch):
     ):
         qjax.Config(buckets=(1, 1, 100, 200))
     qjax.Config(max_episodes=3000)
-    monkeypatch.setenv("QJAX_MEMORY_LIMIT", "lots")
-    with pytest.raises(ValueError, match="QJAX_MEMORY_LIMIT='lots'"):
-        qjax.Config()
+    for value in ("lots", "inf", "1e400", "nan", "-1"):
+        monkeypatch.setenv("QJAX_MEMORY_LIMIT", value)
+        with pytest.raises(ValueError, match=f"QJAX_MEMORY_LIMIT={value!r} must be"):
+            qjax.Config()
 
 
 def test_numpy_and_jax_scalars_are_accepted_where_a_number_is():

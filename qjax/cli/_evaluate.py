@@ -10,6 +10,7 @@ import jax
 import numpy as np
 import tyro
 
+from qjax._memory import INT32_MAX
 from qjax.cli._flags import MAX_SEED, UsageError, arg, check_int
 from qjax.cli._render import check_seed_index
 from qjax.exact import exact_scores
@@ -93,6 +94,11 @@ def parse_start_seeds(text: str) -> list[int]:
 
 
 def run(args: Evaluate, argv: list[str], given: dict[str, list[str]]) -> int:
+    if args.episodes > INT32_MAX:  # before check_int: say why the bound
+        raise UsageError(
+            f"--episodes {args.episodes} must be an integer in [1, {INT32_MAX:,}]"
+            " (the evaluation counts its episodes in int32)"
+        )
     check_int("episodes", args.episodes, 1)
     check_int("seed", args.seed, 0, MAX_SEED)
     seeds = None

@@ -28,6 +28,7 @@ from typing import Any
 
 import tyro
 
+from qjax._memory import memory_limit
 from qjax.cli import _evaluate, _flags, _interrupts, _optimum, _render, _train
 from qjax.cli._flags import PROG, UsageError
 from qjax.rundir._rundir import RunDirError
@@ -128,6 +129,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     use_cpu_cores()
     argv = list(sys.argv[1:] if argv is None else argv)
     command = argv[0] if argv and argv[0] in COMMANDS else None
+    try:  # read by the size checks (a Config's among them): refuse a bad one first
+        memory_limit()
+    except ValueError as error:
+        _error(command, str(error))
+        return 2
     try:
         command, args, given = parse(argv)
     except SystemExit as exit:  # --help

@@ -487,6 +487,17 @@ MORE_BAD_INPUT = {
     "render env": (["render", "--out", "a.gif", "--env-id", "Foo"], "--env-id"),
     "render no out": (["render"], "--out"),
     "evaluate episodes": (["evaluate", "run", "--episodes", "0"], "--episodes"),
+    "evaluate episodes beyond int32": (
+        ["evaluate", "run", "--episodes", str(2**31)],
+        "--episodes 2147483648",
+        "2,147,483,647",
+        "int32",
+    ),
+    "evaluate episodes 2**32": (
+        ["evaluate", "run", "--episodes", str(2**32)],
+        "--episodes 4294967296",
+    ),
+    "evaluate episodes float": (["evaluate", "run", "--episodes", "1e20"], "INT"),
     "no run dir": (["evaluate"], "RUN_DIR"),
     "no command": ([], "train"),
     "unknown command": (["trian"], "train"),
@@ -1028,6 +1039,20 @@ def test_train_refuses_episode_counts_beyond_int32(in_process, tmp_path):
     completed = in_process(["train", "--max-episodes", "10000000000", "--out", "big"])
     assert_one_line_error(completed, 2, "--max-episodes 10000000000", "2,147,483,647")
     assert not (tmp_path / "big").exists()
+
+
+@pytest.mark.parametrize("value", ["abc", "1e400", "0"])
+@pytest.mark.parametrize(
+    "command",
+    [["train", *TINY, "--out", "run"], ["evaluate", "run"], ["optimum"]],
+)
+def test_a_bad_memory_limit_is_one_line(value, command, in_process, monkeypatch):
+    monkeypatch.setenv("QJAX_MEMORY_LIMIT", value)
+    completed = in_process(command)
+    assert_one_line_error(
+        completed, 2, f"QJAX_MEMORY_LIMIT={value!r}", "number of bytes > 0"
+    )
+    assert list(pathlib.Path.cwd().iterdir()) == []
 
 
 def test_evaluate_many_episodes_in_bounded_memory(trained, in_process, monkeypatch):
