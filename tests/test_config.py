@@ -422,6 +422,13 @@ def test_config_sizes_follow_the_memory_limit(monkeypatch):
         ValueError, match=r"Config\.buckets=\(1, 1, 100, 200\).*20,000 rows x 2 actions"
     ):
         qjax.Config(buckets=(1, 1, 100, 200))
+    # Tile coded, the tilings multiply the rows: the error names them.
+    with pytest.raises(
+        ValueError,
+        match=r"Config\.tilings=1000 with Config\.buckets=\(1, 1, 6, 3\) makes"
+        r" a table of 112,000 rows.*use fewer tilings or buckets",
+    ):
+        qjax.Config(tilings=1000)
     qjax.Config(max_episodes=3000)
     for value in ("lots", "inf", "1e400", "nan", "-1"):
         monkeypatch.setenv("QJAX_MEMORY_LIMIT", value)

@@ -126,16 +126,25 @@ def check_table_size(config: Any) -> None:
     limit = memory_limit()
     rows, actions = config.num_states, config.num_actions
     table = rows * actions * 4
+    # Tile coded, the rows are tilings x tiles: name the tilings first.
+    if config.tilings > 1:
+        what = (
+            f"Config.tilings={config.tilings!r} with Config.buckets={config.buckets!r}"
+        )
+        remedy = "use fewer tilings or buckets"
+    else:
+        what = f"Config.buckets={config.buckets!r}"
+        remedy = "use fewer buckets"
     if table > limit.bytes:
         raise ValueError(
-            f"Config.buckets={config.buckets!r} makes a table of {rows:,} rows x"
-            f" {actions} actions, about {format_bytes(table)} of float32; the table"
-            f" alone must fit in memory and {limit.text}; use fewer buckets"
+            f"{what} makes a table of {rows:,} rows x {actions} actions, about"
+            f" {format_bytes(table)} of float32; the table alone must fit in"
+            f" memory and {limit.text}; {remedy}"
         )
     if rows > INT32_MAX:
         raise ValueError(
-            f"Config.buckets={config.buckets!r} makes {rows:,} table rows; at most"
-            f" {INT32_MAX:,} are allowed (rows are int32 indices)"
+            f"{what} makes {rows:,} table rows; at most {INT32_MAX:,} are allowed"
+            f" (rows are int32 indices); {remedy}"
         )
 
 

@@ -67,6 +67,7 @@ import numpy as np
 from jax.typing import ArrayLike
 
 from qjax._checks import is_int
+from qjax._memory import INT32_MAX
 from qjax._select import linear_row, linear_set, linear_set_each, take
 from qjax.algorithms._policy import epsilon_greedy_from_bits
 
@@ -592,13 +593,20 @@ def spec_name(base: str, options: dict[str, Any], defaults: dict[str, Any]) -> s
 
 
 def check_static_int(where: str, name: str, value: Any, low: int) -> int:
-    """``value`` as an int, if it is an integer (not a bool) ``>= low``.
+    """``value`` as an int, if it is an integer (not a bool) in ``[low,
+    INT32_MAX]`` (a static count is a loop length or a buffer size, int32 in
+    the loop).
 
     Raises:
       ValueError: naming ``where``, the argument and what is allowed.
     """
     if not is_int(value) or value < low:
         raise ValueError(f"{where}: {name}={value!r} must be an integer >= {low}")
+    if value > INT32_MAX:
+        raise ValueError(
+            f"{where}: {name}={value!r} must be at most {INT32_MAX:,} (counts are"
+            " int32 in the loop)"
+        )
     return int(value)
 
 

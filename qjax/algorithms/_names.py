@@ -45,7 +45,8 @@ ALGORITHMS: dict[str, Callable[..., Algorithm]] = {
 }
 
 _CALL = re.compile(r"^(\w+)\((.*)\)$")
-_OPTION = re.compile(r"^\s*(\w+)\s*=\s*'?(\w+)'?\s*$")
+_OPTION = re.compile(r"^\s*(\w+)\s*=\s*'?(-?\w+)'?\s*$")
+_INTEGER = re.compile(r"^-?\d+$")
 
 
 def options(name: str) -> dict[str, Any]:
@@ -69,10 +70,12 @@ def hyperparameter_defaults(name: str) -> dict[str, float]:
 
 def parse_name(text: str) -> tuple[str, dict[str, Any]]:
     """``"n_step_sarsa(n=8)"`` -> ``("n_step_sarsa", {"n": 8})``: a built-in
-    name and the static arguments it gives (integers or words).
+    name and the static arguments it gives (integers, negative ones too, so
+    that the factory's own check names a bad one, or words).
 
     Raises:
-      ValueError: for text that is not ``name`` or ``name(key=value, ...)``.
+      ValueError: for text that is not ``name`` or ``name(key=value, ...)``,
+        or that gives an argument twice.
     """
     call = _CALL.match(text)
     if call is None:
@@ -83,7 +86,9 @@ def parse_name(text: str) -> tuple[str, dict[str, Any]]:
         if option is None:
             raise ValueError(f"{part.strip()!r} is not key=value")
         key, value = option.groups()
-        kwargs[key] = int(value) if value.isdigit() else value
+        if key in kwargs:
+            raise ValueError(f"{key} is given twice; give each argument once")
+        kwargs[key] = int(value) if _INTEGER.match(value) else value
     return call.group(1), kwargs
 
 

@@ -21,7 +21,8 @@ from typing import Any, Literal
 import numpy as np
 
 from qjax._config import Config
-from qjax.algorithms import Algorithm
+from qjax._memory import memory_limit
+from qjax.algorithms import ALGORITHMS, Algorithm
 from qjax.algorithms._names import parse_name
 from qjax.cli._flags import CONFIG_FLAG_NAMES, UsageError, flag
 from qjax.cli._train_flags import (
@@ -32,7 +33,7 @@ from qjax.cli._train_flags import (
 )
 from qjax.rundir import _rundir
 from qjax.rundir._rundir import RunDirError, RunInfo
-from qjax.training._sizes import SizeError, check_training_size
+from qjax.training._sizes import SizeError, check_training_size, training_sizes
 
 
 @dataclasses.dataclass(frozen=True)
@@ -62,17 +63,42 @@ def plan_run(args: Any, given: dict[str, list[str]]) -> Plan:
 
 
 def check_size(config: Config, info: RunInfo) -> None:
-    """A UsageError naming --max-episodes or --seeds if the run cannot fit."""
+    """A UsageError if the run cannot fit, naming what drives its size:
+    --max-episodes; the algorithm's static flags (--n-steps 100000000: its
+    state), where the run would fit with their defaults; else --seeds."""
     try:
         check_training_size(config, info.num_seeds, checkpoint=True)
     except SizeError as error:
+        static = _static_flags(config)
         if error.field == "max_episodes":
             name = f"{flag('max_episodes')} {config.max_episodes}"
             remedy = f"use fewer {flag('max_episodes')} or {flag('seeds')}"
+        elif static and _fits_with_defaults(config, info):
+            name = " ".join(f"{flag(f)} {v}" for f, v in static.items())
+            remedy = f"use a smaller {' or '.join(flag(f) for f in static)}"
         else:
             name = f"{flag('seeds')} {info.num_seeds}"
             remedy = f"use fewer {flag('seeds')} (or several runs of fewer)"
+            if info.num_seeds == 1:
+                remedy = f"use a smaller table ({flag('buckets')}, {flag('tilings')})"
         raise UsageError(error.message(name, remedy)) from None
+
+
+def _static_flags(config: Config) -> dict[str, Any]:
+    """The static flags of the config's algorithm off their defaults
+    (``{"n_steps": 8}`` for ``n_step_sarsa(n=8)``)."""
+    _, static = parse_name(config.algorithm.name)
+    fields = {option: field for field, option in STATIC_FLAGS.items()}
+    return {fields[k]: v for k, v in static.items() if k in fields}
+
+
+def _fits_with_defaults(config: Config, info: RunInfo) -> bool:
+    """Whether the run would fit with its algorithm's static arguments at
+    their defaults (its hyperparameters do not change sizes)."""
+    name, _ = parse_name(config.algorithm.name)
+    default = config.replace(algorithm=ALGORITHMS[name]())
+    sizes = training_sizes(default, info.num_seeds, checkpoint=True)
+    return sizes.total <= memory_limit().bytes
 
 
 def _plan(args: Any, given: dict[str, list[str]]) -> Plan:

@@ -546,6 +546,18 @@ def test_names_resolve_to_the_same_values():
         (lambda: qjax.Config(algorithm="n_step_sarsa(n=0)"), "n=0"),
         (lambda: qjax.Config(algorithm="q_learning(n=2)"), "takes no arguments"),
         (lambda: qjax.Config(algorithm="dyna_q(steps=2)"), "planning_steps"),
+        # A negative argument reaches the factory, whose check names it.
+        (
+            lambda: qjax.Config(algorithm="dyna_q(planning_steps=-5)"),
+            "planning_steps=-5 must be an integer >= 0",
+        ),
+        (lambda: qjax.Config(algorithm="n_step_sarsa(n=-3)"), "n=-3"),
+        (lambda: n_step_sarsa(n=2**31), "n=2147483648 must be at most 2,147,483,647"),
+        # An argument given twice is refused, not read as the last one.
+        (
+            lambda: qjax.Config(algorithm="n_step_sarsa(n=4, n=5)"),
+            "n is given twice",
+        ),
     ],
 )
 def test_bad_values_are_refused(build, needle):

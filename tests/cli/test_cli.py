@@ -524,6 +524,11 @@ MORE_BAD_INPUT = {
         "--planning-steps -1",
     ),
     "traces": (["train", "--algorithm", "sarsa_lambda", "--traces", "x"], "--traces"),
+    "n steps beyond int32": (
+        ["train", "--algorithm", "n_step_sarsa", "--n-steps", str(2**31)],
+        "--n-steps 2147483648",
+        "at most 2,147,483,647",
+    ),
     "lambda": (
         ["train", "--algorithm", "sarsa_lambda", "--trace-decay", "2"],
         "--trace-decay",
@@ -1022,6 +1027,23 @@ TOO_BIG = {
     ),
     "seeds": (["--seeds", "100000", "--max-episodes", "5"], "--seeds 100000 needs"),
     "buckets": (["--buckets", "1", "1", "1000", "2000"], "--buckets", "2,000,000 rows"),
+    # What drives the size is named: the tilings, the algorithm's static
+    # argument, the table of a single seed.
+    "tilings": (
+        ["--tilings", "100000"],
+        "--tilings 100000 with --buckets",
+        "use fewer tilings",
+    ),
+    "n steps": (
+        ["--algorithm", "n_step_sarsa", "--n-steps", "1000000", "--seeds", "1"],
+        "--n-steps 1000000 needs about",
+        "use a smaller --n-steps",
+    ),
+    "one seed": (
+        ["--buckets", "1", "1", "700", "700", "--seeds", "1"],
+        "--seeds 1 needs",
+        "use a smaller table (--buckets, --tilings)",
+    ),
 }
 
 
