@@ -12,8 +12,9 @@ from __future__ import annotations
 import contextlib
 import os
 import pathlib
+import re
 import secrets
-from collections.abc import Iterator
+from collections.abc import Iterable, Iterator
 from typing import IO
 
 # The temporary files being written now, in any thread.
@@ -83,10 +84,34 @@ def removed_at_exit(path: str | os.PathLike[str]) -> Iterator[None]:
         _ON_EXIT.discard(path)
 
 
+def _temp_name(path: pathlib.Path, token: str) -> str:
+    return f".{path.stem}.{token}.tmp{path.suffix}"
+
+
+def stale_temporaries(
+    directory: pathlib.Path, names: Iterable[str]
+) -> list[pathlib.Path]:
+    """The temporary files of writes to ``directory / name`` (for each of
+    ``names``) that :func:`atomic_path` made and never moved into place: a
+    process killed (SIGKILL, a power cut) in the middle of a write leaves one.
+    Only stale where no other process writes those files now."""
+    pattern = re.compile(
+        "|".join(
+            re.escape(_temp_name(pathlib.Path(n), "TOKEN")).replace(
+                "TOKEN", "[0-9a-f]{8}"
+            )
+            for n in names
+        )
+    )
+    if not directory.is_dir():
+        return []
+    return sorted(p for p in directory.iterdir() if pattern.fullmatch(p.name))
+
+
 def _create_temp(path: pathlib.Path) -> pathlib.Path:
     """Creates an empty, hidden sibling of ``path`` with the same suffix."""
     while True:
-        tmp = path.with_name(f".{path.stem}.{secrets.token_hex(4)}.tmp{path.suffix}")
+        tmp = path.with_name(_temp_name(path, secrets.token_hex(4)))
         try:
             # O_EXCL: never clobber; mode 0o666 lets the umask apply as for open().
             os.close(os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666))

@@ -72,12 +72,29 @@ def _run(
     if plan.mode == "fresh":
         with _interrupts.critical():
             run_dir.mkdir(parents=True, exist_ok=True)
+            stale = _rundir.remove_run_temporaries(run_dir)
             if plan.clear:
-                _rundir.remove_run_files(run_dir)
+                replaced = _rundir.remove_run_files(run_dir)
+                if replaced:
+                    print(
+                        f"--force: replacing the run files {', '.join(replaced)}"
+                        f" in {run_dir} (other files are kept)",
+                        file=sys.stderr,
+                    )
             _rundir.write_config(run_dir, config)
             _rundir.write_run_info(run_dir, info, [PROG, *argv])
-    elif plan.mode == "resume":
-        print(f"resuming the run in {run_dir}", file=sys.stderr)
+    else:
+        # The lock is held: no qjax process writes here now, so these are
+        # the leftovers of one killed mid-write.
+        stale = _rundir.remove_run_temporaries(run_dir)
+        if plan.mode == "resume":
+            print(f"resuming the run in {run_dir}", file=sys.stderr)
+    if stale:
+        print(
+            f"removed {len(stale)} temporary file{'s' * (len(stale) != 1)} of an"
+            f" interrupted write from {run_dir}: {', '.join(stale)}",
+            file=sys.stderr,
+        )
 
     timing: dict[str, float] = {}
     if plan.mode == "finish":

@@ -88,8 +88,9 @@ class TrainOptions:
     force: Annotated[
         bool,
         arg(
-            "train afresh in --out even if it holds another run (its run files are"
-            " replaced, other files are left alone)"
+            "train afresh in --out even if it holds another qjax run (its run"
+            " files are replaced, other files are left alone); refused where a"
+            " run file's name (config.json, ...) is there without qjax's run.json"
         ),
     ] = False
     checkpoint_every: Annotated[

@@ -123,12 +123,15 @@ def _plan(args: Any, given: dict[str, list[str]]) -> Plan:
         _rundir.config_to_json(config)
     except ValueError as error:  # not reachable from flags; kept for safety
         raise UsageError(str(error)) from None
+    if args.out is not None:
+        _check_out(args.out, given.get("out", []))
     run_dir = args.out if args.out is not None else _default_run_dir()
     if run_dir.exists() and not run_dir.is_dir():
         raise RunDirError(f"--out {run_dir} exists and is not a directory")
     if _rundir.is_empty(run_dir):
         return Plan(run_dir, config, info, "fresh")
     if args.force:
+        _check_force(run_dir)
         return Plan(run_dir, config, info, "fresh", clear=True)
     try:
         old_config, old_info = _rundir.read_run(run_dir)
@@ -152,6 +155,44 @@ def _plan(args: Any, given: dict[str, list[str]]) -> Plan:
     return Plan(
         run_dir, old_config, old_info, "resume", checkpoint=_checkpoint(run_dir)
     )
+
+
+def _check_out(out: pathlib.Path, raw: list[str]) -> None:
+    """Refuses an --out that is empty (a shell variable left unset reads as
+    ``.``) or that is the working, home or root directory: a run directory is
+    a directory of its own, and --force would replace files there."""
+    if any(not text.strip() for text in raw):
+        raise UsageError(
+            "--out '' is empty (an unset shell variable?); name a directory of"
+            " its own for the run, e.g. --out runs/cartpole"
+        )
+    where = out.resolve()
+    for name, place in (
+        ("the current directory", pathlib.Path.cwd()),
+        ("the home directory", pathlib.Path.home()),
+        ("the root directory", pathlib.Path("/")),
+    ):
+        if where == place.resolve():
+            raise UsageError(
+                f"--out {out} is {name}; a run needs a directory of its own (a"
+                f" new one such as {out / 'run'}, or one qjax wrote)"
+            )
+
+
+def _check_force(run_dir: pathlib.Path) -> None:
+    """--force replaces only qjax's run files, and only in a directory that
+    holds a qjax run.json or none of them: a file named as a run file
+    (config.json, summary.json, ...) without qjax's run.json may be the
+    user's own, so it is refused (nothing is written). Other files stay."""
+    if _rundir.is_qjax_run(run_dir):
+        return
+    clashes = _rundir.present_run_files(run_dir)
+    if clashes:
+        raise RunDirError(
+            f"--out {run_dir} holds {', '.join(clashes)} but no qjax"
+            f" {_rundir.RUN_FILE}, so they may not be qjax's; --force replaces"
+            " only a qjax run's files: move them, or choose another --out"
+        )
 
 
 def plan_locked(

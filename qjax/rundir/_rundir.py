@@ -51,7 +51,7 @@ from typing import Any
 import jax
 import numpy as np
 
-from qjax._atomic import atomic_file, fsync_dir, removed_at_exit
+from qjax._atomic import atomic_file, fsync_dir, removed_at_exit, stale_temporaries
 from qjax._checks import is_int
 from qjax._config import Config
 from qjax._version import __version__
@@ -737,10 +737,50 @@ def _num_tables(config: Config) -> int:
 
 
 def is_empty(run_dir: pathlib.Path) -> bool:
-    """Whether ``run_dir`` is missing or holds nothing (a lock file aside)."""
+    """Whether ``run_dir`` is missing or holds nothing (a lock file and the
+    temporaries of qjax's interrupted writes, :func:`run_temporaries`, aside)."""
     if not run_dir.exists():
         return True
-    return run_dir.is_dir() and all(p.name == LOCK_FILE for p in run_dir.iterdir())
+    if not run_dir.is_dir():
+        return False
+    ignored = {LOCK_FILE, *(p.name for p in run_temporaries(run_dir))}
+    return all(p.name in ignored for p in run_dir.iterdir())
+
+
+def is_qjax_run(run_dir: pathlib.Path) -> bool:
+    """Whether ``run_dir`` holds a ``run.json`` that qjax wrote (its
+    ``format`` is qjax's, whatever its version): the mark of a directory
+    whose run files are qjax's to replace."""
+    try:
+        data = json.loads((run_dir / RUN_FILE).read_text())
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError):
+        return False
+    return isinstance(data, dict) and data.get("format") == FORMAT
+
+
+def present_run_files(run_dir: pathlib.Path) -> list[str]:
+    """The names of :data:`RUN_FILES` that ``run_dir`` holds (as files or not)."""
+    return [n for n in RUN_FILES if os.path.lexists(run_dir / n)]
+
+
+def run_temporaries(run_dir: pathlib.Path) -> list[pathlib.Path]:
+    """The temporaries that writes of run files left in ``run_dir`` when their
+    process was killed mid-write (``.checkpoint.1a2b3c4d.tmp.npz``): stale
+    once the directory's lock is held (:func:`lock`)."""
+    return stale_temporaries(run_dir, RUN_FILES)
+
+
+def remove_run_temporaries(run_dir: pathlib.Path) -> list[str]:
+    """Removes :func:`run_temporaries` (call it holding the lock); returns
+    their names."""
+    removed = []
+    for path in run_temporaries(run_dir):
+        with contextlib.suppress(FileNotFoundError):
+            path.unlink()
+            removed.append(path.name)
+    if removed:
+        fsync_dir(run_dir)
+    return removed
 
 
 @contextlib.contextmanager
@@ -798,11 +838,15 @@ def _lock_holder(fd: int) -> str:
     return ""
 
 
-def remove_run_files(run_dir: pathlib.Path) -> None:
-    """Deletes the files a run writes (and nothing else) from ``run_dir``."""
+def remove_run_files(run_dir: pathlib.Path) -> list[str]:
+    """Deletes the files a run writes (and nothing else) from ``run_dir``;
+    returns the names of those it deleted."""
+    removed = []
     for name in RUN_FILES:
         with contextlib.suppress(FileNotFoundError):
             (run_dir / name).unlink()
+            removed.append(name)
+    return removed
 
 
 def remove_file(path: pathlib.Path) -> None:

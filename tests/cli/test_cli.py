@@ -143,13 +143,16 @@ def in_process(capsys, monkeypatch, tmp_path):
 def trained(tmp_path_factory, env):
     """One small training run (with --verbose), shared by the tests below.
 
-    It trains with --force into a directory holding a stale run file and a
-    file of the user's: the first is replaced, the second kept.
+    It trains with --force into an old qjax run directory (its run.json)
+    holding a stale run file and a file of the user's: the first is replaced,
+    the second kept.
     """
     cwd = tmp_path_factory.mktemp("train")
     (cwd / "run").mkdir()
     (cwd / "run" / "notes.txt").write_text("mine")
     (cwd / "run" / "checkpoint.npz").write_bytes(b"stale")
+    old_run = {"format": "qjax-run", "format_version": 1, "num_seeds": 9, "seed": 5}
+    (cwd / "run" / "run.json").write_text(json.dumps(old_run))
     args = ["train", *SMALL, "--out", "run", "--verbose", "--force"]
     completed = run(args, cwd, env)
     assert completed.returncode == 0, completed.stderr
@@ -1015,6 +1018,101 @@ def test_the_lock_goes_with_a_killed_holder(tmp_path, env, in_process):
     completed = in_process(["train", *TINY, "--out", run_dir])
     assert completed.returncode == 0, completed.stderr
     assert {p.name for p in run_dir.iterdir()} == RUN_FILES
+
+
+# --- where --out may write, what --force replaces, stale temporaries -----------------
+
+QUICK = [*TINY, "--no-pictures"]
+
+
+def _tree(root: pathlib.Path) -> dict[str, bytes]:
+    return {
+        str(p.relative_to(root)): p.read_bytes() for p in root.rglob("*") if p.is_file()
+    }
+
+
+def _users_files(root: pathlib.Path) -> None:
+    """A directory of the user's own: a config.json qjax did not write, notes."""
+    root.mkdir(exist_ok=True)
+    (root / "config.json").write_text('{"mine": true}\n')
+    (root / "notes.txt").write_text("keep me")
+
+
+def test_out_must_be_a_directory_of_its_own(in_process, tmp_path, monkeypatch):
+    _users_files(tmp_path)
+    home = tmp_path / "home"
+    _users_files(home)
+    monkeypatch.setenv("HOME", str(home))
+    before = _tree(tmp_path)
+    for out, why in (
+        ("", "--out '' is empty"),  # OUTDIR= ; qjax train --out "$OUTDIR"
+        (".", "--out . is the current directory"),
+        (str(tmp_path), "is the current directory"),
+        ("home/..", "is the current directory"),
+        (str(home), "is the home directory"),
+        ("/", "--out / is the root directory"),
+    ):
+        for force in ([], ["--force"]):
+            completed = in_process(["train", *QUICK, "--out", out, *force])
+            assert_one_line_error(completed, 2, why)
+            assert completed.stdout == ""
+    assert _tree(tmp_path) == before
+
+
+def test_force_replaces_only_a_qjax_runs_files(in_process, tmp_path):
+    # A directory with a run file's name that qjax did not write: refused.
+    _users_files(tmp_path / "mine")
+    before = _tree(tmp_path)
+    refused = in_process(["train", *QUICK, "--out", "mine", "--force"])
+    assert_one_line_error(
+        refused, 1, "--out mine holds config.json but no qjax run.json", "--force"
+    )
+    assert _tree(tmp_path) == before
+    # Only the user's other files: --force writes the run beside them.
+    (tmp_path / "notes").mkdir()
+    (tmp_path / "notes" / "notes.txt").write_text("keep me")
+    first = in_process(["train", *QUICK, "--out", "notes", "--force"])
+    assert first.returncode == 0, first.stderr
+    assert "replacing" not in first.stderr
+    # A qjax run: its run files are replaced, and the command says which.
+    again = in_process(["train", *QUICK, "--out", "notes", "--force", "--seed", "1"])
+    assert again.returncode == 0, again.stderr
+    assert (
+        "--force: replacing the run files config.json, run.json, results.npz,"
+        " summary.json in notes (other files are kept)"
+    ) in again.stderr
+    assert (tmp_path / "notes" / "notes.txt").read_text() == "keep me"
+    assert _rundir.read_run(tmp_path / "notes")[1].seed == 1
+    assert {p: b for p, b in _tree(tmp_path).items() if p.startswith("mine")} == before
+
+
+def test_resume_removes_the_temporaries_of_a_killed_write(
+    tiny_runs, tmp_path, in_process
+):
+    run_dir = _copy_run(tiny_runs, "a", tmp_path / "killed")
+    (run_dir / "results.npz").unlink()  # killed before its results
+    # What SIGKILL in the middle of atomic writes leaves (qjax/_atomic.py).
+    stale = [".checkpoint.0a1b2c3d.tmp.npz", ".results.deadbeef.tmp.npz"]
+    for name in stale:
+        (run_dir / name).write_bytes(b"PK\x03\x04 half written")
+    (run_dir / ".mine.0a1b2c3d.tmp.txt").write_text("not qjax's")
+    resumed = in_process(["train", "--resume", run_dir, "--no-pictures"])
+    assert resumed.returncode == 0, resumed.stderr
+    assert f"removed 2 temporary files of an interrupted write from {run_dir}" in (
+        resumed.stderr
+    )
+    names = {p.name for p in run_dir.iterdir()}
+    assert not names & set(stale)
+    assert ".mine.0a1b2c3d.tmp.txt" in names
+    assert "results.npz" in names and "checkpoint.npz" not in names
+    # A directory that holds only such a leftover counts as empty: a fresh
+    # run goes into it, and removes it.
+    fresh = tmp_path / "fresh"
+    fresh.mkdir()
+    (fresh / ".config.0a1b2c3d.tmp.json").write_text('{"env_')
+    completed = in_process(["train", *QUICK, "--out", fresh])
+    assert completed.returncode == 0, completed.stderr
+    assert not (fresh / ".config.0a1b2c3d.tmp.json").exists()
 
 
 # --- sizes up front -------------------------------------------------------------------
