@@ -21,7 +21,8 @@ from typing import Any, Literal
 import numpy as np
 
 from qjax._config import Config
-from qjax.algorithms import Algorithm
+from qjax._memory import memory_limit
+from qjax.algorithms import ALGORITHMS, Algorithm
 from qjax.algorithms._names import parse_name
 from qjax.cli._flags import CONFIG_FLAG_NAMES, UsageError, flag
 from qjax.cli._train_flags import (
@@ -32,7 +33,7 @@ from qjax.cli._train_flags import (
 )
 from qjax.rundir import _rundir
 from qjax.rundir._rundir import RunDirError, RunInfo
-from qjax.training._sizes import SizeError, check_training_size
+from qjax.training._sizes import SizeError, check_training_size, training_sizes
 
 
 @dataclasses.dataclass(frozen=True)
@@ -62,17 +63,42 @@ def plan_run(args: Any, given: dict[str, list[str]]) -> Plan:
 
 
 def check_size(config: Config, info: RunInfo) -> None:
-    """A UsageError naming --max-episodes or --seeds if the run cannot fit."""
+    """A UsageError if the run cannot fit, naming what drives its size:
+    --max-episodes; the algorithm's static flags (--n-steps 100000000: its
+    state), where the run would fit with their defaults; else --seeds."""
     try:
         check_training_size(config, info.num_seeds, checkpoint=True)
     except SizeError as error:
+        static = _static_flags(config)
         if error.field == "max_episodes":
             name = f"{flag('max_episodes')} {config.max_episodes}"
             remedy = f"use fewer {flag('max_episodes')} or {flag('seeds')}"
+        elif static and _fits_with_defaults(config, info):
+            name = " ".join(f"{flag(f)} {v}" for f, v in static.items())
+            remedy = f"use a smaller {' or '.join(flag(f) for f in static)}"
         else:
             name = f"{flag('seeds')} {info.num_seeds}"
             remedy = f"use fewer {flag('seeds')} (or several runs of fewer)"
+            if info.num_seeds == 1:
+                remedy = f"use a smaller table ({flag('buckets')}, {flag('tilings')})"
         raise UsageError(error.message(name, remedy)) from None
+
+
+def _static_flags(config: Config) -> dict[str, Any]:
+    """The static flags of the config's algorithm off their defaults
+    (``{"n_steps": 8}`` for ``n_step_sarsa(n=8)``)."""
+    _, static = parse_name(config.algorithm.name)
+    fields = {option: field for field, option in STATIC_FLAGS.items()}
+    return {fields[k]: v for k, v in static.items() if k in fields}
+
+
+def _fits_with_defaults(config: Config, info: RunInfo) -> bool:
+    """Whether the run would fit with its algorithm's static arguments at
+    their defaults (its hyperparameters do not change sizes)."""
+    name, _ = parse_name(config.algorithm.name)
+    default = config.replace(algorithm=ALGORITHMS[name]())
+    sizes = training_sizes(default, info.num_seeds, checkpoint=True)
+    return sizes.total <= memory_limit().bytes
 
 
 def _plan(args: Any, given: dict[str, list[str]]) -> Plan:
@@ -97,12 +123,15 @@ def _plan(args: Any, given: dict[str, list[str]]) -> Plan:
         _rundir.config_to_json(config)
     except ValueError as error:  # not reachable from flags; kept for safety
         raise UsageError(str(error)) from None
+    if args.out is not None:
+        _check_out(args.out, given.get("out", []))
     run_dir = args.out if args.out is not None else _default_run_dir()
     if run_dir.exists() and not run_dir.is_dir():
         raise RunDirError(f"--out {run_dir} exists and is not a directory")
     if _rundir.is_empty(run_dir):
         return Plan(run_dir, config, info, "fresh")
     if args.force:
+        _check_force(run_dir)
         return Plan(run_dir, config, info, "fresh", clear=True)
     try:
         old_config, old_info = _rundir.read_run(run_dir)
@@ -126,6 +155,44 @@ def _plan(args: Any, given: dict[str, list[str]]) -> Plan:
     return Plan(
         run_dir, old_config, old_info, "resume", checkpoint=_checkpoint(run_dir)
     )
+
+
+def _check_out(out: pathlib.Path, raw: list[str]) -> None:
+    """Refuses an --out that is empty (a shell variable left unset reads as
+    ``.``) or that is the working, home or root directory: a run directory is
+    a directory of its own, and --force would replace files there."""
+    if any(not text.strip() for text in raw):
+        raise UsageError(
+            "--out '' is empty (an unset shell variable?); name a directory of"
+            " its own for the run, e.g. --out runs/cartpole"
+        )
+    where = out.resolve()
+    for name, place in (
+        ("the current directory", pathlib.Path.cwd()),
+        ("the home directory", pathlib.Path.home()),
+        ("the root directory", pathlib.Path("/")),
+    ):
+        if where == place.resolve():
+            raise UsageError(
+                f"--out {out} is {name}; a run needs a directory of its own (a"
+                f" new one such as {out / 'run'}, or one qjax wrote)"
+            )
+
+
+def _check_force(run_dir: pathlib.Path) -> None:
+    """--force replaces only qjax's run files, and only in a directory that
+    holds a qjax run.json or none of them: a file named as a run file
+    (config.json, summary.json, ...) without qjax's run.json may be the
+    user's own, so it is refused (nothing is written). Other files stay."""
+    if _rundir.is_qjax_run(run_dir):
+        return
+    clashes = _rundir.present_run_files(run_dir)
+    if clashes:
+        raise RunDirError(
+            f"--out {run_dir} holds {', '.join(clashes)} but no qjax"
+            f" {_rundir.RUN_FILE}, so they may not be qjax's; --force replaces"
+            " only a qjax run's files: move them, or choose another --out"
+        )
 
 
 def plan_locked(
