@@ -45,13 +45,44 @@ class FiniteParams:
     max_steps_in_episode: int = 1_000_000
 
 
+# murmur3's 32-bit finalizer (Appleby, MurmurHash3, fmix32): every input bit
+# flips each output bit with probability about 1/2.
+_FMIX = (np.uint32(0x85EBCA6B), np.uint32(0xC2B2AE35))
+_GOLDEN = np.uint32(0x9E3779B9)
+
+
+def key_uniform(key: jax.Array) -> jax.Array:
+    """A float32 uniform in [0, 1) from a key's own data, in a dozen operations.
+
+    The key's words are mixed by murmur3's finalizer, and the top 24 bits of
+    the result are the draw, so it is a pure function of the key. A key from
+    ``split`` or ``fold_in`` (as the training loop's step keys are) is already
+    the output of a Threefry block, and mixing it is a bijection of random
+    words; a key made straight from a seed, ``jax.random.key(i)``, is mixed
+    too. ``jax.random.uniform`` would run Threefry again, which XLA:CPU
+    lowers to a loop of its own inside every step.
+    """
+    if jnp.issubdtype(key.dtype, jax.dtypes.prng_key):
+        key = jax.random.key_data(key)
+    words = jnp.asarray(key).astype(jnp.uint32).reshape(-1)
+    h = jnp.uint32(0)
+    for i in range(words.shape[0]):
+        h = (h ^ words[i]) * _GOLDEN + np.uint32(i)
+        h = h ^ (h >> np.uint32(16))
+        h = h * _FMIX[0]
+        h = h ^ (h >> np.uint32(13))
+        h = h * _FMIX[1]
+        h = h ^ (h >> np.uint32(16))
+    return (h >> np.uint32(8)).astype(jnp.float32) * np.float32(2.0**-24)
+
+
 def _draw(key: jax.Array, cumulative: jax.Array, last: jax.Array) -> jax.Array:
     """The first index whose cumulative probability exceeds a uniform draw.
 
     Gymnasium's ``categorical_sample``; clipped to ``last`` so that a float32
     sum a few ulps below 1 never picks an unused slot.
     """
-    u = jax.random.uniform(key, (), jnp.float32)
+    u = key_uniform(key)
     index = jnp.sum(cumulative <= u).astype(jnp.int32)
     return jnp.minimum(index, last)
 
