@@ -70,6 +70,8 @@ def run_lane_chunk(ts: TrainState, config: Config) -> TrainState:
     # Episode starts for the next RESET_POOL episodes; a waiting seed takes the
     # first one right away.
     old = ts.running
+    if _transition.starts_in_body(config, ts.reset_key):
+        return _run_body_starts(ts, config)
     size = _transition.reset_pool(config, CHUNK_STEPS)
     small = size <= _transition.TUPLE_POOL_MAX
     if small:
@@ -144,6 +146,82 @@ def run_lane_chunk(ts: TrainState, config: Config) -> TrainState:
     tables = _pack(table, old.algorithm_state, run.algorithm_state)
     run = run._replace(algorithm_state=tables)
     return _record(ts._replace(running=run), chunk, old.stopped, config)
+
+
+def _run_body_starts(ts: TrainState, config: Config) -> TrainState:
+    """:func:`run_lane_chunk` with episode starts computed in the body
+    (``_transition.BodyStarts``): no pool, no waiting, and each transition's
+    :class:`~qjax.training._transition.Ended` written into the records after
+    the scan."""
+    old = ts.running
+    starts = _transition.BodyStarts(jax.random.key_data(ts.reset_key))
+    table = QCells(
+        config.num_states, config.num_actions, one_kernel=True, tilings=config.tilings
+    )
+    # A seed waiting since the last chunk begins its episode at the first
+    # transition, as it would at any other.
+    run = old._replace(algorithm_state=_unpack(table, old.algorithm_state))
+    k0, k1 = (jax.random.key_data(ts.act_key)[i] for i in range(2))
+
+    def bits_at(num_steps):
+        n = num_steps.astype(jnp.uint32)
+        return _random.threefry2x32(k0, k1, jnp.zeros_like(n), n)
+
+    def body(carry, _):
+        run, bits = carry
+        run, ended = transition(config, table, starts, (run, None), bits)
+        return (run, bits_at(run.num_steps)), ended
+
+    (run, _), ended = jax.lax.scan(
+        body, (run, bits_at(run.num_steps)), None,
+        length=CHUNK_STEPS, unroll=SCAN_UNROLL,
+    )  # fmt: skip
+    run = run._replace(
+        waiting=run.waiting & ~run.stopped,
+        algorithm_state=_pack(table, old.algorithm_state, run.algorithm_state),
+    )
+    ts = ts._replace(running=run)
+    if config.env.threshold is not None:
+        ts = _track_solved_ended(ts, ended, config)
+    if ts.episode_length is None:
+        return ts
+    index = jnp.where(ended.ended, ended.episode, config.max_episodes)
+
+    def write(buffer, values):
+        return buffer.at[index].set(values, mode="drop")
+
+    ts = ts._replace(
+        episode_length=write(ts.episode_length, ended.length),
+        episode_returns=write(ts.episode_returns, ended.episode_return),
+        episode_streak=write(ts.episode_streak, ended.streak),
+    )
+    if ts.episode_td_error is None:
+        return ts
+    return ts._replace(
+        episode_td_error=write(ts.episode_td_error, ended.td),
+        episode_td_abs=write(ts.episode_td_abs, ended.td_abs),
+    )
+
+
+def _track_solved_ended(ts: TrainState, ended, config: Config) -> TrainState:
+    """:func:`_track_solved` over a chunk's transitions, in order (a loop of
+    its own, outside the transitions' kernel)."""
+    window, threshold = config.env.window, config.env.threshold
+
+    def one(i, carry):
+        recent, solved = carry
+        episode, here = ended.episode[i], ended.ended[i]
+        recent = jnp.where(
+            here, recent.at[episode % window].set(ended.episode_return[i]), recent
+        )
+        reached = (episode + 1 >= window) & (jnp.sum(recent) / window >= threshold)
+        solved = jnp.where(here & (solved < 0) & reached, episode + 1 - window, solved)
+        return recent, solved
+
+    recent, solved = jax.lax.fori_loop(
+        0, CHUNK_STEPS, one, (ts.recent_returns, ts.solved_episode)
+    )
+    return ts._replace(recent_returns=recent, solved_episode=solved)
 
 
 def _record(ts: TrainState, chunk: Chunk, was_stopped, config: Config) -> TrainState:

@@ -158,8 +158,14 @@ class EpisodeStart(NamedTuple):
 
 def episode_start(config: Config, reset_key: jax.Array, episode) -> EpisodeStart:
     """Initial state and rates of ``episode`` (a pure function of its index)."""
+    return start_of_key(config, jax.random.fold_in(reset_key, episode), episode)
+
+
+def start_of_key(config: Config, key: jax.Array, episode) -> EpisodeStart:
+    """:func:`episode_start` given the episode's own key,
+    ``fold_in(reset_key, episode)``."""
     explore, learn = schedules(config)
-    features, env_state = config.env.reset(jax.random.fold_in(reset_key, episode))
+    features, env_state = config.env.reset(key)
     return EpisodeStart(
         env_state=env_state,
         state=table_row(features, config),

@@ -18,6 +18,7 @@ is a tuple read with a select; a large one is an array read with a gather.
 
 from __future__ import annotations
 
+import functools
 import math
 from typing import Any, NamedTuple
 
@@ -31,7 +32,7 @@ from qjax.algorithms._algorithm import as_hyperparameters
 from qjax.training import _random
 from qjax.training._debug import check_transition, logical_state
 from qjax.training._rows import table_row
-from qjax.training._state import EpisodeStart, Running
+from qjax.training._state import EpisodeStart, Running, start_of_key
 from qjax.training._tables import QCells
 
 # Episode starts prepared per chunk for long episodes (see the module docstring).
@@ -39,6 +40,56 @@ RESET_POOL = 3
 # Pools of at most this many starts are tuples of per-seed scalars (a select
 # per read, as CartPole's); larger ones are arrays (a gather per read).
 TUPLE_POOL_MAX = 4
+
+
+# Whether chunks compute episode starts in the body (BodyStarts): None
+# decides by the task's reset (starts_in_body); tests force either way.
+BODY_STARTS: bool | None = None
+# Primitives that make a reset too costly to run at every transition: JAX's
+# own random draws (XLA:CPU lowers Threefry to a loop) and loops or branches.
+_COSTLY = frozenset(
+    {"random_bits", "random_split", "random_fold_in", "threefry2x32", "while",
+     "scan", "cond"}
+)  # fmt: skip
+# A reset of at most this many operations may run at every transition.
+CHEAP_RESET_OPS = 100
+
+
+def _primitives(jaxpr, counts: dict) -> None:
+    for eqn in jaxpr.eqns:
+        counts[eqn.primitive.name] = counts.get(eqn.primitive.name, 0) + 1
+        for param in eqn.params.values():
+            for sub in param if isinstance(param, (list, tuple)) else (param,):
+                inner = getattr(sub, "jaxpr", sub)
+                if hasattr(inner, "eqns"):
+                    _primitives(inner, counts)
+
+
+@functools.lru_cache(maxsize=256)
+def _cheap_reset(reset: Any) -> bool:
+    counts: dict = {}
+    _primitives(jax.make_jaxpr(reset)(jax.random.key(0)).jaxpr, counts)
+    return not (_COSTLY & counts.keys()) and sum(counts.values()) <= CHEAP_RESET_OPS
+
+
+def starts_in_body(config: Config, reset_key: jax.Array) -> bool:
+    """Whether a chunk computes its episode starts in the body
+    (:class:`BodyStarts`) rather than preparing a pool.
+
+    Yes for threefry keys (whose fold-in the body computes unrolled) and a
+    task whose reset is cheap: at most :data:`CHEAP_RESET_OPS` operations and
+    none of JAX's random draws, loops or branches (finite tasks, whose start
+    is one draw from the key's own data). The result is the same either way;
+    only the speed differs.
+    """
+    if not _random.is_threefry(reset_key):
+        return False
+    if BODY_STARTS is not None:
+        return BODY_STARTS
+    try:
+        return _cheap_reset(config.env.reset)
+    except TypeError:  # an unhashable reset function: ask every time
+        return _cheap_reset.__wrapped__(config.env.reset)
 
 
 def reset_pool(config: Config, chunk_steps: int) -> int:
@@ -71,6 +122,43 @@ class Chunk(NamedTuple):
     log_streak: Any  # pool + 1 int32
     log_td: Any = None  # pool + 1 float32: mean TD error (record_td_error)
     log_td_abs: Any = None  # pool + 1 float32: mean absolute TD error
+
+
+class BodyStarts(NamedTuple):
+    """Episode starts computed in the body, by the transition that begins them.
+
+    For a task whose reset is a few operations (a finite task's start is one
+    draw against its start distribution), a chunk prepares no pool: the
+    transition after an episode ends computes the next episode's start from
+    ``key_data(fold_in(reset_key, episode))`` (the unrolled Threefry of
+    ``qjax.training._random``, the same bits as the pool's), so no seed ever
+    waits, however short its episodes. Each transition then reports what
+    ended in it (:class:`Ended`), which the chunk writes into the records
+    afterwards, outside the loop: a log inside it would be a scatter, which
+    XLA:CPU cannot compile into the loop's single kernel.
+    """
+
+    reset_words: jax.Array  # uint32 (2,): the data of the seed's reset key
+
+
+class Ended(NamedTuple):
+    """What one transition ended, under :class:`BodyStarts` (the scan's output
+    per transition)."""
+
+    ended: jax.Array  # bool: an episode ended here
+    episode: jax.Array  # int32: its index
+    length: jax.Array  # int32
+    episode_return: jax.Array  # float32
+    streak: jax.Array  # int32: the streak after it
+    td: jax.Array | None = None  # float32: its mean TD error (record_td_error)
+    td_abs: jax.Array | None = None
+
+
+def body_start(config: Config, starts: BodyStarts, episode: jax.Array) -> EpisodeStart:
+    """The start of ``episode``, as :func:`~qjax.training._state.episode_start`
+    computes it, with the key folded in by the unrolled Threefry."""
+    words = _random.fold_in_bits(starts.reset_words, episode)
+    return start_of_key(config, jax.random.wrap_key_data(words), episode)
 
 
 def pool_size(pool: Any) -> int:
@@ -126,11 +214,15 @@ def transition(config: Config, table: QCells, pool: tuple, carry, bits):
 
     # --- the episode that ended last transition: log it, begin the next one
     ended = run.waiting
-    chunk = log_ended(run, chunk)
-    begin = ended & ~run.stopped & (chunk.used < pool_size(pool))
-    fresh = pick(pool, chunk.used)
+    if isinstance(pool, BodyStarts):  # logged as it ended (see BodyStarts)
+        begin = ended & ~run.stopped
+        fresh = body_start(config, pool, run.episode + 1)
+    else:
+        chunk = log_ended(run, chunk)
+        begin = ended & ~run.stopped & (chunk.used < pool_size(pool))
+        fresh = pick(pool, chunk.used)
+        chunk = chunk._replace(used=chunk.used + begin)
     run = begin_episode(run, fresh, begin)._replace(waiting=ended & ~begin)
-    chunk = chunk._replace(used=chunk.used + begin)
 
     # --- one transition
     active = jnp.logical_not(run.stopped | run.waiting)
@@ -239,6 +331,14 @@ def transition(config: Config, table: QCells, pool: tuple, carry, bits):
     def advance(new, old):  # the running episode goes on
         return jnp.where(active, new, old)
 
+    if isinstance(pool, BodyStarts):
+        steps = jnp.maximum(length, 1).astype(jnp.float32)
+        chunk = Ended(
+            ended=over, episode=run.episode, length=length,
+            episode_return=episode_return, streak=streak,
+            td=None if td_sum is None else td_sum / steps,
+            td_abs=None if td_sum is None else td_abs_sum / steps,
+        )  # fmt: skip
     run = Running(
         algorithm_state=algorithm_state,
         env_state=jax.tree.map(advance, env_state, run.env_state),
