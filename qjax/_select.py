@@ -55,6 +55,46 @@ def sum_in_order(values: jax.Array) -> jax.Array:
     return total
 
 
+@jax.custom_batching.custom_vmap
+def set_cells(values: jax.Array, rows: jax.Array, cols: jax.Array, new) -> jax.Array:
+    """``values.at[rows, cols].set(new)`` (in-bounds indices), written lane by
+    lane under ``vmap``.
+
+    A batched scatter splits XLA:CPU's compilation of a small loop into one
+    kernel (see ``qjax.runners._xla``); under ``vmap`` this writes each lane's
+    cells with dynamic update slices in a loop over the lanes, which keeps the
+    loop one kernel. The values are the scatter's. ``rows`` and ``cols`` are
+    int scalars or arrays of one shape (a tile-coded state's rows), ``new``
+    broadcasts to them; indices must be in bounds (a dynamic update slice
+    clamps where a scatter drops) and distinct within a lane.
+    """
+    return values.at[rows, cols].set(new)
+
+
+@set_cells.def_vmap
+def _set_cells_by_lane(axis_size, in_batched, values, rows, cols, new):
+    def lanes(x, batched):
+        x = jnp.asarray(x)
+        return x if batched else jnp.broadcast_to(x, (axis_size, *x.shape))
+
+    values, rows, cols, new = map(lanes, (values, rows, cols, new), in_batched)
+    shape = jnp.broadcast_shapes(rows.shape, cols.shape, new.shape)
+    rows, cols, new = (
+        jnp.broadcast_to(x, shape).reshape(axis_size, -1) for x in (rows, cols, new)
+    )
+    new = new.astype(values.dtype)
+    rest = (0,) * (values.ndim - 3)
+    one = (1,) * values.ndim
+
+    def write(i, values):
+        for j in range(rows.shape[1]):
+            start = (i, rows[i, j], cols[i, j], *rest)
+            values = jax.lax.dynamic_update_slice(values, new[i, j].reshape(one), start)
+        return values
+
+    return jax.lax.fori_loop(0, axis_size, write, values), True
+
+
 def linear_row(values: jax.Array, rows: jax.Array) -> jax.Array:
     """``sum_i values[rows[i]]``: the action values of binary features.
 
@@ -73,7 +113,13 @@ def linear_row(values: jax.Array, rows: jax.Array) -> jax.Array:
 
 
 def linear_set(
-    values: jax.Array, rows: jax.Array, action: jax.Array, value, enabled=None
+    values: jax.Array,
+    rows: jax.Array,
+    action: jax.Array,
+    value,
+    enabled=None,
+    *,
+    by_lane: bool = False,
 ) -> jax.Array:
     """Moves the linear value of ``(rows, action)`` to ``value``, evenly.
 
@@ -83,21 +129,31 @@ def linear_set(
     active feature (Sutton & Barto, 2nd ed., section 10.1, step size
     ``alpha / k`` for ``k`` tilings). The rows must be distinct (one per
     tiling). Where ``enabled`` is False (if given) nothing changes.
+    ``by_lane``: written by :func:`set_cells` (same values).
     """
     old = values[rows, action]
     step = (value - sum_in_order(old)) / rows.shape[0]
     new = old + step
     if enabled is not None:
         new = jnp.where(enabled, new, old)
+    if by_lane:
+        return set_cells(values, rows, action, new)
     return values.at[rows, action].set(new)
 
 
 def linear_set_each(
-    values: jax.Array, rows: jax.Array, action: jax.Array, value
+    values: jax.Array,
+    rows: jax.Array,
+    action: jax.Array,
+    value,
+    *,
+    by_lane: bool = False,
 ) -> jax.Array:
     """Sets each active weight of ``(rows, action)`` to ``value / k``, so that
     their linear value is ``value``: a replacing trace's ``z_i = 1`` for each
     active feature (Sutton & Barto, 2nd ed., section 12.7) in the units of
     :func:`linear_set`'s ``alpha / k`` step."""
     share = jnp.asarray(value, values.dtype) / rows.shape[0]
+    if by_lane:
+        return set_cells(values, rows, action, share)
     return values.at[rows, action].set(jnp.broadcast_to(share, rows.shape))

@@ -19,6 +19,7 @@ from qjax._select import (
     linear_set,
     linear_set_each,
     max_and_argmax,
+    set_cells,
     take,
 )
 
@@ -51,6 +52,15 @@ CELLWISE_MAX = 64
 # A CELLWISE_MAX this large forces every table cell by cell, also in a body of
 # many kernels (``benchmarks/layouts.py`` sets it per process); 0 forces arrays.
 FORCED = 10**9
+
+
+# Tables of at most this many cells (16 KiB of float32 per seed, so a block
+# of 64 seeds stays within the 1 MiB of a loop compiled as one kernel) are
+# written lane by lane (qjax._select.set_cells) rather than by a scatter.
+# Measured at 64-seed blocks: CliffWalking's 192 cells 1.4x, Acrobot's 972
+# 1.2x, Taxi's 3,000 1.0x; MountainCar's 19,200 0.9x (its block's tables
+# pass the 1 MiB anyway).
+LANE_WRITE_MAX = 4096
 
 
 def cellwise(num_states: int, num_actions: int, *, one_kernel: bool) -> bool:
@@ -114,6 +124,12 @@ class QCells:
         self.cellwise = tilings == 1 and cellwise(
             num_states, num_actions, one_kernel=one_kernel
         )
+        self.by_lane = num_states * num_actions <= LANE_WRITE_MAX
+
+    def _write(self, q: jax.Array, state, action, value) -> jax.Array:
+        if self.by_lane:
+            return set_cells(q, state, action, value)
+        return q.at[state, action].set(value)
 
     def unpack(self, q_table: jax.Array) -> Any:
         """The body's form of a flat ``(num_states, num_actions)`` table."""
@@ -152,9 +168,9 @@ class QCells:
         """``q_table.at[state, action].set(value)``; tile coded, each active
         cell moves by ``(value - row(q, state)[action]) / tilings``."""
         if jnp.ndim(state) == 1:
-            return linear_set(q, state, action, value)
+            return linear_set(q, state, action, value, by_lane=self.by_lane)
         if not self.cellwise:
-            return q.at[state, action].set(value)
+            return self._write(q, state, action, value)
         return self._applied(q), state * self.num_actions + action, value
 
     def set_where(
@@ -162,10 +178,10 @@ class QCells:
     ) -> Any:
         """:meth:`set` where ``enabled``, the table unchanged elsewhere."""
         if jnp.ndim(state) == 1:
-            return linear_set(q, state, action, value, enabled)
+            return linear_set(q, state, action, value, enabled, by_lane=self.by_lane)
         if not self.cellwise:
             old = q[state, action]
-            return q.at[state, action].set(jnp.where(enabled, value, old))
+            return self._write(q, state, action, jnp.where(enabled, value, old))
         cell = jnp.where(enabled, state * self.num_actions + action, -1)
         return self._applied(q), cell, value
 
@@ -174,7 +190,7 @@ class QCells:
         (a replacing trace, Sutton & Barto section 12.7); :meth:`set` for a
         table that is not tile coded."""
         if jnp.ndim(state) == 1:
-            return linear_set_each(q, state, action, value)
+            return linear_set_each(q, state, action, value, by_lane=self.by_lane)
         return self.set(q, state, action, value)
 
     def map(self, fn: Any, *qs: Any) -> Any:
