@@ -29,13 +29,21 @@ adapter. Then the tasks section (``--tasks`` runs it alone, into
 ``results_tasks.json``, where ``--task-ids`` replaces only the rows of the
 tasks it names; ``--skip-others`` leaves it out): a 1,024-seed study of every
 built-in task with its defaults (the longest with ``max_episodes`` capped, see
-``TASK_CAPS``) and of the other algorithms on CartPole-v0, each next to the
-task stepped at random and to a vectorized NumPy Q-learner over as many seeds
+``TASK_CAPS``), of MountainCar-v0 tile coded (the ``mountaincar-tiles``
+preset) and of the other algorithms on CartPole-v0, each next to the task
+stepped at random, to a vectorized NumPy Q-learner over as many seeds
 (``benchmarks/numpy_learner.py``; a task it has no stepper for is noted, not
-measured); FrozenLake-v1's study next to its learner as a plain C loop
-(``benchmarks/c_loop_frozenlake.c``); and a 100,000-episode Blackjack-v1 study
-of 4 seeds against Gymnasium's "Solving Blackjack with Q-Learning" tutorial
-loop, per episode. Before the tasks section, XLA:CPU's intra-op threads: an
+measured) and to the same learner as a plain C loop over as many seeds on
+every core, the limit of ordinary compiled code (``benchmarks/c_loops.py``
+picks it from the row's config: ``c_loop.c`` for CartPole-v0,
+``c_loop_finite.c`` over the outcome table of any finite task,
+``c_loop_blackjack.c``, ``c_loop_mountaincar.c`` on the grid or the tiles;
+the other rows say why they have none), with the learned scores of both (the
+mean return of the last 100 episodes) and the jaxpr operations of one
+transition (``benchmarks/jaxpr_ops.py``); FrozenLake-v1's study next to its
+hand-written C loop (``benchmarks/c_loop_frozenlake.c``); and a
+100,000-episode Blackjack-v1 study of 4 seeds against Gymnasium's "Solving
+Blackjack with Q-Learning" tutorial loop, per episode. Before the tasks section, XLA:CPU's intra-op threads: an
 8-seed MountainCar-v0 study (its large table runs kernel by kernel) and a
 1,024-seed ``Config()`` study (one kernel), each on one device, with XLA's
 default of one thread per core and with one (``PJRT_NPROC=1``), in fresh
@@ -89,7 +97,7 @@ def worker_study(
     fields = dict(config or {})
     if max_episodes is not None:
         fields["max_episodes"] = max_episodes
-    config = qjax.Config(**fields)
+    config = _config_of(fields)
     start = time.perf_counter()
     study = qjax.Study(jax.random.key(0), config, num_seeds, summary_only=summary_only)
     jax.block_until_ready(study.states)
@@ -123,6 +131,8 @@ def worker_study(
         "episodes": int(episodes.sum()),
         "episodes_per_s": int(episodes.sum()) / run,
         "last_episodes_return": _last_returns(result.episode_return, episodes),
+        # The score the C loops report: the last 100 episodes' mean return.
+        "last_100_return": _last_returns(result.episode_return, episodes, 100),
         "wasted_fraction": progress.wasted_fraction,
         "peak_rss_mib": _peak_rss_mib(),
         "rss_before_run_mib": rss_before_run,
@@ -130,14 +140,31 @@ def worker_study(
     }
 
 
+def _config_of(fields: dict):
+    """The ``qjax.Config`` of a benchmark row's fields: ``Config(**fields)``,
+    or with ``"preset": name`` that preset with the other fields replaced
+    (its ``env_id`` must be the row's)."""
+    import qjax
+
+    fields = dict(fields)
+    name = fields.pop("preset", None)
+    if name is None:
+        return qjax.Config(**fields)
+    config = qjax.preset(name)
+    if fields.pop("env_id", config.env_id) != config.env_id:
+        raise ValueError(f"preset {name} is of {config.env_id}, not {fields}")
+    return config.replace(**fields) if fields else config
+
+
 def _last_returns(returns, episodes, last: int = 10) -> float:
-    """The mean return of each seed's last ``last`` episodes, over the seeds."""
+    """The mean return of each seed's last ``last`` episodes (fewer where a
+    seed ran fewer), over the seeds' episodes."""
     if returns is None:
         return float("nan")
     returns = np.asarray(returns, np.float64).reshape(episodes.size, -1)
     at = episodes[:, None] - 1 - np.arange(last)[None, :]
     picked = np.take_along_axis(returns, np.maximum(at, 0), 1)
-    return float(np.mean(np.where(at >= 0, picked, np.nan)))
+    return float(np.nanmean(np.where(at >= 0, picked, np.nan)))
 
 
 def worker_startup(num_seeds: int, cache_dir: str, started: float) -> dict:
@@ -342,6 +369,38 @@ def worker_c_loop(num_seeds: int, threads: int, source: str = "c_loop.c") -> dic
     compiler or the program does not build or run, so a machine without one
     still gets the rest of the benchmark.
     """
+    return _run_c_loop(source, [str(num_seeds), str(threads)])
+
+
+def worker_task_c_loop(
+    num_seeds: int, threads: int, config: dict, max_episodes: int | None
+) -> dict:
+    """A tasks row's learner as a plain C loop (``benchmarks/c_loops.py`` picks
+    the loop and its options from the row's ``qjax.Config``), over ``threads``
+    POSIX threads; ``{"skipped": why}`` for a config with no C loop, or as
+    :func:`worker_c_loop` skips."""
+    sys.path.insert(0, str(ROOT / "benchmarks"))
+    import c_loops
+
+    fields = dict(config)
+    if max_episodes is not None:
+        fields["max_episodes"] = max_episodes
+    try:
+        source, options, table = c_loops.c_loop_command(_config_of(fields))
+    except ValueError as error:
+        return {"skipped": str(error)}
+    with tempfile.TemporaryDirectory() as tmp:
+        if table is not None:
+            path = Path(tmp) / "table.bin"
+            path.write_bytes(table)
+            options = [*options, "--table", str(path)]
+        result = _run_c_loop(source, [str(num_seeds), str(threads), *options])
+    return {"source": source, **result}
+
+
+def _run_c_loop(source: str, arguments: list[str]) -> dict:
+    """Builds ``benchmarks/<source>`` with ``cc -O2 -march=native`` and runs it
+    with ``arguments``: its JSON line, or ``{"skipped": why}``."""
     cc = shutil.which("cc")
     if cc is None:
         return {"skipped": "no C compiler (cc) on PATH"}
@@ -361,16 +420,22 @@ def worker_c_loop(num_seeds: int, threads: int, source: str = "c_loop.c") -> dic
         if build.returncode != 0:
             return {"skipped": f"cc failed: {build.stderr.strip()[-500:]}"}
         out = subprocess.run(
-            [str(exe), str(num_seeds), str(threads)],
-            capture_output=True,
-            text=True,
-            check=False,
+            [str(exe), *arguments], capture_output=True, text=True, check=False
         )
     if out.returncode != 0:
         return {"skipped": f"{source} exited {out.returncode}: {out.stderr.strip()}"}
     result = json.loads(out.stdout.strip().splitlines()[-1])
     result["compiler"] = version.splitlines()[0] if version else cc
     return result
+
+
+def worker_jaxpr_ops(configs: list[dict]) -> list[int]:
+    """The jaxpr operations of one transition (``benchmarks/jaxpr_ops.py``) of
+    each config's loop, in one process (tracing only)."""
+    sys.path.insert(0, str(ROOT / "benchmarks"))
+    import jaxpr_ops
+
+    return [jaxpr_ops.transition_ops(_config_of(fields)) for fields in configs]
 
 
 def worker_numpy(
@@ -467,6 +532,8 @@ WORKERS = {
     "env_random": worker_env_random,
     "article": worker_article,
     "c_loop": worker_c_loop,
+    "task_c_loop": worker_task_c_loop,
+    "jaxpr_ops": worker_jaxpr_ops,
     "numpy": worker_numpy,
     "blackjack_python": worker_blackjack_python,
 }
@@ -494,7 +561,15 @@ TASK_IDS = (
     "Taxi-v3", "Taxi-v4", "WindyGridworld-sutton-barto", "DynaMaze-sutton-barto",
     "BlockingMaze-sutton-barto", "ShortcutMaze-sutton-barto",
 )  # fmt: skip
-TASK_STUDIES = tuple({"env_id": env_id} for env_id in TASK_IDS) + OTHER_STUDIES[:3]
+# MountainCar-v0 tile coded too: the "mountaincar-tiles" preset (semi-gradient
+# Sarsa over 16 tilings of 12 x 12), the tasks section's one config that is
+# not a task's default, so that tile coding has a C loop to be read against.
+MOUNTAIN_CAR_TILES = {"env_id": "MountainCar-v0", "preset": "mountaincar-tiles"}
+TASK_STUDIES = (
+    tuple({"env_id": env_id} for env_id in TASK_IDS)
+    + (MOUNTAIN_CAR_TILES,)
+    + OTHER_STUDIES[:3]
+)
 # Tasks whose default 1,024-seed study would run well over a minute here (an
 # estimate from episodes x steps x seeds at the rates measured), with the
 # max_episodes their row uses instead (the row says so): a rate needs no more.
@@ -506,6 +581,9 @@ TASK_CAPS = {
     "Blackjack-v1": 2000,
     "Pendulum-v1": 500,  # of 1,000 of 200 steps
     "FrozenLake8x8-v1": 800,  # of 4,000 of up to 200 steps
+    # A row of a preset is capped by the preset's name: tile coding's sums
+    # over 16 tilings make a transition several times a grid's.
+    "mountaincar-tiles": 200,  # of 1,000 of up to 200 steps
 }
 # The smoke run's tasks: two whose studies the other studies already measure.
 SMOKE_TASKS = ({"env_id": "FrozenLake-v1"}, {"env_id": "CliffWalking-v1"})
@@ -666,8 +744,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--task-ids",
         default="",
-        help="with --tasks: only these comma-separated env ids (and the C loop and"
-        " Blackjack rows only if FrozenLake-v1 and Blackjack-v1 are among them),"
+        help="with --tasks: only these comma-separated env ids (and the FrozenLake C"
+        " loop and Blackjack rows only if FrozenLake-v1 and Blackjack-v1 are among"
+        " them),"
         " merged into the JSON's rows by config (the other rows stay)",
     )
     parser.add_argument("--repeats", type=int, default=3, help="runs per figure")
@@ -850,9 +929,11 @@ def _tasks_section(
     only: tuple[str, ...] = (),
     earlier: list[dict] | None = None,
 ) -> None:
-    """Every built-in task's study (and the other algorithms' on CartPole-v0)
-    next to the task stepped at random and the NumPy learner, over the same
-    seeds; the FrozenLake C loop; Blackjack against Gymnasium's tutorial loop.
+    """Every built-in task's study (MountainCar's tiles, the other algorithms'
+    on CartPole-v0) next to the task stepped at random, the NumPy learner and
+    the C loop, over the same seeds, with the jaxpr operations of one
+    transition; the FrozenLake C loop; Blackjack against Gymnasium's tutorial
+    loop.
 
     ``measured`` holds rows the other studies measured already (same worker,
     same arguments), which are reused rather than run again. With ``path``,
@@ -865,10 +946,22 @@ def _tasks_section(
         studies = tuple(f for f in studies if f.get("env_id", "CartPole-v0") in only)
     steps = 100 if smoke else 1000
     numpy_seconds = 2.0 if smoke else NUMPY_SECONDS
+    caps = [
+        40 if smoke else TASK_CAPS.get(f.get("preset", f.get("env_id", "CartPole-v0")))
+        for f in studies
+    ]
+    # Tracing only, deterministic: one process for every row, no repeats.
+    ops = _run_worker(
+        "jaxpr_ops",
+        configs=[
+            {**f, **({} if cap is None else {"max_episodes": cap})}
+            for f, cap in zip(studies, caps, strict=True)
+        ],
+    )
+    threads = os.cpu_count() or 1
     rows = []
-    for fields in studies:
+    for fields, cap, jaxpr_ops in zip(studies, caps, ops, strict=True):
         env_id = fields.get("env_id", "CartPole-v0")
-        cap = 40 if smoke else TASK_CAPS.get(env_id)
         kwargs = dict(
             num_seeds=num_seeds, summary_only=False, max_episodes=cap, config=fields
         )
@@ -882,10 +975,17 @@ def _tasks_section(
                 num_steps=steps,
             )["env_steps_per_s"]  # fmt: skip
         random_rate = measured[f"random {env_id} {num_seeds}"]
-        numpy_row = _median_runs(
-            "numpy", repeats, env_id=env_id, num_seeds=num_seeds, max_episodes=cap,
-            max_seconds=numpy_seconds,
-            algorithm=fields.get("algorithm", "q_learning"),
+        if "preset" in fields:  # it learns the task's defaults only
+            numpy_row = {"env_id": env_id, "skipped": "a preset, not the defaults"}
+        else:
+            numpy_row = _median_runs(
+                "numpy", repeats, env_id=env_id, num_seeds=num_seeds,
+                max_episodes=cap, max_seconds=numpy_seconds,
+                algorithm=fields.get("algorithm", "q_learning"),
+            )  # fmt: skip
+        c_row = _median_runs(
+            "task_c_loop", repeats, num_seeds=num_seeds, threads=threads,
+            config=fields, max_episodes=cap,
         )  # fmt: skip
         rate = study["transitions_per_s"]
         row = {
@@ -903,6 +1003,15 @@ def _tasks_section(
                 if "skipped" in numpy_row
                 else rate / numpy_row["transitions_per_s"]
             ),
+            # The same learner as a plain C loop (None where it has none; the
+            # row's c_loop says why), and the two learned scores.
+            "c_loop": c_row,
+            "over_c_loop": (
+                None if "skipped" in c_row else rate / c_row["transitions_per_s"]
+            ),
+            "last_100_return": study["last_100_return"],
+            "c_last_100_return": c_row.get("last_return"),
+            "jaxpr_ops": jaxpr_ops,
             "date": time.strftime("%Y-%m-%d"),
         }
         if "algorithm" in fields:
@@ -1198,12 +1307,22 @@ def _study_line(row: dict) -> str:
     )
 
 
+def _task_name(fields: dict) -> str:
+    """A tasks row's name: the task, and the algorithm or preset if not its
+    defaults'."""
+    what = fields.get("env_id", "CartPole-v0")
+    for key in ("algorithm", "preset"):
+        if key in fields:
+            what += f", {fields[key]}"
+    return what
+
+
+def _score(value) -> str:
+    return "–" if value is None or value != value else f"{value:.3f}"
+
+
 def _task_line(row: dict) -> str:
     """One row of the tasks table (the header is in the first line printed)."""
-    fields = row["config"]
-    what = fields.get("env_id", "CartPole-v0")
-    if "algorithm" in fields:
-        what += f", {fields['algorithm']}"
     study, numpy_row = row["study"], row["numpy"]
     extra = ""
     if row.get("max_episodes_cap") is not None:
@@ -1216,27 +1335,37 @@ def _task_line(row: dict) -> str:
     else:
         numpy_part = f"NumPy {numpy_row['transitions_per_s'] / 1e6:.2f} M/s"
         ratio_part = f", study/NumPy {row['over_numpy']:.1f}x"
+    c_row = row.get("c_loop") or {"skipped": "not run"}
+    if row.get("over_c_loop") is None:
+        c_part = f"; C loop skipped ({c_row.get('skipped')})"
+    else:
+        c_part = (
+            f"; C loop ({c_row['source']}) {c_row['transitions_per_s'] / 1e6:.1f}"
+            f" M/s, study/C {row['over_c_loop']:.3f}x"
+        )
     return (
-        f"task {what} ({int(row['num_seeds']):,} seeds): study"
+        f"task {_task_name(row['config'])} ({int(row['num_seeds']):,} seeds): study"
         f" {row['transitions_per_s'] / 1e6:.2f} M transitions/s (run"
         f" {study['run_s']:.1f} s, compile {study['compile_s']:.1f} s), random"
         f" stepping {row['random_env_steps_per_s'] / 1e6:.2f} M/s, {numpy_part};"
-        f" study/random {row['over_random_stepping']:.2f}x" + ratio_part + extra
-    )
+        f" study/random {row['over_random_stepping']:.2f}x" + ratio_part + c_part
+        + f"; last-100 return: study {_score(row.get('last_100_return'))},"
+        f" C {_score(row.get('c_last_100_return'))};"
+        f" {row.get('jaxpr_ops', '–')} jaxpr ops per transition" + extra
+    )  # fmt: skip
 
 
 def _tasks_table(rows: list[dict]) -> str:
-    """The tasks section as a Markdown table (rates in millions per second)."""
+    """The tasks section as a Markdown table (rates in millions per second;
+    scores: the mean return of the last 100 episodes, qjax's and the C
+    loop's)."""
     lines = [
-        "| task | study M/s | wasted | random stepping M/s | NumPy M/s"
-        " | study / random | study / NumPy | / Q-learning study | note |",
-        "|---|---|---|---|---|---|---|---|---|",
+        "| task | study M/s | wasted | random stepping M/s | NumPy M/s | C loop M/s"
+        " | study / random | study / NumPy | study / C | / Q-learning study"
+        " | score: study | score: C | jaxpr ops | note |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for row in rows:
-        fields = row["config"]
-        what = fields.get("env_id", "CartPole-v0")
-        if "algorithm" in fields:
-            what += f", {fields['algorithm']}"
         note = []
         if row.get("max_episodes_cap") is not None:
             note.append(f"max_episodes={row['max_episodes_cap']:,}")
@@ -1248,13 +1377,22 @@ def _tasks_table(rows: list[dict]) -> str:
         else:
             numpy_rate = f"{row['numpy']['transitions_per_s'] / 1e6:.2f}"
             over_numpy = f"{over_numpy:.1f}x"
+        over_c = row.get("over_c_loop")
+        if over_c is None:
+            c_rate, over_c = "–", "–"
+        else:
+            c_rate = f"{row['c_loop']['transitions_per_s'] / 1e6:.1f}"
+            over_c = f"{over_c:.3f}x"
         lines.append(
-            f"| {what} | {row['transitions_per_s'] / 1e6:.2f}"
+            f"| {_task_name(row['config'])} | {row['transitions_per_s'] / 1e6:.2f}"
             f" | {row['study']['wasted_fraction']:.0%}"
             f" | {row['random_env_steps_per_s'] / 1e6:.2f}"
-            f" | {numpy_rate}"
-            f" | {row['over_random_stepping']:.2f}x | {over_numpy}"
+            f" | {numpy_rate} | {c_rate}"
+            f" | {row['over_random_stepping']:.2f}x | {over_numpy} | {over_c}"
             f" | {'–' if q_ratio is None else f'{q_ratio:.2f}x'}"
+            f" | {_score(row.get('last_100_return'))}"
+            f" | {_score(row.get('c_last_100_return'))}"
+            f" | {row.get('jaxpr_ops', '–')}"
             f" | {', '.join(note) or '–'} |"
         )
     return "\n".join(lines)

@@ -20,8 +20,10 @@
  *     ./c_loop NUM_SEEDS NUM_THREADS
  *
  * It prints one JSON line with the total number of transitions learned from,
- * the wall time of the training alone (thread start to thread join) and the
- * fraction of seeds that met the stopping rule within MAX_EPISODES.
+ * the wall time of the training alone (thread start to thread join), the
+ * fraction of seeds that met the stopping rule within MAX_EPISODES and the
+ * mean return (length) of each seed's last LAST_EPISODES episodes, the score
+ * bench.py reads next to qjax's.
  */
 
 #define _POSIX_C_SOURCE 199309L /* clock_gettime under -std=c99 */
@@ -63,6 +65,7 @@
 #define MIN_LEARNING 0.1
 #define MAX_LEARNING 0.5
 #define DECAY_CONSTANT 25.0
+#define LAST_EPISODES 100 /* the mean return reported is over these */
 
 /* Buckets (1, 1, 6, 3): only the pole angle and its angular velocity are
  * looked at; the cart's position and velocity each fall in a single bucket,
@@ -133,9 +136,10 @@ static double rate(int episode, double low, double high) {
     return value < low ? low : (value > high ? high : value);
 }
 
-/* Trains one agent; returns the number of transitions and sets *solved when
- * the streak rule ended training before MAX_EPISODES ran out. */
-static uint64_t train_seed(uint64_t seed, int *solved) {
+/* Trains one agent; returns the number of transitions, sets *solved when
+ * the streak rule ended training before MAX_EPISODES ran out and *last to
+ * the mean return of the last LAST_EPISODES episodes (of all, if fewer). */
+static uint64_t train_seed(uint64_t seed, int *solved, double *last) {
     /* splitmix64 adds its constant before mixing, so the raw seed works as
      * the state, zero included. */
     rng_t rng = {seed};
@@ -144,6 +148,8 @@ static uint64_t train_seed(uint64_t seed, int *solved) {
     uint64_t steps = 0;
     int streak = 0;
     *solved = 0;
+    /* The last episodes' returns, a ring: the run may stop at any episode. */
+    int returns[LAST_EPISODES], episodes = 0;
 
     for (int episode = 0; episode < MAX_EPISODES; episode++) {
         double explore = rate(episode, MIN_EXPLORE, MAX_EXPLORE);
@@ -191,6 +197,10 @@ static uint64_t train_seed(uint64_t seed, int *solved) {
             float best = q[next][1] > q[next][0] ? q[next][1] : q[next][0];
             q[prev][action] += lr * (1.0f + DISCOUNT * best - q[prev][action]);
 
+            if (terminated || truncated || t + 1 >= MAX_TIME_STEPS) {
+                /* A reward of 1 per step: the return is the length. */
+                returns[episodes++ % LAST_EPISODES] = t + 1;
+            }
             if (terminated || truncated) {
                 streak = t >= SOLVED_TIME ? streak + 1 : 0;
                 break;
@@ -203,6 +213,10 @@ static uint64_t train_seed(uint64_t seed, int *solved) {
             break;
         }
     }
+    int kept = episodes < LAST_EPISODES ? episodes : LAST_EPISODES;
+    long total = 0;
+    for (int k = 0; k < kept; k++) total += returns[k];
+    *last = kept ? (double)total / kept : 0.0;
     return steps;
 }
 
@@ -212,6 +226,7 @@ typedef struct {
     int first, stride, num_seeds; /* this thread trains first, first+stride, ... */
     uint64_t steps;
     int solved;
+    double last; /* the sum over its seeds of their last episodes' mean return */
 } job_t;
 
 /* Seeds are dealt round-robin so that every thread gets a similar mix of
@@ -222,13 +237,17 @@ static void *run_job(void *arg) {
     job_t *job = arg;
     uint64_t steps = 0;
     int solved = 0;
+    double last = 0.0;
     for (int seed = job->first; seed < job->num_seeds; seed += job->stride) {
         int ok;
-        steps += train_seed((uint64_t)seed, &ok);
+        double mean;
+        steps += train_seed((uint64_t)seed, &ok, &mean);
         solved += ok;
+        last += mean;
     }
     job->steps = steps;
     job->solved = solved;
+    job->last = last;
     return NULL;
 }
 
@@ -260,7 +279,7 @@ int main(int argc, char **argv) {
 
     double start = now_seconds();
     for (int k = 0; k < threads; k++) {
-        jobs[k] = (job_t){k, threads, num_seeds, 0, 0};
+        jobs[k] = (job_t){k, threads, num_seeds, 0, 0, 0.0};
         if (pthread_create(&ids[k], NULL, run_job, &jobs[k]) != 0) {
             fprintf(stderr, "pthread_create failed\n");
             return 1;
@@ -268,18 +287,20 @@ int main(int argc, char **argv) {
     }
     uint64_t steps = 0;
     int solved = 0;
+    double last = 0.0;
     for (int k = 0; k < threads; k++) {
         pthread_join(ids[k], NULL);
         steps += jobs[k].steps;
         solved += jobs[k].solved;
+        last += jobs[k].last;
     }
     double seconds = now_seconds() - start;
 
     printf("{\"num_seeds\": %d, \"threads\": %d, \"transitions\": %llu,"
            " \"seconds\": %.6f, \"transitions_per_s\": %.1f,"
-           " \"solved_fraction\": %.6f}\n",
+           " \"solved_fraction\": %.6f, \"last_return\": %.6f}\n",
            num_seeds, threads, (unsigned long long)steps, seconds,
-           (double)steps / seconds, (double)solved / num_seeds);
+           (double)steps / seconds, (double)solved / num_seeds, last / num_seeds);
     free(ids);
     free(jobs);
     return 0;
