@@ -43,11 +43,12 @@ mean return of the last 100 episodes) and the jaxpr operations of one
 transition (``benchmarks/jaxpr_ops.py``); FrozenLake-v1's study next to its
 hand-written C loop (``benchmarks/c_loop_frozenlake.c``); and a
 100,000-episode Blackjack-v1 study of 4 seeds against Gymnasium's "Solving
-Blackjack with Q-Learning" tutorial loop, per episode. Before the tasks section, XLA:CPU's intra-op threads: an
-8-seed MountainCar-v0 study (its large table runs kernel by kernel) and a
-1,024-seed ``Config()`` study (one kernel), each on one device, with XLA's
-default of one thread per core and with one (``PJRT_NPROC=1``), in fresh
-processes, the two alternating. Figures go to a JSON file too."""
+Blackjack with Q-Learning" tutorial loop, per episode. Before the tasks
+section, XLA:CPU's intra-op threads: an 8-seed MountainCar-v0 study (its
+large table runs kernel by kernel) and a 1,024-seed ``Config()`` study (one
+kernel), each on one device, with XLA's default of one thread per core and
+with one (``PJRT_NPROC=1``), in fresh processes, the two alternating. Figures
+go to a JSON file too."""
 
 from __future__ import annotations
 
@@ -1340,7 +1341,8 @@ def _task_line(row: dict) -> str:
         c_part = f"; C loop skipped ({c_row.get('skipped')})"
     else:
         c_part = (
-            f"; C loop ({c_row['source']}) {c_row['transitions_per_s'] / 1e6:.1f}"
+            f"; C loop ({c_row['runs'][0]['source']})"
+            f" {c_row['transitions_per_s'] / 1e6:.1f}"
             f" M/s, study/C {row['over_c_loop']:.3f}x"
         )
     return (
@@ -1372,7 +1374,9 @@ def _tasks_table(rows: list[dict]) -> str:
         q_ratio = row.get("over_q_learning")
         over_numpy = row.get("over_numpy")
         if over_numpy is None:
-            note.append("no NumPy stepper")
+            # The NumPy learner learns a task's defaults, not a preset.
+            preset = "preset" in row["config"]
+            note.append("NumPy: defaults only" if preset else "no NumPy stepper")
             numpy_rate, over_numpy = "–", "–"
         else:
             numpy_rate = f"{row['numpy']['transitions_per_s'] / 1e6:.2f}"

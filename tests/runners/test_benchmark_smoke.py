@@ -98,6 +98,18 @@ def test_benchmark_smoke_writes_every_figure(tmp_path):
         assert row["over_random_stepping"] > 0 and row["over_numpy"] > 0
         assert row["numpy"]["transitions_per_s"] > 0
         assert row["numpy"]["transitions"] > 0 and row["numpy"]["max_episodes"] == 40
+        # The jaxpr operations of one transition, and the same learner as a
+        # plain C loop over the task's outcome table (or why not: no cc).
+        assert row["jaxpr_ops"] > 0
+        c_loop = row["c_loop"]
+        if "skipped" in c_loop:
+            assert row["over_c_loop"] is None
+        else:
+            assert c_loop["runs"][0]["source"] == "c_loop_finite.c"
+            assert c_loop["transitions_per_s"] > 0 and row["over_c_loop"] > 0
+            assert c_loop["episodes"] == 8 * 40 and c_loop["last_episodes"] == 40
+            assert row["c_last_100_return"] == c_loop["last_return"]
+        assert row["last_100_return"] == row["study"]["last_100_return"]
     assert "| task | study M/s |" in proc.stdout
     lake = report["c_loop_frozenlake"]
     assert "skipped" in lake or (
