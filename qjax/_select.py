@@ -78,10 +78,13 @@ def _set_cells_by_lane(axis_size, in_batched, values, rows, cols, new):
         return x if batched else jnp.broadcast_to(x, (axis_size, *x.shape))
 
     values, rows, cols, new = map(lanes, (values, rows, cols, new), in_batched)
-    shape = jnp.broadcast_shapes(rows.shape, cols.shape, new.shape)
-    rows, cols, new = (
-        jnp.broadcast_to(x, shape).reshape(axis_size, -1) for x in (rows, cols, new)
-    )
+    shape = jnp.broadcast_shapes(rows.shape[1:], cols.shape[1:], new.shape[1:])
+
+    def each(x):  # (axis_size, k): the lane's cells, in order
+        x = x.reshape(axis_size, *(1,) * (len(shape) + 1 - x.ndim), *x.shape[1:])
+        return jnp.broadcast_to(x, (axis_size, *shape)).reshape(axis_size, -1)
+
+    rows, cols, new = map(each, (rows, cols, new))
     new = new.astype(values.dtype)
     rest = (0,) * (values.ndim - 3)
     one = (1,) * values.ndim

@@ -38,3 +38,51 @@ def test_both_layouts_give_the_same_bits(fields, monkeypatch):
     array = _train(config, 0, monkeypatch)
     for a, b in zip(jax.tree.leaves(cells), jax.tree.leaves(array), strict=True):
         np.testing.assert_array_equal(np.asarray(a), np.asarray(b))
+
+
+@pytest.mark.parametrize("tiles", [False, True])
+@pytest.mark.parametrize("batched", ["all", "table", "indices"])
+def test_lane_by_lane_writes_equal_a_scatter(tiles, batched):
+    # qjax._select.set_cells under vmap: a loop over the lanes of dynamic update
+    # slices, which must write what the scatter writes, whichever of its
+    # arguments vary with the lane.
+    from qjax._select import set_cells
+
+    rng = np.random.default_rng(0)
+    lanes, rows, cols = 5, 7, 3
+    shape = (lanes, 4) if tiles else (lanes,)
+    values = rng.normal(size=(lanes, rows, cols)).astype(np.float32)
+    # Distinct rows within a lane, as a tile-coded state's are.
+    k = 4 if tiles else 1
+    r = np.stack([rng.permutation(rows)[:k] for _ in range(lanes)])
+    r = r.reshape(shape).astype(np.int32)
+    # One action per lane, also for a tile-coded state's several rows.
+    c = rng.integers(0, cols, size=lanes).astype(np.int32)
+    new = rng.normal(size=shape).astype(np.float32)
+    axes = {
+        "all": (0, 0, 0, 0),
+        "table": (0, None, None, None),
+        "indices": (None, 0, 0, 0),
+    }[batched]
+    args = [
+        jax.numpy.asarray(x if axis == 0 else x[0])
+        for x, axis in zip((values, r, c, new), axes, strict=True)
+    ]
+
+    def scatter(v, r, c, x):
+        return v.at[r, c].set(x)
+
+    got = jax.jit(jax.vmap(set_cells, in_axes=axes, axis_size=lanes))(*args)
+    want = jax.vmap(scatter, in_axes=axes, axis_size=lanes)(*args)
+    np.testing.assert_array_equal(np.asarray(got), np.asarray(want))
+    # Unbatched, it is the scatter itself.
+    one = [jax.numpy.asarray(x[0]) for x in (values, r, c, new)]
+    np.testing.assert_array_equal(
+        np.asarray(set_cells(*one)), np.asarray(scatter(*one))
+    )
+
+
+def test_tables_up_to_lane_write_max_are_written_by_lane():
+    assert QCells(48, 4).by_lane  # CliffWalking's
+    assert QCells(500, 6).by_lane  # Taxi's
+    assert not QCells(6400, 3).by_lane  # MountainCar's 80 x 80 grid
