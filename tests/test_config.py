@@ -427,10 +427,10 @@ def test_config_sizes_follow_the_memory_limit(monkeypatch):
     monkeypatch.setenv("QJAX_MEMORY_LIMIT", "100000")
     with pytest.raises(
         ValueError,
-        match=r"Config\.max_episodes=10000 needs about 320 kB"
+        match=r"Config\.max_episodes=20000 needs about 160 kB"
         r".*QJAX_MEMORY_LIMIT allows 100 kB",
     ):
-        qjax.Config(max_episodes=10_000)
+        qjax.Config(max_episodes=20_000)
     with pytest.raises(
         ValueError, match=r"Config\.buckets=\(1, 1, 100, 200\).*20,000 rows x 2 actions"
     ):

@@ -28,9 +28,10 @@ from qjax._memory import format_bytes, memory_limit
 # own step, rate / tilings, stays small). A plain table's rate is the share of
 # the way to the target a step goes, so more than 1 would overshoot it.
 MAX_TILED_LEARNING_RATE = 2.0
-# Bytes per episode of the rate tables built on the host: float64 episodes,
-# values and rates while computing, float32 explore and learning rates kept.
-RATE_BYTES_PER_EPISODE = 3 * 8 + 2 * 4
+# Bytes per episode of the rate tables built on the host: the float32 explore
+# and learning rates kept (the float64 values are computed in blocks of
+# SCHEDULE_BLOCK episodes, see _rates).
+RATE_BYTES_PER_EPISODE = 2 * 4
 
 DOCS = {
     "explore_schedule": "optax-style schedule episode -> exploration rate; None:"
@@ -248,8 +249,13 @@ def _rates(config: Any, low: Any, high: Any) -> np.ndarray | None:
     arrays = [concrete(v) for v in (low, high, config.decay_constant)]
     if any(a is None for a in arrays):
         return None  # traced: the schedule is evaluated in the loop instead
-    low, high, constant = np.broadcast_arrays(*arrays)
-    episodes = np.arange(config.max_episodes, dtype=np.float64)
-    value = 1.0 - np.log10((episodes + 1.0) / constant[..., None])
-    rates = np.maximum(low[..., None], np.minimum(high[..., None], value))
-    return rates.astype(np.float32)
+    low, high, constant = (a[..., None] for a in np.broadcast_arrays(*arrays))
+    rates = np.empty((*low.shape[:-1], config.max_episodes), np.float32)
+    # In blocks, so that the float64 temporaries stay small (a few blocks of
+    # SCHEDULE_BLOCK episodes) however many episodes there are.
+    for start in range(0, config.max_episodes, SCHEDULE_BLOCK):
+        stop = min(start + SCHEDULE_BLOCK, config.max_episodes)
+        episodes = np.arange(start, stop, dtype=np.float64)
+        value = 1.0 - np.log10((episodes + 1.0) / constant)
+        rates[..., start:stop] = np.maximum(low, np.minimum(high, value))
+    return rates

@@ -11,6 +11,7 @@ policy.gif, policy.png) -> the printed summary (:mod:`qjax.cli._train_report`).
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import math
 import pathlib
 import sys
@@ -107,8 +108,12 @@ def _run(
         with _interrupts.on_exit(
             lambda: f"{PROG} train: interrupted; {where_to_resume()}"
         ):
+            # The checkpoint's arrays go to the study and are then let go: no
+            # frame keeps them while training (see _run_study).
+            saved = [plan.checkpoint]
+            plan = dataclasses.replace(plan, checkpoint=None)
             outcome = _run_study(
-                run_dir, config, info, plan.checkpoint, args, timing, where_to_resume
+                run_dir, config, info, saved, args, timing, where_to_resume
             )
             if isinstance(outcome, int):
                 return outcome
@@ -147,13 +152,15 @@ def _run_study(
     run_dir: pathlib.Path,
     config: Config,
     info: RunInfo,
-    saved: dict[str, np.ndarray] | None,
+    saved: list[dict[str, np.ndarray] | None],
     args: Any,
     timing: dict[str, float],
     where_to_resume: Callable[[], str],
 ):
     """Trains (or continues) the study; returns (result, seconds) or an exit status.
 
+    ``saved`` holds the checkpoint's arrays to start from (or None); they are
+    taken out of it, so that nothing holds them once they are on the devices.
     A signal while compiling ends the process at once (the run directory is
     as it was); while training, see :class:`~qjax.cli._interrupts.Interrupts`.
     """
@@ -180,8 +187,10 @@ def _run_study(
     try:
         bar.start()
         study = Study(jax.random.key(info.seed), config, info.num_seeds)
-        if saved is not None:
-            load_checkpoint(study, saved, info, checkpoint)
+        arrays = saved.pop()  # the caller's list lets go of them
+        if arrays is not None:
+            load_checkpoint(study, arrays, info, checkpoint)
+            arrays = None  # on the devices now
         compile_seconds = study.compile()
         bar.begin(study)
         with interrupts:

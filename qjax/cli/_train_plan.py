@@ -18,6 +18,7 @@ import pathlib
 import sys
 from typing import Any, Literal
 
+import jax
 import numpy as np
 
 from qjax._config import Config
@@ -33,6 +34,7 @@ from qjax.cli._train_flags import (
 )
 from qjax.rundir import _rundir
 from qjax.rundir._rundir import RunDirError, RunInfo
+from qjax.runners._study import study_layout, study_schedule
 from qjax.training._sizes import SizeError, check_training_size, training_sizes
 
 
@@ -58,22 +60,39 @@ def plan_run(args: Any, given: dict[str, list[str]]) -> Plan:
     """
     plan = _plan(args, given)
     if plan.mode != "finish":
-        check_size(plan.config, plan.info)
+        check_size(plan.config, plan.info, pictures=args.pictures)
     return plan
 
 
-def check_size(config: Config, info: RunInfo) -> None:
+def run_layout(num_seeds: int) -> dict[str, int]:
+    """How the run's Study lays out its seeds on this machine's devices
+    (``qjax.runners._study.study_layout``), as :func:`check_training_size`
+    takes it."""
+    devices = jax.devices()
+    schedule = study_schedule(devices[0].platform)
+    block, _, padded = study_layout(num_seeds, len(devices), schedule.block_seeds)
+    return {"padded": padded, "num_devices": len(devices), "block": block}
+
+
+def check_size(config: Config, info: RunInfo, *, pictures: bool = True) -> None:
     """A UsageError if the run cannot fit, naming what drives its size:
     --max-episodes; the algorithm's static flags (--n-steps 100000000: its
-    state), where the run would fit with their defaults; else --seeds."""
+    state), where the run would fit with their defaults; else --seeds.
+
+    The estimate counts what the command holds beside the study: the
+    checkpoint's host copy, results.npz's writer and, with ``pictures``,
+    learning_curve.png's copies of the per-episode arrays."""
     try:
-        check_training_size(config, info.num_seeds, checkpoint=True)
+        check_training_size(
+            config, info.num_seeds, checkpoint=True, outputs=True,
+            pictures=pictures, **run_layout(info.num_seeds),
+        )  # fmt: skip
     except SizeError as error:
         static = _static_flags(config)
         if error.field == "max_episodes":
             name = f"{flag('max_episodes')} {config.max_episodes}"
             remedy = f"use fewer {flag('max_episodes')} or {flag('seeds')}"
-        elif static and _fits_with_defaults(config, info):
+        elif static and _fits_with_defaults(config, info, pictures):
             name = " ".join(f"{flag(f)} {v}" for f, v in static.items())
             remedy = f"use a smaller {' or '.join(flag(f) for f in static)}"
         else:
@@ -92,12 +111,15 @@ def _static_flags(config: Config) -> dict[str, Any]:
     return {fields[k]: v for k, v in static.items() if k in fields}
 
 
-def _fits_with_defaults(config: Config, info: RunInfo) -> bool:
+def _fits_with_defaults(config: Config, info: RunInfo, pictures: bool) -> bool:
     """Whether the run would fit with its algorithm's static arguments at
     their defaults (its hyperparameters do not change sizes)."""
     name, _ = parse_name(config.algorithm.name)
     default = config.replace(algorithm=ALGORITHMS[name]())
-    sizes = training_sizes(default, info.num_seeds, checkpoint=True)
+    sizes = training_sizes(
+        default, info.num_seeds, checkpoint=True, outputs=True, pictures=pictures,
+        **run_layout(info.num_seeds),
+    )  # fmt: skip
     return sizes.total <= memory_limit().bytes
 
 

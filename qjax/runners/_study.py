@@ -119,6 +119,20 @@ def study_schedule(platform: str, *, fused: bool | None = None) -> StudySchedule
     )
 
 
+def study_layout(
+    num_seeds: int, num_devices: int, block_seeds: int
+) -> tuple[int, int, int]:
+    """``(block, per_device, padded)``: the lanes of a block, of a device and
+    of the study, for ``num_seeds`` seeds on ``num_devices`` devices in
+    blocks of at most ``block_seeds``."""
+    per_device = math.ceil(num_seeds / num_devices)
+    # At least two lanes, so that a block rounds as every batch does (see
+    # qjax.training._train); a second lane of padding costs little.
+    block = max(MIN_LANES, min(block_seeds, per_device))
+    per_device = math.ceil(per_device / block) * block
+    return block, per_device, per_device * num_devices
+
+
 def use_cpu_cores(count: int | None = None) -> int:
     """Makes JAX expose ``count`` CPU devices (default: one per core).
 
@@ -222,17 +236,15 @@ class Study:
         self.schedule = schedule
         self.mesh = Mesh(np.array(devices), ("seeds",))
         self.num_devices = len(devices)
-        per_device = math.ceil(self.num_seeds / self.num_devices)
-        # At least two lanes, so that a block rounds as every batch does (see
-        # qjax.training._train); a second lane of padding costs little.
-        self.block = max(MIN_LANES, min(block_seeds, per_device))
-        self.per_device = math.ceil(per_device / self.block) * self.block
-        self.padded = self.per_device * self.num_devices
+        self.block, self.per_device, self.padded = study_layout(
+            self.num_seeds, self.num_devices, block_seeds
+        )
         # Before anything is allocated or compiled: a ValueError naming
         # Config.max_episodes or num_seeds if the states cannot fit.
         check_training_size(
-            config, self.num_seeds, summary_only=summary_only, padded=self.padded
-        )
+            config, self.num_seeds, summary_only=summary_only, padded=self.padded,
+            num_devices=self.num_devices, block=self.block,
+        )  # fmt: skip
         self._sharding = NamedSharding(self.mesh, P("seeds"))
         self._advance = _compile_advance(self.mesh, self.block)
         self._key = as_key(key)
@@ -414,16 +426,17 @@ class Study:
         Seeds still running are reported as they stand.
         """
         args = (self.states, self.config)
+        # The padding lanes are cut inside the program, so that XLA computes
+        # (and allocates) the per-episode arrays of the real seeds only.
         final = _export.compiled(
-            "finalize", _finalize_body, args, self.config,
-            parts={"mesh": _mesh_parts(self.mesh)},
+            "finalize", _finalize_body(self.num_seeds), args, self.config,
+            parts={"mesh": _mesh_parts(self.mesh), "num_seeds": self.num_seeds},
             compiler_options=COMPILER_OPTIONS,
         )  # fmt: skip
-        out = (final or _finalize)(*args)
+        out = (final or _finalize_fn(self.num_seeds))(*args)
         if self.mesh.is_multi_process:
             # Every process gets the whole result (np.asarray works on it).
             out = _replicate(self.mesh)(out)
-        out = jax.tree.map(lambda x: x[: self.num_seeds], out)
         warn_if_not_finite(out, "study")
         return out
 
@@ -521,8 +534,22 @@ def _replicate(mesh: Mesh):
 
 
 _episodes_done = jax.jit(jax.vmap(num_episodes_done))
-_finalize_body = jax.vmap(finalize, in_axes=(0, None))
-_finalize = jax.jit(_finalize_body, compiler_options=COMPILER_OPTIONS)
+
+
+@functools.cache
+def _finalize_body(num_seeds: int):
+    """Every seed's TrainResult, the padding lanes cut (not jitted)."""
+
+    def final(states, config):
+        out = jax.vmap(finalize, in_axes=(0, None))(states, config)
+        return jax.tree.map(lambda x: x[:num_seeds], out)
+
+    return final
+
+
+@functools.cache
+def _finalize_fn(num_seeds: int):
+    return jax.jit(_finalize_body(num_seeds), compiler_options=COMPILER_OPTIONS)
 
 
 @functools.cache

@@ -1,21 +1,46 @@
 """Sizes up front: the memory a study of a config needs, before allocating it.
 
-:func:`training_sizes` estimates, from the config and the number of seeds
-alone (``jax.eval_shape``: nothing is allocated or compiled), the bytes of
+:func:`training_sizes` estimates, from the config and the study's layout alone
+(``jax.eval_shape``: nothing is allocated or compiled), the bytes a study
+holds at its peak. The parts (all seeds together; ``P`` lanes held, the real
+seeds and the padding a study adds to fill whole blocks on every device):
 
-* ``loop_state``: every seed's loop state without its records (the
+* ``loop_state``: every lane's loop state without its records (the
   algorithm's state, ``config.algorithm.init``, the environment's state, the
   keys, the solve rule's window and the scalars of
   :class:`~qjax.internal.TrainState`);
-* ``episode_records``: the per-episode records the loop keeps, 3 arrays x
-  4 bytes x ``max_episodes`` per seed (none when summary-only);
-* ``result``: the :class:`~qjax.TrainResult` (the Q-table, the algorithm's
-  result tables, its final state, 5 per-episode arrays x 4 bytes x
-  ``max_episodes``, scalars);
+* ``episode_records``: the per-episode records every lane keeps, 3 arrays (5
+  with ``record_td_error``) x 4 bytes x ``max_episodes`` (none when
+  summary-only);
+* ``working``: XLA's temporaries of the device call, one copy of the blocks
+  being advanced (each device gathers a block of lanes, advances it and
+  scatters it back into the donated states);
+* ``finishing``: those of the final call, and the copies of its result on
+  every device where the seeds do not divide evenly among the devices;
+* ``rates``: the config's per-episode rate tables (``explore_rates``,
+  ``learning_rates``: float32, 4 bytes an episode each), on the host and
+  copied to every device for each call;
+* ``result``: the :class:`~qjax.TrainResult` of the real seeds (the Q-table,
+  the algorithm's result tables, its final state, 5 per-episode arrays (7
+  with TD errors) x 4 bytes x ``max_episodes``, scalars);
 * ``checkpoint``: a host copy of the loop states and records
-  (``Study.state_arrays``, what ``qjax train`` writes to checkpoint.npz).
+  (``Study.state_arrays``, what ``qjax train`` writes to checkpoint.npz) and
+  the writer's buffers;
+* ``outputs``: what ``qjax train`` holds beside the result while writing it
+  (a host copy gathered from several devices, the ``.npz`` writer's buffers)
+  and drawing learning_curve.png (float64 copies and masks of the
+  per-episode arrays).
 
-:func:`check_training_size` refuses what their sum cannot fit in
+These are not all held at once: :attr:`TrainingSizes.total` is the largest
+of the phases a run goes through, each the sum of what it holds (training:
+the states, their working copy and the rate tables; a checkpoint: the states
+and their host copy; the final call: the states and the result; the command's
+outputs: the result and its copies). The figures follow what the
+measurements in ``tests/training/test_sizes.py`` find (the peak resident
+memory of a fresh process, less a small run's), with :data:`SLACK` over them
+for the allocator's fragmentation.
+
+:func:`check_training_size` refuses a total that does not fit in
 :func:`qjax._memory.memory_limit` with a :class:`SizeError` that names the
 field to change. The config's own sizes (the table, the rate tables) are
 checked by :class:`~qjax.Config` at construction; an evaluation's by
@@ -34,23 +59,52 @@ from qjax._config import Config
 from qjax._memory import format_bytes, memory_limit
 from qjax.training._state import init_state
 
-# Per episode and seed: the loop's records (length, return, streak) and the
-# result's arrays (those three, explore and learning rate), 4 bytes each.
+# Per episode and lane: the loop's records (length, return, streak; the TD
+# errors' two with Config.record_td_error); per episode and seed: the
+# result's arrays (those, explore and learning rate). 4 bytes each.
 RECORD_ARRAYS = 3
 RESULT_ARRAYS = 5
+TD_ARRAYS = 2
+# The .npz writer's buffers (numpy writes an array in chunks of 16 MiB, zlib
+# and zipfile buffer one more) and a small run's own (compiled programs and
+# the like are in the baseline a measurement subtracts).
+WRITER_BYTES = 2 * 16 * 2**20
+# learning_curve.png: per episode and seed, the float64 copy of the scores,
+# their success rate (cumulative sums, float64), the masks and the masked
+# copy that the quantiles sort (qjax.analysis._plots).
+PICTURE_BYTES_PER_EPISODE = 8 * 8
+# Over the sum of the parts: what the allocator holds besides (freed buffers
+# it keeps, pages of arrays a call copies to the device and back).
+SLACK = 1.5
 
 
 class TrainingSizes(NamedTuple):
-    """Bytes of a study's parts (all seeds together)."""
+    """Bytes of a study's parts (all seeds together); ``total``: its peak."""
 
     loop_state: int
     episode_records: int
+    working: int
+    rates: int
     result: int
     checkpoint: int
+    outputs: int
+    finishing: int = 0
+
+    @property
+    def phases(self) -> dict[str, int]:
+        """The bytes held in each phase of a run (before :data:`SLACK`)."""
+        states = self.loop_state + self.episode_records
+        return {
+            "training": states + self.working + self.rates,
+            "checkpoint": states + self.checkpoint + self.rates,
+            "result": states + self.finishing + self.rates + self.result,
+            "outputs": self.rates + self.result + self.outputs,
+        }
 
     @property
     def total(self) -> int:
-        return sum(self)
+        """The peak: the largest phase, with :data:`SLACK`."""
+        return int(SLACK * max(self.phases.values()))
 
 
 def _tree_bytes(tree) -> int:
@@ -79,34 +133,86 @@ def algorithm_state_bytes(config: Config) -> int:
     return _tree_bytes(jax.tree.leaves(shapes))
 
 
+def _writer(data: int) -> int:
+    """The ``.npz`` writer's buffers for ``data`` bytes of arrays: a chunk of
+    each array (at most 16 MiB) and the compressor's copy of it."""
+    return min(WRITER_BYTES, 2 * data)
+
+
 def training_sizes(
     config: Config,
     num_seeds: int,
     *,
     summary_only: bool = False,
     checkpoint: bool = False,
+    padded: int | None = None,
+    num_devices: int = 1,
+    block: int | None = None,
+    outputs: bool = False,
+    pictures: bool = False,
 ) -> TrainingSizes:
     """The bytes a study of ``num_seeds`` seeds of ``config`` needs, by part.
 
     Args:
       config: the :class:`~qjax.Config`.
-      num_seeds: seeds held at once (a study's, padding included).
+      num_seeds: the real seeds.
       summary_only: no per-episode records or result arrays.
       checkpoint: count a host copy of the loop states (checkpoints).
+      padded: the lanes held, padding included (a study pads to whole
+        blocks on every device); None: ``num_seeds``.
+      num_devices: the devices the lanes are sharded over (the rate tables
+        are copied to each).
+      block: lanes one device advances at once (its working copy); None: all
+        of its lanes.
+      outputs: count what ``qjax train`` holds while writing results.npz.
+      pictures: count learning_curve.png's copies too.
 
     Returns:
       A :class:`TrainingSizes`.
     """
     seeds = int(num_seeds)
-    state = seed_state_bytes(config) * seeds
-    episodes = 0 if summary_only else config.max_episodes * 4 * seeds
-    records = RECORD_ARRAYS * episodes
-    tables = 1 + (2 if config.algorithm.result_tables is not None else 0)
+    lanes = seeds if padded is None else int(padded)
+    devices = max(1, int(num_devices))
+    per_device = math.ceil(lanes / devices)
+    block = per_device if block is None else min(int(block), per_device)
+    td = TD_ARRAYS if config.record_td_error else 0
+    episodes = 0 if summary_only else config.max_episodes
+    state = seed_state_bytes(config)
+    lane_records = (RECORD_ARRAYS + td) * 4 * episodes
+    # The device call gathers a block of lanes on each device and advances
+    # that copy; the final call computes the per-episode arrays with a
+    # temporary of about one int32 array per device.
+    working = devices * block * (state + lane_records)
+    tables = sum(r is not None for r in (config.explore_rates, config.learning_rates))
+    rates = tables * 4 * config.max_episodes * (1 + devices)
     table = config.num_states * config.num_actions * 4
+    kept = 1 + (2 if config.algorithm.result_tables is not None else 0)
     learned = algorithm_state_bytes(config)  # TrainResult.algorithm_state
-    result = (tables * table + learned + 12) * seeds + RESULT_ARRAYS * episodes
-    copy = state + records if checkpoint else 0
-    return TrainingSizes(state, records, result, copy)
+    per_seed = kept * table + learned + 12 + (RESULT_ARRAYS + td) * 4 * episodes
+    result = per_seed * seeds
+    held = lanes * (state + lane_records)
+    copy = held + _writer(held) if checkpoint else 0
+    # The final call's result: sharded over the devices where the seeds
+    # divide evenly, else on every device whole; its temporaries, about 3
+    # int32 per episode on each device.
+    copies = 1 if seeds % devices == 0 else devices
+    extra = 0
+    if outputs:
+        # np.asarray gathers a result spread over several devices; the
+        # writer buffers a chunk.
+        extra = (result if devices > 1 else 0) + _writer(result)
+        if pictures:
+            extra += PICTURE_BYTES_PER_EPISODE * episodes * seeds
+    return TrainingSizes(
+        loop_state=state * lanes,
+        episode_records=lane_records * lanes,
+        working=working,
+        rates=rates,
+        result=result,
+        checkpoint=copy,
+        outputs=extra,
+        finishing=(copies - 1) * result + devices * 3 * 4 * episodes,
+    )
 
 
 class SizeError(ValueError):
@@ -154,29 +260,36 @@ def check_training_size(
     summary_only: bool = False,
     checkpoint: bool = False,
     padded: int | None = None,
+    num_devices: int = 1,
+    block: int | None = None,
+    outputs: bool = False,
+    pictures: bool = False,
 ) -> TrainingSizes:
     """:func:`training_sizes`, refused if the total exceeds the memory limit.
 
     Args:
-      config, num_seeds, summary_only, checkpoint: as :func:`training_sizes`.
-      padded: the seeds actually held (a study pads to whole blocks); None:
-        ``num_seeds``. Messages name ``num_seeds``.
+      config, num_seeds, summary_only, checkpoint, padded, num_devices,
+        block, outputs, pictures: as :func:`training_sizes`. Messages name
+        ``num_seeds``.
 
     Raises:
       SizeError: (a ValueError) naming ``Config.max_episodes`` or
         ``num_seeds``, whichever drives the larger part, with the figures.
     """
-    held = int(num_seeds if padded is None else padded)
-    sizes = training_sizes(
-        config, held, summary_only=summary_only, checkpoint=checkpoint
-    )
+    layout = dict(
+        checkpoint=checkpoint, padded=padded, num_devices=num_devices,
+        block=block, outputs=outputs, pictures=pictures,
+    )  # fmt: skip
+    sizes = training_sizes(config, num_seeds, summary_only=summary_only, **layout)
     limit = memory_limit()
     if sizes.total <= limit.bytes:
         return sizes
     seeds = int(num_seeds)
-    episodes = 0 if summary_only else config.max_episodes * 4 * held
-    per_episode = (RESULT_ARRAYS + RECORD_ARRAYS * (2 if checkpoint else 1)) * episodes
-    per_seed = sizes.total - per_episode
+    # Without the per-episode arrays (records, results, rate tables): what
+    # the seeds' states and tables need.
+    base = training_sizes(config, num_seeds, summary_only=True, **layout)
+    per_seed = base._replace(rates=0).total
+    per_episode = sizes.total - per_seed
     if per_episode >= per_seed:
         error = SizeError(
             "max_episodes", config.max_episodes, seeds, per_episode, sizes, limit.text

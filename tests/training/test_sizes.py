@@ -1,0 +1,121 @@
+"""The size estimate against what a run really holds at its peak.
+
+Each size runs in a fresh process (the library's ``qjax.Study``, or ``qjax
+train`` through :func:`qjax.cli.main`); its peak resident memory
+(``ru_maxrss`` of that child, from ``os.wait4``), less a small run's of the
+same path, must lie between the estimate's half and the estimate
+(:func:`qjax.training.training_sizes`, computed in the child for the layout
+its study uses). The runs stop after their first episode (``streak_to_end=0``,
+``solved_time=1``) but hold every episode's records, so that the memory is
+large and the run short.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures
+import json
+import os
+import subprocess
+import sys
+import textwrap
+
+import pytest
+
+QUICK = {"streak_to_end": 0, "solved_time": 1}
+
+CHILD = textwrap.dedent(
+    """
+    import json, os, sys
+    kind, fields, seeds, out = sys.argv[1:]
+    fields, seeds = json.loads(fields), int(seeds)
+    import jax, qjax
+    from qjax.training import training_sizes
+    if kind == "lib":
+        config = qjax.Config(**fields)
+        study = qjax.Study(jax.random.key(0), config, seeds)
+        sizes = training_sizes(
+            config, seeds, padded=study.padded, num_devices=study.num_devices,
+            block=study.block,
+        )
+        print(json.dumps({"estimate": sizes.total}), flush=True)
+        jax.block_until_ready(study.run())
+        os._exit(0)
+    qjax.use_cpu_cores()  # as qjax.cli.main does, before JAX starts
+    from qjax.cli import main
+    from qjax.cli._train_plan import run_layout
+    sizes = training_sizes(
+        qjax.Config(**fields), seeds, checkpoint=True, outputs=True,
+        pictures=True, **run_layout(seeds),
+    )
+    print(json.dumps({"estimate": sizes.total}), flush=True)
+    argv = ["train", "--seeds", str(seeds), "--out", out, "--no-progress"]
+    for name, value in fields.items():
+        argv += ["--" + name.replace("_", "-"), str(value)]
+    status = main(argv)
+    sys.stdout.flush()
+    os._exit(status)
+    """
+)
+
+
+def _peak(kind: str, fields: dict, seeds: int, out: str) -> tuple[int, int]:
+    """(peak resident bytes, estimated bytes) of one run in a fresh process."""
+    env = dict(os.environ, QJAX_CACHE_DIR="off")
+    child = subprocess.Popen(
+        [sys.executable, "-c", CHILD, kind, json.dumps(fields), str(seeds), out],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        env=env,
+        text=True,
+    )
+    stdout, stderr = child.stdout.read(), child.stderr.read()
+    _, status, usage = os.wait4(child.pid, 0)
+    assert os.waitstatus_to_exitcode(status) == 0, stderr[-3000:]
+    estimate = json.loads(stdout.splitlines()[0])["estimate"]
+    return usage.ru_maxrss * 1024, estimate
+
+
+SIZES = {
+    # name: (path, Config fields, seeds)
+    "episodes": ("lib", {"max_episodes": 4_000_000, **QUICK}, 1),
+    "seeds": ("lib", {"max_episodes": 20_000, **QUICK}, 1000),
+    "table": (
+        "lib",
+        {"env_id": "MountainCar-v0", "buckets": (60, 60), "max_episodes": 10, **QUICK},
+        2048,
+    ),
+    "tiles": (
+        "lib",
+        {"tilings": 32, "buckets": (1, 1, 20, 20), "max_episodes": 10, **QUICK},
+        256,
+    ),
+    "command": ("cli", {"max_episodes": 2_000_000, **QUICK}, 1),
+}
+BASELINES = {
+    "lib": ("lib", {"max_episodes": 10, **QUICK}, 1),
+    "cli": ("cli", {"max_episodes": 10, **QUICK}, 1),
+}
+
+
+@pytest.mark.slow
+def test_the_estimate_holds_the_peak_within_a_factor_of_two(tmp_path):
+    runs = {**{f"base {k}": v for k, v in BASELINES.items()}, **SIZES}
+    with concurrent.futures.ThreadPoolExecutor(3) as pool:
+        futures = {
+            name: pool.submit(_peak, kind, fields, seeds, str(tmp_path / name))
+            for name, (kind, fields, seeds) in runs.items()
+        }
+        peaks = {name: future.result() for name, future in futures.items()}
+    report = []
+    for name, (kind, _, _) in SIZES.items():
+        peak, estimate = peaks[name]
+        used = peak - peaks[f"base {kind}"][0]
+        report.append(
+            f"{name}: {used / 1e6:.0f} MB over a small run, estimate"
+            f" {estimate / 1e6:.0f} MB ({estimate / used:.2f}x)"
+        )
+    print("\n".join(report))
+    for (name, (kind, _, _)), line in zip(SIZES.items(), report, strict=True):
+        peak, estimate = peaks[name]
+        used = peak - peaks[f"base {kind}"][0]
+        assert used <= estimate <= 2 * used, line
