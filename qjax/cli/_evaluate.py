@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import pathlib
+import sys
 from typing import Annotated
 
 import jax
@@ -13,6 +14,7 @@ import tyro
 from qjax._memory import INT32_MAX
 from qjax.cli._flags import MAX_SEED, UsageError, arg, check_int
 from qjax.cli._render import check_seed_index
+from qjax.envs._gymnasium import ModelSizeError
 from qjax.exact import exact_scores
 from qjax.rundir import _rundir
 from qjax.rundir._rundir import RunDirError
@@ -167,7 +169,12 @@ def run(args: Evaluate, argv: list[str], given: dict[str, list[str]]) -> int:
                 type(s)(s[0].mean(), s[1].min(), s[2].mean(), s[3].min(), s[4].mean()),
             )
         )
-    exact = None if config.env.model is None else exact_scores(q_tables, config)
+    exact = None
+    if config.env.model is not None:
+        try:
+            exact = exact_scores(q_tables, config)
+        except ModelSizeError as error:  # too large to tabulate: no exact column
+            print(f"no exact scores: {error}", file=sys.stderr)
     if exact is not None:
         print(
             header

@@ -9,6 +9,7 @@ picture, for a grid task or a two-feature Box table).
 from __future__ import annotations
 
 import pathlib
+import sys
 import time
 from typing import Any
 
@@ -18,6 +19,7 @@ from qjax._config import Config
 from qjax.analysis._plots import plot_learning_curve, save_figure
 from qjax.analysis._stats import summarize
 from qjax.cli._render import POLICY_EPISODE_SEED, policy_episode, save_animation
+from qjax.envs._gymnasium import ModelSizeError
 from qjax.exact import exact_scores
 from qjax.rendering._policy_map import has_policy_map, plot_policy_map
 from qjax.rendering._q_table import has_q_table_map, plot_q_table
@@ -90,7 +92,11 @@ def _exact_summary(result: Any, config: Config) -> dict[str, Any] | None:
     """The exact score of each seed's greedy policy, where the task's MDP is known."""
     if config.env.model is None:
         return None
-    values, fractions, best = exact_scores(result.q_table, config)
+    try:
+        values, fractions, best = exact_scores(result.q_table, config)
+    except ModelSizeError as error:  # a task too large to tabulate trains all the same
+        print(f"summary.json has no exact scores: {error}", file=sys.stderr)
+        return None
     median = float(np.median(values))
     # JSON has no infinity: null marks a greedy policy that never ends its
     # episodes (worth -inf with no time limit).

@@ -45,6 +45,7 @@ from typing import Any
 import numpy as np
 
 from qjax._checks import as_int, as_real, check_finite
+from qjax._memory import format_bytes, memory_limit
 from qjax.envs._adapter import EnvAdapter
 from qjax.envs._finite import Outcomes, check_legal, finite_adapter
 from qjax.envs._grids import TaxiMap, grid_map
@@ -52,6 +53,9 @@ from qjax.envs._mdp import MDP, make_mdp
 
 # How far a list of outcome probabilities may be from summing to 1.
 _SUM_TOLERANCE = 1e-6
+# Dense (S, A, S) float64 arrays alive while a model is built: the
+# transitions, the paid rewards, the rewards, and make_mdp's checked copy.
+MODEL_ARRAYS = 4
 
 
 def _unwrapped(env: Any, where: str) -> Any:
@@ -204,18 +208,32 @@ def _terminal(outcomes: Outcomes, initial: np.ndarray, where: str) -> np.ndarray
       ValueError: for a state reached on some outcomes with ``terminated`` and
         on others without (an MDP's end is a function of the state).
     """
+    import scipy.sparse
+    from scipy.sparse import csgraph
+
     num_states = outcomes.prob.shape[0]
     possible = outcomes.prob > 0
+    origin = np.broadcast_to(np.arange(num_states)[:, None, None], outcomes.prob.shape)
+    # The states an episode stands in: the start's, and those reached from
+    # them by outcomes that do not end it (one breadth-first search from a
+    # source before every start state, state num_states).
+    onward = possible & ~outcomes.done
+    starts = np.flatnonzero(initial > 0)
+    rows = np.concatenate([origin[onward], np.full(starts.size, num_states)])
+    cols = np.concatenate([outcomes.next_row[onward], starts])
+    graph = scipy.sparse.csr_matrix(
+        (np.ones(rows.size, bool), (rows, cols)), (num_states + 1,) * 2
+    )
+    reached = csgraph.breadth_first_order(
+        graph, num_states, directed=True, return_predecessors=False
+    )
+    goes_on = np.zeros(num_states + 1, bool)
+    goes_on[reached] = True
+    goes_on = goes_on[:num_states]
+    # A state reached from one of them by an outcome that ends the episode.
+    ending = possible & outcomes.done & goes_on[:, None, None]
     ends = np.zeros(num_states, bool)
-    goes_on = initial > 0
-    frontier = goes_on.copy()
-    while frontier.any():
-        taken = possible & frontier[:, None, None]
-        np.logical_or.at(ends, outcomes.next_row[taken & outcomes.done], True)
-        onward = np.zeros(num_states, bool)
-        onward[outcomes.next_row[taken & ~outcomes.done]] = True
-        frontier = onward & ~goes_on
-        goes_on |= onward
+    ends[outcomes.next_row[ending]] = True
     both = np.flatnonzero(ends & goes_on)
     if both.size:
         raise ValueError(
@@ -275,13 +293,47 @@ def mdp_of_gymnasium(env: Any) -> MDP:
     return _model(env, "mdp_of_gymnasium")
 
 
-def _model(env: Any, where: str) -> MDP:
-    """:func:`mdp_of_gymnasium`, its messages starting with ``where``."""
-    outcomes = gymnasium_outcomes(env, where=where)
+class ModelSizeError(ValueError):
+    """A finite model too large to tabulate densely (``S x A x S`` floats)."""
+
+
+def model_bytes(num_states: int, num_actions: int) -> int:
+    """Bytes of the dense model of a toy-text environment while it is built:
+    :data:`MODEL_ARRAYS` float64 ``(S, A, S)`` arrays."""
+    return MODEL_ARRAYS * 8 * num_states * num_actions * num_states
+
+
+def check_model_size(num_states: int, num_actions: int, where: str) -> None:
+    """Refuses, before allocating, a dense model memory cannot hold.
+
+    Raises:
+      ModelSizeError: (a ValueError) with the size and what to do.
+    """
+    need = model_bytes(num_states, num_actions)
+    limit = memory_limit()
+    if need > limit.bytes:
+        raise ModelSizeError(
+            f"{where}: the exact model of {num_states:,} states x {num_actions}"
+            f" actions needs about {format_bytes(need)} (dense {num_states:,} x"
+            f" {num_actions} x {num_states:,} float64 transitions and rewards);"
+            f" {limit.text}; the task trains without it, but qjax.mdp, qjax.optimum"
+            " and exact scores need it: use a task of fewer states for those"
+        )
+
+
+def _model(env: Any, where: str, checked: Any = None) -> MDP:
+    """:func:`mdp_of_gymnasium`, its messages starting with ``where``;
+    ``checked``: ``(outcomes, start, terminal)`` already read."""
     inner = _unwrapped(env, where)
+    if checked is None:
+        outcomes = gymnasium_outcomes(env, where=where)
+        num_states = outcomes.prob.shape[0]
+        start = _initial(inner, num_states, where)
+        terminal = _terminal(outcomes, start, where)
+    else:
+        outcomes, start, terminal = checked
     num_states, num_actions, _ = outcomes.prob.shape
-    start = _initial(inner, num_states, where)
-    terminal = _terminal(outcomes, start, where)
+    check_model_size(num_states, num_actions, where)
     p = np.zeros((num_states, num_actions, num_states))
     paid = np.zeros_like(p)
     s, a, _ = np.indices(outcomes.prob.shape)
@@ -419,9 +471,21 @@ def from_gymnasium_toy_text(
         )
     where = f"from_gymnasium_toy_text({env_id!r})"
     outcomes = gymnasium_outcomes(env, where=where)
-    model = _model(env, where)
     inner = _unwrapped(env, where)
-    on_terminal = np.flatnonzero((model.initial > 0) & model.terminal)
+    num_states, num_actions, _ = outcomes.prob.shape
+    initial = _initial(inner, num_states, where)
+    terminal = _terminal(outcomes, initial, where)
+    checked = (outcomes, initial, terminal)
+    try:
+        built = _model(env, where, checked)
+    except ModelSizeError:
+        built = None  # too large to tabulate: trains, but has no exact model
+
+    def model(adapter: Any) -> MDP:
+        """The exact model (dense), or a ModelSizeError for one too large."""
+        return built if built is not None else _model(env, where, checked)
+
+    on_terminal = np.flatnonzero((initial > 0) & terminal)
     if on_terminal.size:
         raise ValueError(
             f"{where}: initial_state_distrib puts probability on terminal state"
@@ -431,19 +495,18 @@ def from_gymnasium_toy_text(
         time_limit = _spec(env, "max_episode_steps")
     if threshold == "spec":
         threshold = _spec(env, "reward_threshold")
-    num_states, num_actions = model.num_states, model.num_actions
     legal = None
     if legal_actions:
-        legal = _legal(inner, num_states, num_actions, model.terminal, where)
+        legal = _legal(inner, num_states, num_actions, terminal, where)
     return finite_adapter(
         [outcomes],
-        model.initial,
+        initial,
         env_id=env_id,
         legal=legal,
         time_limit=time_limit,
         threshold=threshold,
         score=score,
-        model=lambda adapter: model,
+        model=model,
         **options,
     )
 

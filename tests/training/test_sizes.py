@@ -119,3 +119,27 @@ def test_the_estimate_holds_the_peak_within_a_factor_of_two(tmp_path):
         peak, estimate = peaks[name]
         used = peak - peaks[f"base {kind}"][0]
         assert used <= estimate <= 2 * used, line
+
+
+def test_a_run_too_big_for_memory_is_one_line_before_it_allocates(tmp_path):
+    # The probe's case: the estimate used to pass 100,000,000 episodes of one
+    # seed at 4.4 GB; the run grew to 20.7 GB. On an 8 GB machine it is refused.
+    env = dict(os.environ, QJAX_MEMORY_LIMIT="8e9", QJAX_CACHE_DIR="off")
+    out = tmp_path / "big"
+    child = subprocess.Popen(
+        [sys.executable, "-m", "qjax", "train", "--max-episodes", "100000000",
+         "--out", str(out)],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env, text=True,
+    )  # fmt: skip
+    stderr = child.stderr.read()
+    child.stdout.read()
+    _, status, usage = os.wait4(child.pid, 0)
+    assert os.waitstatus_to_exitcode(status) == 2, stderr
+    message = stderr.strip()
+    assert "\n" not in message, message
+    assert message.startswith("qjax train: error: --max-episodes 100000000 needs")
+    assert "QJAX_MEMORY_LIMIT allows 8 GB" in message
+    assert "use fewer --max-episodes or --seeds" in message
+    assert not out.exists()
+    # Nothing but the config's rate tables (800 MB) was allocated.
+    assert usage.ru_maxrss * 1024 < 2e9
