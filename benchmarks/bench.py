@@ -566,10 +566,19 @@ TASK_IDS = (
 # Sarsa over 16 tilings of 12 x 12), the tasks section's one config that is
 # not a task's default, so that tile coding has a C loop to be read against.
 MOUNTAIN_CAR_TILES = {"env_id": "MountainCar-v0", "preset": "mountaincar-tiles"}
+# Every other algorithm on CartPole-v0 and on FrozenLake-v1, each read against
+# Q-learning's row of its task (the README's figure).
+OTHER_ALGORITHMS = (
+    "sarsa", "expected_sarsa", "double_q_learning", "n_step_sarsa",
+    "sarsa_lambda", "watkins_q_lambda", "dyna_q",
+)  # fmt: skip
+ALGORITHM_STUDIES = tuple({"algorithm": name} for name in OTHER_ALGORITHMS) + tuple(
+    {"env_id": "FrozenLake-v1", "algorithm": name} for name in OTHER_ALGORITHMS
+)
 TASK_STUDIES = (
     tuple({"env_id": env_id} for env_id in TASK_IDS)
     + (MOUNTAIN_CAR_TILES,)
-    + OTHER_STUDIES[:3]
+    + ALGORITHM_STUDIES
 )
 # Tasks whose default 1,024-seed study would run well over a minute here (an
 # estimate from episodes x steps x seeds at the rates measured), with the
@@ -588,6 +597,8 @@ TASK_CAPS = {
 }
 # The smoke run's tasks: two whose studies the other studies already measure.
 SMOKE_TASKS = ({"env_id": "FrozenLake-v1"}, {"env_id": "CliffWalking-v1"})
+# The algorithms benchmarks/numpy_learner.py has.
+NUMPY_ALGORITHMS = ("q_learning", "sarsa", "expected_sarsa", "double_q_learning")
 # Seconds the NumPy learner runs per measurement at most (it reports a rate).
 NUMPY_SECONDS = 10.0
 
@@ -976,8 +987,11 @@ def _tasks_section(
                 num_steps=steps,
             )["env_steps_per_s"]  # fmt: skip
         random_rate = measured[f"random {env_id} {num_seeds}"]
+        algorithm = fields.get("algorithm", "q_learning")
         if "preset" in fields:  # it learns the task's defaults only
             numpy_row = {"env_id": env_id, "skipped": "a preset, not the defaults"}
+        elif algorithm not in NUMPY_ALGORITHMS:
+            numpy_row = {"env_id": env_id, "skipped": f"no NumPy {algorithm}"}
         else:
             numpy_row = _median_runs(
                 "numpy", repeats, env_id=env_id, num_seeds=num_seeds,
@@ -1015,9 +1029,10 @@ def _tasks_section(
             "jaxpr_ops": jaxpr_ops,
             "date": time.strftime("%Y-%m-%d"),
         }
-        if "algorithm" in fields:
-            q_rate = rows[0]["transitions_per_s"]  # CartPole-v0, Q-learning
-            row["over_q_learning"] = rate / q_rate
+        if "algorithm" in fields:  # against Q-learning's row of the task
+            q_rows = [r for r in rows if r["config"] == {"env_id": env_id}]
+            if q_rows:
+                row["over_q_learning"] = rate / q_rows[0]["transitions_per_s"]
         rows.append(row)
         print(_task_line(row), flush=True)
         report["tasks"] = _merged_rows(earlier, rows)

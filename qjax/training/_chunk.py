@@ -16,6 +16,7 @@ import jax
 import jax.numpy as jnp
 
 from qjax._config import Config
+from qjax.envs import Discrete
 from qjax.training import _random, _transition
 from qjax.training._keys import key_bits
 from qjax.training._state import TrainState, episode_start
@@ -42,6 +43,13 @@ SCAN_UNROLL = 1
 # transition ahead (qjax.training._random) rather than sliced from a
 # per-chunk array. With blocks of up to 128 seeds (qjax.runners._study) no
 # buffer exceeds 512 bytes.
+
+
+def discrete_task(config: Config) -> bool:
+    """Whether the task's observation is a row itself (a ``Discrete`` one):
+    its tables may be written lane by lane (see
+    ``qjax.training._tables.LANE_WRITE_MAX``)."""
+    return isinstance(config.env.features, Discrete)
 
 
 def _is_table(leaf: Any, table: QCells) -> bool:
@@ -91,6 +99,7 @@ def run_lane_chunk(ts: TrainState, config: Config) -> TrainState:
         config.num_actions,
         one_kernel=small,
         tilings=config.tilings,
+        by_lane=discrete_task(config),
     )
     first = pool[0] if small else jax.tree.map(lambda leaf: leaf[0], pool)
     run = begin_episode(old, first, begin)._replace(
@@ -156,7 +165,11 @@ def _run_body_starts(ts: TrainState, config: Config) -> TrainState:
     old = ts.running
     starts = _transition.BodyStarts(jax.random.key_data(ts.reset_key))
     table = QCells(
-        config.num_states, config.num_actions, one_kernel=True, tilings=config.tilings
+        config.num_states,
+        config.num_actions,
+        one_kernel=True,
+        tilings=config.tilings,
+        by_lane=discrete_task(config),
     )
     # A seed waiting since the last chunk begins its episode at the first
     # transition, as it would at any other.

@@ -55,11 +55,16 @@ FORCED = 10**9
 
 
 # Tables of at most this many cells (16 KiB of float32 per seed, so a block
-# of 64 seeds stays within the 1 MiB of a loop compiled as one kernel) are
-# written lane by lane (qjax._select.set_cells) rather than by a scatter.
-# Measured at 64-seed blocks: CliffWalking's 192 cells 1.4x, Acrobot's 972
-# 1.2x, Taxi's 3,000 1.0x; MountainCar's 19,200 0.9x (its block's tables
-# pass the 1 MiB anyway).
+# of 64 seeds stays within the 1 MiB of a loop compiled as one kernel) of
+# tasks with discrete observations are written lane by lane
+# (qjax._select.set_cells) rather than by a scatter, so that their loops
+# compile as one kernel. Measured at 64-seed blocks: CliffWalking's 192 cells
+# 1.4x, Taxi's 3,000 1.0x; MountainCar's 19,200 0.9x (its block's tables pass
+# the 1 MiB anyway). Tasks with continuous observations keep the scatter: a
+# loop compiled as one kernel rounds some float dynamics differently from one
+# run kernel by kernel (Pendulum's, see qjax.runners._xla), and whether a loop
+# fits one kernel depends on how many seeds it carries, so their results
+# would depend on the batch (Acrobot's loop would be 1.2x as fast).
 LANE_WRITE_MAX = 4096
 
 
@@ -118,13 +123,14 @@ class QCells:
         *,
         one_kernel: bool = True,
         tilings: int = 1,
+        by_lane: bool = False,
     ):
         self.num_states, self.num_actions = num_states, num_actions
         self.tilings = tilings
         self.cellwise = tilings == 1 and cellwise(
             num_states, num_actions, one_kernel=one_kernel
         )
-        self.by_lane = num_states * num_actions <= LANE_WRITE_MAX
+        self.by_lane = by_lane and num_states * num_actions <= LANE_WRITE_MAX
 
     def _write(self, q: jax.Array, state, action, value) -> jax.Array:
         if self.by_lane:

@@ -82,7 +82,12 @@ def test_lane_by_lane_writes_equal_a_scatter(tiles, batched):
     )
 
 
-def test_tables_up_to_lane_write_max_are_written_by_lane():
-    assert QCells(48, 4).by_lane  # CliffWalking's
-    assert QCells(500, 6).by_lane  # Taxi's
-    assert not QCells(6400, 3).by_lane  # MountainCar's 80 x 80 grid
+def test_tables_of_discrete_tasks_up_to_lane_write_max_are_written_by_lane():
+    from qjax.training._chunk import discrete_task
+
+    assert discrete_task(qjax.Config(env_id="CliffWalking-v1"))
+    assert not discrete_task(qjax.Config(env_id="Acrobot-v1"))
+    assert QCells(48, 4, by_lane=True).by_lane  # CliffWalking's
+    assert QCells(500, 6, by_lane=True).by_lane  # Taxi's
+    assert not QCells(6400, 3, by_lane=True).by_lane  # more than LANE_WRITE_MAX
+    assert not QCells(324, 3).by_lane  # Acrobot's: continuous observations
