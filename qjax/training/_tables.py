@@ -127,10 +127,15 @@ class QCells:
     ):
         self.num_states, self.num_actions = num_states, num_actions
         self.tilings = tilings
-        self.cellwise = tilings == 1 and cellwise(
-            num_states, num_actions, one_kernel=one_kernel
-        )
         self.by_lane = by_lane and num_states * num_actions <= LANE_WRITE_MAX
+        # A table written lane by lane keeps its loop one kernel as one array,
+        # which is faster than cell by cell (FrozenLake-v1's 16 x 4 1.6x,
+        # DeepSea's 1.2x, Catch's and UmbrellaChain's 1.1x; a bandit's alike).
+        self.cellwise = (
+            tilings == 1
+            and (not self.by_lane or CELLWISE_MAX >= FORCED)
+            and cellwise(num_states, num_actions, one_kernel=one_kernel)
+        )
 
     def _write(self, q: jax.Array, state, action, value) -> jax.Array:
         if self.by_lane:
