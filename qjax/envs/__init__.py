@@ -9,21 +9,24 @@
   :func:`env_adapter`;
 * ``_builtin``: the ids registered out of the box, by family:
   ``_classic_control`` (CartPole, MountainCar, Acrobot, Pendulum);
-  ``_toy_text`` (FrozenLake-v1, FrozenLake8x8-v1, FrozenLake-misc,
-  CliffWalking-v1, Blackjack-v1; the last two wrap Gymnasium's functional JAX
-  environments); ``_misc`` (FourRooms-misc, DeepSea-bsuite, Catch-bsuite,
+  ``_toy_text`` (FrozenLake-v1, FrozenLake8x8-v1, CliffWalking-v1 and
+  Blackjack-v1, each stepped from its exact table of outcomes, and gymnax's
+  FrozenLake-misc); ``_misc`` (FourRooms-misc, DeepSea-bsuite, Catch-bsuite,
   UmbrellaChain-bsuite, DiscountingChain-bsuite, BernoulliBandit-misc,
   GaussianBandit-misc, each with a documented table row); and the ids a
   table cannot hold (MinAtar's images, MemoryChain, ...), refused with why;
 * ``_blackjack_model``: Blackjack's exact infinite-deck model over qjax's
-  rows; ``_blackjack_learner``: the learner's settings for Blackjack, read by
-  Blackjack-v1's entry in ``qjax/_defaults.py`` and by :func:`blackjack`'s
-  other rules (written once, importing nothing);
+  rows; ``_blackjack_table``: the sampled game over the same states, the
+  table Blackjack-v1 steps from; ``_blackjack_learner``: the learner's
+  settings for Blackjack, read by Blackjack-v1's entry in
+  ``qjax/_defaults.py`` and by :func:`blackjack`'s other rules (written
+  once, importing nothing);
 * ``_finite``: :func:`from_mdp`, any finite MDP as a task (a gymnax
-  environment over a table of outcomes);
+  environment over a table of outcomes, ``_finite_env``);
 * ``_gymnasium``: Gymnasium's toy text read from its own table ``P``
-  (:func:`mdp_of_gymnasium`, :func:`from_gymnasium_toy_text`): Taxi-v3/v4
-  and :func:`frozen_lake` on any map;
+  (:func:`mdp_of_gymnasium`, :func:`from_gymnasium_toy_text`): Taxi-v3/v4,
+  :func:`frozen_lake` on any map (and FrozenLake-v1, FrozenLake8x8-v1 and
+  CliffWalking-v1 in ``_toy_text``);
 * ``_sutton_barto``: Sutton & Barto's windy gridworld, Dyna maze and the
   blocking and shortcut mazes;
 * ``_mdp``, ``_tabulate``: a task's exact finite model, :class:`MDP`
@@ -49,7 +52,6 @@ from qjax.envs._finite import from_mdp, legal_action_table
 from qjax.envs._from_gymnax import from_gymnax
 from qjax.envs._grids import GridMap, TaxiMap
 from qjax.envs._gymnasium import (
-    blackjack,
     from_gymnasium_toy_text,
     frozen_lake,
     mdp_of_gymnasium,
@@ -65,6 +67,7 @@ from qjax.envs._registry import (
     unregister_env,
 )
 from qjax.envs._tabulate import tabulate
+from qjax.envs._toy_text import blackjack
 
 __all__ = [
     "MAX_BOX_FEATURES",

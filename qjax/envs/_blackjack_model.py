@@ -94,25 +94,40 @@ def dealer_outcomes(showing: int) -> tuple[np.ndarray, float]:
     return out, natural
 
 
-def stick_value(total: int, showing: int) -> float:
-    """The expected ``cmp(player, dealer)`` of sticking on ``total`` (<= 21)."""
+def stick_odds(total: int, showing: int) -> tuple[float, float, float]:
+    """The probabilities that sticking on ``total`` (<= 21) wins, draws and
+    loses against ``showing`` (the dealer busting is a win)."""
     final, _ = dealer_outcomes(showing)
     sums = np.arange(17, 22)
     win = final[5] + final[:5][sums < total].sum()
+    draw = final[:5][sums == total].sum()
     lose = final[:5][sums > total].sum()
-    return float(win - lose)
+    return float(win), float(draw), float(lose)
+
+
+def stick_value(total: int, showing: int) -> float:
+    """The expected ``cmp(player, dealer)`` of sticking on ``total`` (<= 21)."""
+    win, _, lose = stick_odds(total, showing)
+    return win - lose
+
+
+def natural_odds(showing: int, *, sab: bool, natural: bool) -> tuple[float, float]:
+    """What a natural's win pays and its probability against ``showing``, as
+    Gymnasium pays it (it never loses: the rest is a draw)."""
+    final, dealer_natural = dealer_outcomes(showing)
+    if sab:  # +1 unless the dealer has a natural too
+        return 1.0, float(1.0 - dealer_natural)
+    # The dealer does not reach 21; the win pays 1.5 with ``natural``.
+    return (1.5 if natural else 1.0), float(1.0 - final[4])
 
 
 def natural_value(showing: int, *, sab: bool, natural: bool) -> float:
     """The expected reward of a natural against ``showing``, as Gymnasium pays it."""
-    final, dealer_natural = dealer_outcomes(showing)
-    if sab:  # +1 unless the dealer has a natural too
-        return 1.0 - dealer_natural
-    win = 1.0 - final[4]  # the dealer does not reach 21
-    return (1.5 if natural else 1.0) * win
+    pay, win = natural_odds(showing, sab=sab, natural=natural)
+    return pay * win
 
 
-def _hit(total: int, ace: int, card: int) -> tuple[int, int]:
+def hit(total: int, ace: int, card: int) -> tuple[int, int]:
     """The (sum, usable ace) after drawing ``card``; a sum above 21 is a bust."""
     if ace:
         if total + card <= 21:
@@ -147,7 +162,7 @@ def blackjack_mdp(*, sab: bool = True, natural: bool = False) -> MDP:
             p[s, STICK, sink] = 1.0
             r[s, STICK, sink] = stick_value(total, showing)
             for card, prob in zip(CARDS, CARD_PROBS, strict=True):
-                new_total, new_ace = _hit(total, ace, int(card))
+                new_total, new_ace = hit(total, ace, int(card))
                 s_next = row_of(min(new_total, BUST), showing, new_ace)
                 p[s, HIT, s_next] += prob
                 if new_total > 21:

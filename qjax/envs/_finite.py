@@ -28,6 +28,11 @@ whose cumulative probability exceeds it (Gymnasium's ``categorical_sample``),
 so sampling is a pure function of the key, and ``vmap`` batches it like any
 gymnax step.
 
+A state may be *hidden*: an ``observed`` table maps each state to the row
+the learner is shown (``MDP.observed``'s meaning), so two states that differ
+only in what they will pay can look alike. Blackjack keeps a natural in a
+state of its own, shown as the soft 21 it looks like.
+
 A table may hold several *phases*, each used from its step on
 (``phase_starts``): Sutton & Barto's blocking and shortcut mazes change their
 walls at a given step. The step counter is the environment state's ``time``,
@@ -103,6 +108,28 @@ def check_legal(
     return array.copy()
 
 
+def check_observed(observed: Any, num_states: int, where: str) -> np.ndarray:
+    """The rows hidden states are shown as, int64 ``(S,)`` in ``[0, S)``.
+
+    Raises:
+      ValueError: naming ``observed``, for another shape, a non-integer dtype
+        or a row out of range.
+    """
+    array = np.asarray(observed)
+    if array.shape != (num_states,) or not np.issubdtype(array.dtype, np.integer):
+        raise ValueError(
+            f"{where}: observed has shape {array.shape} and dtype {array.dtype};"
+            f" expected integers ({num_states},), the row each state shows"
+        )
+    bad = np.flatnonzero((array < 0) | (array >= num_states))
+    if bad.size:
+        i = int(bad[0])
+        raise ValueError(
+            f"{where}: observed[{i}]={int(array[i])} must be a row in [0, {num_states})"
+        )
+    return array.astype(np.int64)
+
+
 def _row(obs, env_state) -> jax.Array:
     del env_state
     return jnp.asarray(obs, jnp.int32).reshape(())
@@ -115,20 +142,30 @@ def finite_adapter(
     env_id: str,
     phase_starts: Sequence[int] = (0,),
     legal: np.ndarray | None = None,
+    observed: np.ndarray | None = None,
     state_name: str = "state",
     time_limit: int | None = None,
     **options: Any,
 ) -> EnvAdapter:
     """The :class:`EnvAdapter` of checked outcome tables (see :func:`from_mdp`).
 
-    ``options`` are :func:`~qjax.envs.from_gymnax`'s (``threshold``,
-    ``score``, ``model``, ``drawing``, ...).
+    ``observed``: the row each state is shown as (the module docstring), or
+    None where every state is its own row. ``options`` are
+    :func:`~qjax.envs.from_gymnax`'s (``threshold``, ``score``, ``model``,
+    ``drawing``, ...).
+
+    Raises:
+      ValueError: naming ``observed``, for one of the wrong shape or rows.
     """
     from qjax.envs._finite_env import FiniteEnv, finite_params
 
     num_states, num_actions = phases[0].prob.shape[:2]
+    if observed is not None:
+        observed = check_observed(observed, num_states, f"finite_adapter({env_id!r})")
     env = FiniteEnv(num_states, num_actions, masked=legal is not None, name=env_id)
-    params = finite_params(phases, initial, phase_starts=phase_starts, legal=legal)
+    params = finite_params(
+        phases, initial, phase_starts=phase_starts, legal=legal, observed=observed
+    )
     return from_gymnax(
         env_id,
         env,

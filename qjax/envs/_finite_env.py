@@ -42,6 +42,8 @@ class FiniteParams:
     initial: jax.Array  # float32 (S,): cumulative start probabilities
     phase_starts: jax.Array  # int32 (P,): the step each phase is used from
     legal: jax.Array | None = None  # bool (S, A), or None: every action
+    # int32 (S,): the row each state shows the learner, or None: its own.
+    observed: jax.Array | None = None
     max_steps_in_episode: int = 1_000_000
 
 
@@ -90,8 +92,11 @@ def _draw(key: jax.Array, cumulative: jax.Array, last: jax.Array) -> jax.Array:
 class FiniteEnv(environment.Environment):
     """A finite table of outcomes as a gymnax ``Environment``.
 
-    The observation is the row (``spaces.Discrete(S)``); the parameters
-    (:class:`FiniteParams`, from :func:`finite_params`) hold the table.
+    The observation is the row (``spaces.Discrete(S)``): the state itself,
+    or ``observed[state]`` where the parameters hold an ``observed`` table (a
+    hidden state shown as another row, as Blackjack shows a natural as the
+    soft 21 it looks like); the parameters (:class:`FiniteParams`, from
+    :func:`finite_params`) hold the table.
 
     Args:
       num_states, num_actions: ``S`` and ``A``.
@@ -122,10 +127,14 @@ class FiniteEnv(environment.Environment):
             )
         return FiniteState(time=time, row=row)
 
+    def _observe(self, row: jax.Array, params: FiniteParams) -> jax.Array:
+        # None is static (a pytree with no leaf): the branch is Python's.
+        return row if params.observed is None else params.observed[row]
+
     def reset_env(self, key: jax.Array, params: FiniteParams):
         last = jnp.int32(self.num_states - 1)
         row = _draw(key, params.initial, last)
-        return row, self._state(row, jnp.int32(0), params)
+        return self._observe(row, params), self._state(row, jnp.int32(0), params)
 
     def step_env(self, key, state, action, params: FiniteParams):
         action = jnp.asarray(action, jnp.int32).reshape(())
@@ -135,7 +144,8 @@ class FiniteEnv(environment.Environment):
         row = params.next_row[at][k]
         reward = params.reward[at][k]
         done = params.done[at][k]
-        return row, self._state(row, state.time + 1, params), reward, done, {}
+        obs = self._observe(row, params)
+        return obs, self._state(row, state.time + 1, params), reward, done, {}
 
     def is_terminated(self, state, params) -> jax.Array:
         del state, params
@@ -154,9 +164,11 @@ def finite_params(
     *,
     phase_starts: Sequence[int] = (0,),
     legal: np.ndarray | None = None,
+    observed: np.ndarray | None = None,
 ) -> FiniteParams:
     """The :class:`FiniteParams` of checked outcome tables (``_finite.Outcomes``,
-    one per phase)."""
+    one per phase), the legal actions and the rows shown (``observed``, checked
+    by ``_finite.check_observed``)."""
     width = max(p.prob.shape[-1] for p in phases)
 
     def pad(array, value):
@@ -176,4 +188,5 @@ def finite_params(
         initial=jnp.asarray(np.cumsum(initial), jnp.float32),
         phase_starts=jnp.asarray(phase_starts, jnp.int32),
         legal=None if legal is None else jnp.asarray(legal, jnp.bool_),
+        observed=None if observed is None else jnp.asarray(observed, jnp.int32),
     )

@@ -96,8 +96,8 @@ def from_gymnax(
       drawing: a drawing key, a :class:`~qjax.envs.GridMap`, a
         ``qjax.rendering.Drawing``, or None (see :class:`EnvAdapter`).
       description: one line for listings.
-      action_shape: the shape the environment wants each action in (``(1,)``
-        for Gymnasium's functional CliffWalking).
+      action_shape: the shape the environment wants each action in (e.g.
+        ``(1,)`` for one that reads ``action[0]``).
       model: ``adapter -> qjax.exact.MDP``, the exact finite model (for
         :func:`qjax.mdp`, :func:`qjax.optimum` and exact scores), e.g. built
         with :func:`qjax.envs.tabulate`; called when first asked for, outside

@@ -25,11 +25,12 @@ The built-in tasks made here:
   default task does not use; qjax registers both ids.
 * :func:`frozen_lake`: FrozenLake on any map, with Gymnasium's keyword
   arguments (``desc``, ``map_name``, ``is_slippery``, a random map from
-  ``generate_random_map``); ``FrozenLake-v1`` itself stays the gymnax task of
-  ``_toy_text``;
-* :func:`blackjack`: Blackjack with Gymnasium's ``sab`` and ``natural``
-  rules (Gymnasium's functional JAX Blackjack, as ``Blackjack-v1`` in
-  ``_toy_text``, with the exact model of ``_blackjack_model``).
+  ``generate_random_map``); ``FrozenLake-v1``, ``FrozenLake8x8-v1`` and
+  ``CliffWalking-v1`` themselves are read from ``P`` here too, with their
+  registered settings, in ``_toy_text``;
+* Blackjack has no ``P`` (its deck is drawn in ``step``): its table is
+  ``_blackjack_table``'s, and :func:`~qjax.envs.blackjack` is in
+  ``_toy_text``.
 
 Reference: Gymnasium, ``gymnasium/envs/toy_text/`` (``taxi.py``,
 ``frozen_lake.py``, ``utils.categorical_sample``).
@@ -523,9 +524,10 @@ def frozen_lake(
     perpendicular way with half the rest. The row is ``row * ncol + col``;
     the score is the success rate; drawn as the built-in lakes are.
 
-    ``FrozenLake-v1`` itself (registered) is gymnax's FrozenLake; this is the
-    same task on Gymnasium's 4x4 map (``tests/envs/test_finite_models.py``
-    checks the two models agree).
+    ``FrozenLake-v1`` itself (registered) is Gymnasium's own registration,
+    read from the same ``P`` with the learner settings of
+    ``qjax/_defaults.py``; this is the same task on Gymnasium's 4x4 map
+    (``tests/envs/test_finite_models.py`` checks the two models agree).
 
     Args:
       desc, map_name, is_slippery, success_rate, reward_schedule: Gymnasium's.
@@ -614,36 +616,3 @@ def frozen_lake(
         description=f"cross a {'slippery ' if is_slippery else ''}{nrow}x{ncol}"
         f" frozen lake to the goal ({time_limit} steps)",
     )
-
-
-# --- Blackjack's rules --------------------------------------------------------------
-
-
-def blackjack(sab: bool = True, natural: bool = False) -> EnvAdapter:
-    """Blackjack with Gymnasium's rules: ``gymnasium.make("Blackjack-v1", sab=...,
-    natural=...)``.
-
-    ``sab=True`` (Sutton & Barto's rules, ``Blackjack-v1``'s registration):
-    a natural wins +1 unless the dealer has one too, and ``natural`` is
-    ignored; ``sab=False, natural=True``: a natural's win pays 1.5;
-    ``sab=False, natural=False``: a natural is an ordinary 21. The rows are
-    ``Blackjack-v1``'s 380; the exact infinite-deck model is
-    :func:`~qjax.envs._blackjack_model.blackjack_mdp` (``qjax.mdp``,
-    ``qjax.optimum``: about -0.043 per hand with ``sab=True``).
-
-    Args:
-      sab, natural: Gymnasium's keyword arguments.
-
-    Returns:
-      The adapter: ``Blackjack-v1`` for ``sab=True`` (the registered task's
-      twin), else ``"Blackjack-v1[sab=False,natural=...]"`` with
-      ``Blackjack-v1``'s learner settings as its defaults.
-
-    Example:
-      >>> import qjax
-      >>> round(qjax.optimum(qjax.envs.blackjack()).value, 4)
-      -0.0431
-    """
-    from qjax.envs import _toy_text
-
-    return _toy_text.blackjack(sab=sab, natural=natural)

@@ -751,3 +751,46 @@ def test_blackjack_model_hits_as_gymnasiums_hands_add_up():
                 expected[row] += 4 / 13 if card == 10 else 1 / 13
             s = bj.row_of(total, showing, ace)
             np.testing.assert_allclose(model.transitions[s, bj.HIT], expected)
+
+
+# --- hidden states ------------------------------------------------------------------
+
+
+def test_a_hidden_state_is_shown_as_its_observed_row():
+    """``observed`` shows state 2 as row 1: it pays what state 2 pays, and
+    the learner sees row 1, at the start and after a step."""
+    from qjax.envs._finite import finite_adapter, outcomes_of_mdp
+
+    p = np.zeros((3, 1, 3))
+    p[:, 0, 1] = 1.0  # every state goes to 1, which ends the episode
+    rewards = np.zeros((3, 1, 3))
+    rewards[2, 0, 1] = 5.0
+    model = qjax.envs.make_mdp(p, rewards, [False, True, False], [0.0, 0.0, 1.0])
+    task = finite_adapter(
+        [outcomes_of_mdp(model)],
+        model.initial,
+        env_id="test/hidden",
+        observed=np.array([0, 1, 1]),
+    )
+    obs, state = task.reset(jax.random.key(0))
+    assert int(obs) == 1 and int(state.row) == 2
+    obs, state, reward, terminated, _ = task.step(jax.random.key(1), state, 0, 1)
+    assert (int(obs), int(state.row), float(reward), bool(terminated)) == (1, 1, 5, 1)
+
+
+@pytest.mark.parametrize(
+    ("observed", "match"),
+    [
+        (np.array([0, 1]), r"observed has shape \(2,\) and dtype int64; expected"),
+        (np.array([0.0, 1.0, 1.0]), r"observed has shape \(3,\) and dtype float64"),
+        (np.array([0, 1, 3]), r"observed\[2\]=3 must be a row in \[0, 3\)"),
+    ],
+)
+def test_a_bad_observed_table_is_refused_naming_the_field(observed, match):
+    from qjax.envs._finite import finite_adapter, outcomes_of_mdp
+
+    model = _random_mdp(num_states=3)
+    with pytest.raises(ValueError, match=match):
+        finite_adapter(
+            [outcomes_of_mdp(model)], model.initial, env_id="t", observed=observed
+        )
