@@ -162,7 +162,12 @@ def finite_adapter(
     num_states, num_actions = phases[0].prob.shape[:2]
     if observed is not None:
         observed = check_observed(observed, num_states, f"finite_adapter({env_id!r})")
-    env = FiniteEnv(num_states, num_actions, masked=legal is not None, name=env_id)
+    # A start of one row is drawn with certainty: the reset reads no key.
+    starts = np.flatnonzero(np.asarray(initial) > 0)
+    start = int(starts[0]) if starts.size == 1 else None
+    env = FiniteEnv(
+        num_states, num_actions, masked=legal is not None, name=env_id, start=start
+    )
     params = finite_params(
         phases, initial, phase_starts=phase_starts, legal=legal, observed=observed
     )

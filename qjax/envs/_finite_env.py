@@ -82,8 +82,12 @@ def _draw(key: jax.Array, cumulative: jax.Array, last: jax.Array) -> jax.Array:
     """The first index whose cumulative probability exceeds a uniform draw.
 
     Gymnasium's ``categorical_sample``; clipped to ``last`` so that a float32
-    sum a few ulps below 1 never picks an unused slot.
+    sum a few ulps below 1 never picks an unused slot. A table of one outcome
+    a row (a deterministic task, CliffWalking's) draws nothing: the shape is
+    static, so its step reads no key.
     """
+    if cumulative.shape[-1] == 1:
+        return jnp.int32(0)
     u = key_uniform(key)
     index = jnp.sum(cumulative <= u).astype(jnp.int32)
     return jnp.minimum(index, last)
@@ -103,14 +107,27 @@ class FiniteEnv(environment.Environment):
       masked: whether the state carries ``legal_action_mask`` (the params
         then hold ``legal``).
       name: the id reported by ``name``.
+      start: the row every episode starts in, where the start distribution
+        is that one row (a reset then draws nothing: the training loop
+        resets every step under ``vmap``); None: drawn from the params'
+        ``initial``.
     """
 
-    def __init__(self, num_states: int, num_actions: int, *, masked: bool, name: str):
+    def __init__(
+        self,
+        num_states: int,
+        num_actions: int,
+        *,
+        masked: bool,
+        name: str,
+        start: int | None = None,
+    ):
         super().__init__()
         self.num_states = int(num_states)
         self.n_actions = int(num_actions)
         self.masked = bool(masked)
         self._name = name
+        self.start = None if start is None else int(start)
 
     @property
     def name(self) -> str:
@@ -132,8 +149,10 @@ class FiniteEnv(environment.Environment):
         return row if params.observed is None else params.observed[row]
 
     def reset_env(self, key: jax.Array, params: FiniteParams):
-        last = jnp.int32(self.num_states - 1)
-        row = _draw(key, params.initial, last)
+        if self.start is None:
+            row = _draw(key, params.initial, jnp.int32(self.num_states - 1))
+        else:
+            row = jnp.int32(self.start)
         return self._observe(row, params), self._state(row, jnp.int32(0), params)
 
     def step_env(self, key, state, action, params: FiniteParams):
