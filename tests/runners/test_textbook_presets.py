@@ -22,15 +22,20 @@ def _fractions(name: str, seeds: int = SEEDS):
 
 @pytest.mark.slow
 @pytest.mark.parametrize(
-    "name, target", [("frozenlake-4x4", 0.95), ("frozenlake-8x8", 0.90)]
+    "name, target, seeds",
+    [("frozenlake-4x4", 0.95, 1024), ("frozenlake-8x8", 0.90, SEEDS)],
 )
-def test_frozen_lake_presets_learn_close_to_the_optimum(name, target):
-    """Issue #11's targets: in 90% of 32 seeds, 95% of the optimum (4x4), 90% (8x8).
+def test_frozen_lake_presets_learn_close_to_the_optimum(name, target, seeds):
+    """Issue #11's targets: in 90% of seeds, 95% of the optimum (4x4), 90% (8x8).
 
     Each seed is measured exactly: the success probability of its greedy
     policy within the time limit, by policy evaluation on the task's MDP.
+    The 4x4 rate is about 0.93 (0.936 and 0.933 of 1,024 seeds of key 0,
+    before and after FrozenLake-v1 stepped from Gymnasium's P), so 32 seeds
+    fail the 90% bar in about one random stream of six (28 of key 0's 32
+    did, 2026-12-24): it is measured on 1,024 seeds, a few seconds.
     """
-    _, _, values, fractions = _fractions(name)
+    _, _, values, fractions = _fractions(name, seeds)
     assert np.mean(fractions >= target) >= 0.9, np.sort(fractions)
     assert np.all(values <= qjax.optimum(qjax.preset(name).env_id).value + 1e-5)
 
