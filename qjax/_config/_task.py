@@ -18,7 +18,8 @@ from qjax._checks import is_int
 from qjax._config._fields import TASK_DEFAULT, check_leaf
 from qjax._defaults import task_defaults
 from qjax._memory import INT32_MAX
-from qjax.envs import Discrete, EnvAdapter, env_adapter
+from qjax.envs import AdapterError, Discrete, EnvAdapter, env_adapter
+from qjax.envs._probe import walk_once
 
 BOOTSTRAP_MODES = ("article", "textbook")
 
@@ -57,6 +58,7 @@ def resolve_task(config: Any, article_env_id: str) -> EnvAdapter:
                 f"Config.env_id={env_id!r} differs from Config.env's task"
                 f" {adapter.env_id!r}; give one of them"
             )
+        check_walked(adapter, "Config.env")
     else:
         env_id = article_env_id if env_id is TASK_DEFAULT else env_id
         if not isinstance(env_id, str):
@@ -70,6 +72,20 @@ def resolve_task(config: Any, article_env_id: str) -> EnvAdapter:
     object.__setattr__(config, "env_id", adapter.env_id)
     object.__setattr__(config, "env", adapter)
     return adapter
+
+
+def check_walked(adapter: EnvAdapter, where: str) -> None:
+    """Walks a task that has not been walked at random yet, once (not under a
+    trace: then at its first use outside one; see ``qjax.envs._probe``).
+
+    Raises:
+      ValueError: starting with ``where``, naming the step and the value, if
+        the walk leaves the task's declared space or pays a non-finite reward.
+    """
+    try:
+        walk_once(adapter)
+    except AdapterError as error:
+        raise ValueError(f"{where}: {error}") from None
 
 
 def resolve_defaults(config: Any) -> EnvAdapter:

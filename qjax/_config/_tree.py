@@ -15,6 +15,7 @@ import jax
 import numpy as np
 
 from qjax._config._config import LEAF_FIELDS, STATIC_FIELDS, Config
+from qjax._config._task import check_walked
 from qjax._debug import debug_checks_enabled
 
 
@@ -155,3 +156,5 @@ def check_config(config: Any, where: str) -> None:
         raise TypeError(
             f"{where}: config must be a qjax.Config, got {type(config).__name__}"
         )
+    # A config built inside jax.jit has not walked a new task: walk it here.
+    check_walked(config.env, f"{where}: config.env")

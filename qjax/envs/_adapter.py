@@ -140,6 +140,14 @@ class EnvAdapter(NamedTuple):
         the episode, as in every other task.
       retimed_from: the adapter this one gives another time limit
         (:meth:`with_time_limit`); None for a task as it was built.
+      observation_bounds: ``(low, high)``, the bounds a Box task declares for
+        its features (infinite where a dimension is unbounded): a gymnax
+        ``spaces.Box``'s own, or those of the ``features=Box(...)`` that an
+        ``observe`` function produces. The random walk that checks a task
+        (``qjax.envs._probe``) refuses features outside them. They are not
+        the discretizer's bounds (``Box.low``/``high``, ``obs_low``/
+        ``obs_high``), which may be narrower: the edge buckets take what lies
+        beyond those. None: none declared (a Discrete task's ``n`` is its).
     """
 
     env_id: str
@@ -164,6 +172,7 @@ class EnvAdapter(NamedTuple):
     episode_steps: float | None = None
     restarts: bool = False
     retimed_from: EnvAdapter | None = None
+    observation_bounds: tuple[tuple[float, ...], tuple[float, ...]] | None = None
 
     @property
     def obs_dim(self) -> int:

@@ -48,6 +48,7 @@ import numpy as np
 from qjax.envs._adapter import Discrete, EnvAdapter
 from qjax.envs._from_gymnax import from_gymnax
 from qjax.envs._mdp import MDP, make_mdp
+from qjax.envs._probe import check_outcomes, mark_walked
 
 
 class Outcomes(NamedTuple):
@@ -127,9 +128,16 @@ def finite_adapter(
     from qjax.envs._finite_env import FiniteEnv, finite_params
 
     num_states, num_actions = phases[0].prob.shape[:2]
+    # The random walk's checks, on the whole table (exhaustive, no compile).
+    check_outcomes(
+        env_id,
+        int(num_states),
+        [np.where(p.prob > 0, p.next_row, 0) for p in phases],
+        [np.where(p.prob > 0, p.reward, 0.0) for p in phases],
+    )
     env = FiniteEnv(num_states, num_actions, masked=legal is not None, name=env_id)
     params = finite_params(phases, initial, phase_starts=phase_starts, legal=legal)
-    return from_gymnax(
+    adapter = from_gymnax(
         env_id,
         env,
         params,
@@ -138,6 +146,8 @@ def finite_adapter(
         time_limit=time_limit,
         **options,
     )
+    mark_walked(adapter)
+    return adapter
 
 
 def legal_action_table(adapter: EnvAdapter) -> np.ndarray | None:

@@ -120,7 +120,7 @@ def from_gymnax(
     num_actions, continuous_action = _actions(
         env_id, env, params, num_actions, continuous_action
     )
-    features, observe = _observations(
+    features, observe, bounds = _observations(
         env_id,
         env,
         params,
@@ -165,6 +165,7 @@ def from_gymnax(
         model=None if model is None else _eager_model(model),
         episode_steps=None if episode_steps is None else float(episode_steps),
         restarts=restarts,
+        observation_bounds=bounds,
     )
 
 
@@ -282,12 +283,17 @@ def _observations(
     obs_low: tuple[float, ...] | None,
     obs_high: tuple[float, ...] | None,
     names: tuple[str, ...] | None,
-) -> tuple[Box | Discrete, Callable[[Any, Any], jax.Array]]:
-    """How an observation becomes a table row: ``(features, observe)``.
+) -> tuple[Box | Discrete, Callable[[Any, Any], jax.Array], Any]:
+    """How an observation becomes a table row: ``(features, observe,
+    bounds)``.
 
     Without ``observe``, both are read from ``env.observation_space(params)``
     (:func:`_features_of_space`); with it, ``features`` must say what it
     produces. Either way the features are checked (:func:`_check_features`).
+    ``bounds`` are the ``(low, high)`` the features are declared to stay
+    within (``EnvAdapter.observation_bounds``): the Box space's own (not
+    ``obs_low``/``obs_high``, which set the discretizer's), or a
+    ``features=Box(...)``'s; None for Discrete features.
 
     Raises:
       AdapterError: for ``features`` without ``observe`` or ``observe``
@@ -296,15 +302,30 @@ def _observations(
     if observe is None:
         if features is not None:
             raise AdapterError(f"{env_id}: features given without observe")
-        features, observe = _features_of_space(
-            env_id, env.observation_space(params), obs_low, obs_high, names
-        )
+        space = env.observation_space(params)
+        features, observe = _features_of_space(env_id, space, obs_low, obs_high, names)
+        bounds = _space_bounds(space) if isinstance(features, Box) else None
     elif not isinstance(features, Box | Discrete):
         raise AdapterError(
             f"{env_id}: observe needs features=qjax.envs.Box(...) or Discrete(n)"
         )
+    else:
+        bounds = (features.low, features.high) if isinstance(features, Box) else None
     _check_features(env_id, features)
-    return features, observe
+    return features, observe, bounds
+
+
+def _space_bounds(space: Any) -> tuple[tuple[float, ...], tuple[float, ...]]:
+    """A Box space's bounds, flat, infinite where a dimension is unbounded
+    (gymnax marks one with float32's largest value)."""
+    shape = tuple(space.shape)
+    low, high = (
+        np.broadcast_to(np.asarray(b, np.float64), shape).reshape(-1)
+        for b in (space.low, space.high)
+    )
+    low = np.where(np.abs(low) < _UNBOUNDED, low, -np.inf)
+    high = np.where(np.abs(high) < _UNBOUNDED, high, np.inf)
+    return tuple(float(v) for v in low), tuple(float(v) for v in high)
 
 
 def _time_limit(env_id: str, params: Any, time_limit: int | None | str) -> int | None:

@@ -21,7 +21,12 @@ import jax
 
 from qjax.envs._adapter import AdapterError, EnvAdapter
 from qjax.envs._from_gymnax import from_gymnax
-from qjax.envs._probe import check_random_walk, mean_episode_steps
+from qjax.envs._probe import (
+    check_random_walk,
+    mark_walked,
+    mean_episode_steps,
+    walk_once,
+)
 
 _FACTORIES: dict[str, Callable[[], EnvAdapter]] = {}
 # Known ids that a table cannot hold, with the reason.
@@ -63,6 +68,7 @@ def prepare_env(
         raise ValueError(f"register_env({env_id!r}): {error}") from None
     except AdapterError as error:
         raise ValueError(f"register_env refused {env_id!r}: {error}") from None
+    mark_walked(adapter)  # add_env and every Config of it need not walk again
     return adapter
 
 
@@ -75,8 +81,27 @@ def _check_new(env_id: str) -> None:
 
 
 def add_env(env_id: str, adapter: EnvAdapter) -> EnvAdapter:
-    """Stores a prepared adapter under ``env_id`` (a new id)."""
+    """Stores a prepared adapter under ``env_id`` (a new id).
+
+    The task is walked at random first, unless it was (``register_env``'s,
+    or a finite task checked on its table): see :func:`prepare_env`.
+
+    Raises:
+      ValueError: for an id that is taken, a value that is not an
+        :class:`EnvAdapter`, or a task whose random walk leaves its declared
+        space or pays a non-finite reward (the message names the step and the
+        value).
+    """
     _check_new(env_id)
+    if not isinstance(adapter, EnvAdapter):
+        raise ValueError(
+            f"add_env({env_id!r}): adapter={type(adapter).__name__} must be a"
+            " qjax.envs.EnvAdapter (qjax.envs.from_gymnax builds one)"
+        )
+    try:
+        walk_once(adapter)
+    except AdapterError as error:
+        raise ValueError(f"add_env refused {env_id!r}: {error}") from None
     _FACTORIES[env_id] = lambda: adapter
     _ADAPTERS[env_id] = adapter
     return adapter
@@ -121,7 +146,10 @@ def env_adapter(env_id: str) -> EnvAdapter:
     if env_id not in _ADAPTERS:
         # Built outside any trace, even when first asked for inside one.
         with jax.ensure_compile_time_eval():
-            _ADAPTERS[env_id] = _FACTORIES[env_id]()
+            adapter = _FACTORIES[env_id]()
+        if env_id in _BUILTIN:
+            mark_walked(adapter)  # the suite checks every built-in task
+        _ADAPTERS[env_id] = adapter
     return _ADAPTERS[env_id]
 
 

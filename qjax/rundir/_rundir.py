@@ -151,6 +151,11 @@ def read_json(path: pathlib.Path) -> Any:
         return json.loads(text)
     except json.JSONDecodeError as error:
         raise RunDirError(f"{path} is not valid JSON ({error})") from None
+    except RecursionError:  # [[[[...]]]]: deeper than Python's parser goes
+        raise RunDirError(
+            f"{path} is not a qjax run file: its JSON nests deeper than"
+            f" {sys.getrecursionlimit():,} levels"
+        ) from None
 
 
 def read_npz(path: pathlib.Path) -> dict[str, np.ndarray]:
@@ -753,7 +758,7 @@ def is_qjax_run(run_dir: pathlib.Path) -> bool:
     whose run files are qjax's to replace."""
     try:
         data = json.loads((run_dir / RUN_FILE).read_text())
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError):
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError, RecursionError):
         return False
     return isinstance(data, dict) and data.get("format") == FORMAT
 

@@ -1115,6 +1115,88 @@ def test_resume_removes_the_temporaries_of_a_killed_write(
     assert not (fresh / ".config.0a1b2c3d.tmp.json").exists()
 
 
+# A writer killed in the middle of two atomic writes: config.json over the
+# run's own, and a large checkpoint.npz that did not exist yet. It flushes as
+# it goes, so that the temporaries hold data when the kill comes.
+_KILLED_WRITER = """
+import pathlib, sys, time
+from qjax._atomic import atomic_file
+
+run_dir = pathlib.Path(sys.argv[1])
+with atomic_file(run_dir / "config.json") as config:
+    config.write(b'{"env_id": "half')
+    config.flush()
+    with atomic_file(run_dir / "checkpoint.npz") as checkpoint:
+        chunk = bytes(1 << 20)
+        for _ in range(100_000):
+            checkpoint.write(chunk)
+            checkpoint.flush()
+            time.sleep(0.005)
+"""
+
+
+def test_sigkill_mid_write_leaves_the_old_file_and_resume_cleans_up(
+    tiny_runs, tmp_path, env, in_process
+):
+    run_dir = _copy_run(tiny_runs, "a", tmp_path / "killed")
+    (run_dir / "results.npz").unlink()  # unfinished: --resume trains it
+    config = (run_dir / "config.json").read_bytes()
+    writer = subprocess.Popen(
+        [sys.executable, "-c", _KILLED_WRITER, str(run_dir)], env=env
+    )
+    try:
+        deadline = time.monotonic() + TIMEOUT
+        while time.monotonic() < deadline and writer.poll() is None:
+            temps = {p.name.split(".")[1]: p for p in run_dir.glob(".*.tmp.*")}
+            big = temps.get("checkpoint")
+            if "config" in temps and big and big.stat().st_size >= 4 << 20:
+                break
+            time.sleep(0.02)
+        else:
+            pytest.fail(f"the writer never got to its checkpoint: {writer.poll()}")
+        os.kill(writer.pid, signal.SIGKILL)
+    finally:
+        writer.kill()
+        writer.wait(timeout=TIMEOUT)
+    assert writer.returncode == -signal.SIGKILL
+    # The old file is intact, the new one absent: never a partial file.
+    assert (run_dir / "config.json").read_bytes() == config
+    assert not (run_dir / "checkpoint.npz").exists()
+    left = sorted(p.name.split(".")[1] for p in run_dir.glob(".*.tmp.*"))
+    assert left == ["checkpoint", "config"]
+    resumed = in_process(["train", "--resume", run_dir, "--no-pictures"])
+    assert resumed.returncode == 0, resumed.stderr
+    assert "removed 2 temporary files of an interrupted write" in resumed.stderr
+    assert not list(run_dir.glob(".*.tmp.*"))
+    assert (run_dir / "config.json").read_bytes() == config
+    assert (run_dir / "results.npz").exists()
+    assert not (run_dir / "checkpoint.npz").exists()
+
+
+@pytest.mark.parametrize("depth", [100_000, 600])
+def test_a_config_json_of_deeply_nested_lists_is_one_line(
+    depth, tiny_runs, tmp_path, in_process
+):
+    # Reliability III: 100,000 nested lists were a RecursionError traceback.
+    run_dir = _copy_run(tiny_runs, "a", tmp_path / "deep")
+    config = json.loads((run_dir / "config.json").read_text())
+    text = json.dumps(config).replace('"buckets": [1, 1, 6, 3]', '"buckets": DEEP')
+    deep = "[" * depth + "]" * depth
+    (run_dir / "config.json").write_text(text.replace("DEEP", deep))
+    before = _files(run_dir)
+    for command in (
+        ["train", "--resume", run_dir],
+        ["evaluate", run_dir],
+        ["render", run_dir, "--out", tmp_path / "x.gif"],
+    ):
+        completed = in_process(command)
+        assert_one_line_error(completed, 1, "config.json")
+        if depth > 1000:
+            assert "nests deeper than" in completed.stderr
+    assert _files(run_dir) == before
+    assert not (tmp_path / "x.gif").exists()
+
+
 # --- sizes up front -------------------------------------------------------------------
 
 TOO_BIG = {

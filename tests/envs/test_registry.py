@@ -218,10 +218,12 @@ SHORT += ["Catch-bsuite", "UmbrellaChain-bsuite"]
 
 @pytest.mark.parametrize("env_id", [*SHORT, "CartPole-v0", "FrozenLake8x8-v1"])
 def test_builtin_episode_lengths_agree_with_a_random_walk(env_id):
-    from qjax.envs._probe import mean_episode_steps, random_walk
+    from qjax.envs._probe import check_random_walk, mean_episode_steps
 
     adapter = qjax.envs.env_adapter(env_id)
-    measured = mean_episode_steps(random_walk(adapter, steps=2048, seed=1))
+    # The walk a user's task must pass too (a built-in task is not walked
+    # when it is used): in its declared space, finite rewards.
+    measured = mean_episode_steps(check_random_walk(adapter, 2048, seed=1))
     if env_id in SHORT:
         assert measured is not None
         assert adapter.episode_steps == pytest.approx(measured, rel=0.2)

@@ -12,15 +12,20 @@ import qjax
 
 
 class NanAfter(environment.Environment):
-    """One state, two actions; the reward turns NaN from step 3 of an episode."""
+    """One state, two actions; the reward turns NaN from step ``after`` of an
+    episode."""
+
+    def __init__(self, after: int = 300):
+        super().__init__()
+        self.after = after
 
     @property
     def default_params(self):
-        return environment.EnvParams(max_steps_in_episode=5)
+        return environment.EnvParams(max_steps_in_episode=self.after + 2)
 
     def step_env(self, key, state, action, params):
         new = state.replace(time=state.time + 1)
-        reward = jnp.where(new.time >= 3, jnp.nan, 1.0)
+        reward = jnp.where(new.time >= self.after, jnp.nan, 1.0)
         return jnp.int32(0), new, reward, False, {}
 
     def reset_env(self, key, params):
@@ -34,9 +39,24 @@ class NanAfter(environment.Environment):
 
 
 ENV = NanAfter()
-# Not registered (registration would refuse it): passed to the config directly.
+# Its NaN comes after the 256 steps of the random walk that checks a task, so
+# the config takes it, and training it is what reports it.
 TASK = qjax.envs.from_gymnax("test/NanAfter-v0", ENV, ENV.default_params)
-CONFIG = qjax.Config(env=TASK, max_episodes=4, streak_to_end=None)
+CONFIG = qjax.Config(
+    env=TASK, max_episodes=4, max_time_steps=None, streak_to_end=None
+)
+
+
+def test_a_task_paying_nan_early_is_refused_by_its_config():
+    # Reliability III: it used to train to an all-NaN table with one warning.
+    early = NanAfter(after=3)
+    task = qjax.envs.from_gymnax("test/NanEarly-v0", early, early.default_params)
+    with pytest.raises(
+        ValueError,
+        match=r"^Config.env: test/NanEarly-v0: at step 3 of a random walk its"
+        r" reward is nan; rewards must be finite$",
+    ):
+        qjax.Config(env=task)
 
 
 def test_a_study_warns_naming_the_first_seed_and_episode():
