@@ -17,6 +17,7 @@ what it got and what is allowed.
 
 from __future__ import annotations
 
+import functools
 import pathlib
 from collections.abc import Sequence
 from typing import Any
@@ -57,11 +58,13 @@ def is_int(value: Any) -> bool:
 def as_real(value: Any) -> float | None:
     """``value`` as a Python float if it is one real number (a Python, NumPy
     or concrete JAX scalar, not a bool), else None."""
-    if isinstance(value, bool | np.bool_) or np.ndim(value) != 0:
+    if isinstance(value, bool | np.bool_):
         return None
     try:
         array = np.asarray(value)
     except Exception:  # noqa: BLE001 - a tracer, or not array-like: not a number
+        return None
+    if array.ndim != 0:
         return None
     if array.dtype == bool or not np.issubdtype(array.dtype, np.number):
         return None
@@ -199,3 +202,21 @@ def _fits(shape: tuple[int, ...], allowed: tuple[int | None, ...]) -> bool:
 def _brief(value: Any) -> str:
     text = repr(value)
     return text if len(text) <= 40 else text[:37] + "..."
+
+
+def one_line_errors(function: Any) -> Any:
+    """``function``, whose ``ValueError`` and ``TypeError`` messages are one
+    line: a value shown by a repr of several lines (a NumPy array's) is
+    folded onto one, as every message of qjax is."""
+
+    @functools.wraps(function)
+    def wrapped(*args: Any, **kwargs: Any) -> Any:
+        try:
+            return function(*args, **kwargs)
+        except (ValueError, TypeError) as error:
+            message = str(error)
+            if "\n" not in message:
+                raise
+            raise type(error)(" ".join(message.split())) from None
+
+    return wrapped

@@ -16,6 +16,7 @@ import dataclasses
 from collections.abc import Callable
 from typing import Any
 
+from qjax._checks import one_line_errors
 from qjax._config import _budget, _features, _learner, _schedules, _task
 from qjax._config._budget import Budget
 from qjax._config._features import Features
@@ -131,6 +132,7 @@ class Config:
     explore_rates: Any = derived(_DOCS["explore_rates"])
     learning_rates: Any = derived(_DOCS["learning_rates"])
 
+    @one_line_errors  # a value's repr over several lines (an array's): one
     def __post_init__(self, trace_decay: Any, exploration_bonus: Any) -> None:
         _learner.refuse_moved(
             trace_decay=trace_decay, exploration_bonus=exploration_bonus

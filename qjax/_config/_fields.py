@@ -79,11 +79,23 @@ def concrete(value: Any) -> np.ndarray | None:
 
 
 def show(value: Any) -> str:
-    """A field's value for a message (an array by its shape)."""
-    array = np.asarray(value) if not isinstance(value, jax.core.Tracer) else value
+    """A field's value for a message (an array by its shape), on one line."""
+    try:
+        array = np.asarray(value) if not isinstance(value, jax.core.Tracer) else value
+    except Exception:  # noqa: BLE001 - not array-like ([nan, ()]): its repr
+        return one_line(repr(value))
     if getattr(array, "ndim", 0) == 0:
-        return repr(value.item() if hasattr(value, "item") else value)
+        try:
+            return one_line(repr(value.item() if hasattr(value, "item") else value))
+        except Exception:  # noqa: BLE001 - an object whose item() fails
+            return one_line(repr(value))
     return f"array of shape {array.shape}"
+
+
+def one_line(text: str, limit: int = 80) -> str:
+    """``text`` on one line, cut to ``limit`` characters."""
+    text = " ".join(text.split())
+    return text if len(text) <= limit else text[: limit - 3] + "..."
 
 
 def check_leaf(name: str, value: Any, ok: Any, what: str) -> None:

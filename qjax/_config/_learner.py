@@ -63,7 +63,7 @@ def resolve_algorithm(config: Any) -> None:
 
 
 def validate_tie_break(config: Any) -> None:
-    if config.tie_break not in TIE_BREAKS:
+    if not (isinstance(config.tie_break, str) and config.tie_break in TIE_BREAKS):
         raise ValueError(
             f"Config.tie_break={config.tie_break!r} is not supported; allowed:"
             f" {', '.join(repr(t) for t in TIE_BREAKS)}"

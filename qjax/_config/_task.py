@@ -15,7 +15,7 @@ import dataclasses
 from typing import Any
 
 from qjax._checks import is_int
-from qjax._config._fields import TASK_DEFAULT, check_leaf
+from qjax._config._fields import TASK_DEFAULT, check_leaf, same
 from qjax._defaults import task_defaults
 from qjax._memory import INT32_MAX
 from qjax.envs import AdapterError, Discrete, EnvAdapter, env_adapter
@@ -104,7 +104,9 @@ def resolve_defaults(config: Any) -> EnvAdapter:
             f" {sorted(unknown)}"
         )
     own = adapter if adapter.retimed_from is None else adapter.retimed_from
-    given_limit = config.time_limit not in (TASK_DEFAULT, own.time_limit)
+    given_limit = config.time_limit is not TASK_DEFAULT and not same(
+        config.time_limit, own.time_limit
+    )
     for name in article:
         if getattr(config, name) is TASK_DEFAULT:
             value = defaults.get(name, article[name])
@@ -148,7 +150,7 @@ def resolve_time_limit(config: Any, adapter: EnvAdapter) -> EnvAdapter:
 
 def validate(config: Any, spec: EnvAdapter) -> None:
     """The bootstrap rule, and the number of actions for the task."""
-    if config.bootstrap not in BOOTSTRAP_MODES:
+    if not (isinstance(config.bootstrap, str) and config.bootstrap in BOOTSTRAP_MODES):
         raise ValueError(
             f"Config.bootstrap={config.bootstrap!r} is not supported; allowed:"
             f" {', '.join(repr(m) for m in BOOTSTRAP_MODES)}"

@@ -45,6 +45,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from qjax._checks import one_line_errors
 from qjax.envs._adapter import Discrete, EnvAdapter
 from qjax.envs._from_gymnax import from_gymnax
 from qjax.envs._mdp import MDP, make_mdp
@@ -89,7 +90,10 @@ def check_legal(
       ValueError: naming ``legal_actions``, for another shape or dtype, or a
         non-terminal row with no legal action.
     """
-    array = np.asarray(legal)
+    try:
+        array = np.asarray(legal)
+    except (TypeError, ValueError):  # ragged: no shape
+        array = np.asarray(None)
     if array.shape != (num_states, num_actions) or array.dtype != np.bool_:
         raise ValueError(
             f"{where}: legal_actions has shape {array.shape} and dtype {array.dtype};"
@@ -165,6 +169,7 @@ def legal_action_table(adapter: EnvAdapter) -> np.ndarray | None:
     return None
 
 
+@one_line_errors
 def from_mdp(
     mdp: MDP,
     *,

@@ -21,7 +21,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from qjax._checks import as_int, as_real
+from qjax._checks import as_int, as_real, one_line_errors
 from qjax._memory import INT32_MAX
 from qjax.envs._adapter import (
     MAX_BOX_FEATURES,
@@ -39,6 +39,7 @@ _UNBOUNDED = 1e30
 _CONTINUOUS_ACTIONS = 5
 
 
+@one_line_errors
 def from_gymnax(
     env_id: str,
     env: Any,
@@ -135,6 +136,7 @@ def from_gymnax(
     _check_model(env_id, model, features)
     _check_score(env_id, score)
     _check_episode_steps(env_id, episode_steps)
+    _check_defaults(env_id, defaults)
     if not isinstance(restarts, bool):
         raise AdapterError(f"{env_id}: restarts={restarts!r} must be True or False")
     to_env_action = _env_action_fn(continuous_action, action_shape)
@@ -392,6 +394,23 @@ def _check_episode_steps(env_id: str, episode_steps: Any) -> None:
         )
 
 
+def _check_defaults(env_id: str, defaults: Any) -> None:
+    """Refuses ``defaults`` that are not a mapping of field names (strings)."""
+    if defaults is None:
+        return
+    if not isinstance(defaults, Mapping):
+        raise AdapterError(
+            f"{env_id}: defaults is a {type(defaults).__name__}; it must be a"
+            " mapping of qjax.Config field names to values, or None"
+        )
+    odd = [k for k in defaults if not isinstance(k, str)]
+    if odd:
+        raise AdapterError(
+            f"{env_id}: defaults has the key {odd[0]!r}; its keys must be"
+            " qjax.Config field names"
+        )
+
+
 def _check_model(env_id: str, model: Any, features: Box | Discrete) -> None:
     """Refuses a model that is not a function, or one over Box features.
 
@@ -579,8 +598,8 @@ def _features_of_space(env_id, space, obs_low, obs_high, names):
         )
     low = np.broadcast_to(np.asarray(space.low, np.float64), shape).reshape(-1)
     high = np.broadcast_to(np.asarray(space.high, np.float64), shape).reshape(-1)
-    low = tuple(float(v) for v in (obs_low if obs_low is not None else low))
-    high = tuple(float(v) for v in (obs_high if obs_high is not None else high))
+    low = _bounds(env_id, "obs_low", obs_low, low)
+    high = _bounds(env_id, "obs_high", obs_high, high)
     if len(low) != size or len(high) != size:
         raise AdapterError(f"{env_id}: obs_low and obs_high need {size} values each")
     # gymnax marks an unbounded dimension with float32's largest value.
@@ -594,6 +613,26 @@ def _features_of_space(env_id, space, obs_low, obs_high, names):
         )
     names = tuple(names) if names is not None else tuple(f"x{i}" for i in range(size))
     return Box(low, high, names), _observation
+
+
+def _bounds(env_id: str, name: str, given: Any, space: np.ndarray) -> tuple:
+    """``given`` bounds (or the space's) as a tuple of floats.
+
+    Raises:
+      AdapterError: naming ``name``, for a value that is not a sequence of
+        numbers.
+    """
+    if given is None:
+        return tuple(float(v) for v in space)
+    if isinstance(given, np.ndarray | jax.Array) and np.ndim(given) == 1:
+        given = list(np.asarray(given))
+    values = [as_real(v) for v in given] if isinstance(given, list | tuple) else None
+    if values is None or None in values:
+        raise AdapterError(
+            f"{env_id}: {name}={given!r} must be a sequence of numbers, one per"
+            " observation dimension"
+        )
+    return tuple(values)
 
 
 def _check_features(env_id: str, features: Box | Discrete) -> None:

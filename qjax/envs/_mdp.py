@@ -40,14 +40,14 @@ Reference: Sutton & Barto (2018), *Reinforcement Learning: An Introduction*,
 
 from __future__ import annotations
 
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import jax
 import jax.numpy as jnp
 import numpy as np
 from jax.typing import ArrayLike
 
-from qjax._checks import check_finite
+from qjax._checks import check_finite, one_line_errors
 from qjax._float64 import exact
 
 # How far a probability row may be from summing to 1 (a model written by hand
@@ -109,6 +109,26 @@ class MDP(NamedTuple):
         return jnp.sum(p * jnp.asarray(self.rewards, jnp.float64), axis=-1)
 
 
+def _array(where: str, name: str, value: Any, dtype: Any = None) -> np.ndarray:
+    """``value`` as a NumPy array (of ``dtype``).
+
+    Raises:
+      ValueError: naming ``name``, for a value that is not an array of numbers
+        (a string, a ragged list, an object).
+    """
+    try:
+        array = np.asarray(value, dtype)
+    except (TypeError, ValueError, OverflowError):
+        array = None
+    if array is None or array.dtype == object:
+        raise ValueError(
+            f"{where}: {name} is a {type(value).__name__} that is not an array of"
+            " numbers"
+        )
+    return array
+
+
+@one_line_errors
 def make_mdp(
     transitions: ArrayLike,
     rewards: ArrayLike,
@@ -153,7 +173,7 @@ def make_mdp(
       >>> m.num_states, m.num_actions
       (2, 2)
     """
-    p = np.asarray(transitions, np.float64)
+    p = _array(where, "transitions", transitions, np.float64)
     if p.ndim != 3 or p.shape[0] != p.shape[2] or p.shape[0] < 1 or p.shape[1] < 1:
         raise ValueError(
             f"{where}: transitions has shape {p.shape}; expected (S, A, S) with"
@@ -161,7 +181,7 @@ def make_mdp(
         )
     num_states, num_actions, _ = p.shape
     check_finite(where, "transitions", p)
-    r = np.asarray(rewards, np.float64)
+    r = _array(where, "rewards", rewards, np.float64)
     if r.shape in ((num_states, num_actions), p.shape):
         check_finite(where, "rewards", r)
     if r.shape == (num_states, num_actions):
@@ -171,13 +191,13 @@ def make_mdp(
             f"{where}: rewards has shape {r.shape}; expected {p.shape} (S, A, S)"
             f" or {(num_states, num_actions)} (S, A)"
         )
-    done = np.asarray(terminal)
+    done = _array(where, "terminal", terminal)
     if done.shape != (num_states,) or done.dtype != np.bool_:
         raise ValueError(
             f"{where}: terminal has shape {done.shape} and dtype {done.dtype};"
             f" expected bool ({num_states},)"
         )
-    start = np.asarray(initial, np.float64)
+    start = _array(where, "initial", initial, np.float64)
     if start.shape != (num_states,):
         raise ValueError(
             f"{where}: initial has shape {start.shape}; expected ({num_states},)"
@@ -203,7 +223,7 @@ def make_mdp(
             f" {start.sum():.6g})"
         )
     if legal is not None:
-        legal = np.asarray(legal)
+        legal = _array(where, "legal", legal)
         if legal.shape != (num_states, num_actions) or legal.dtype != np.bool_:
             raise ValueError(
                 f"{where}: legal has shape {legal.shape} and dtype {legal.dtype};"
@@ -211,7 +231,7 @@ def make_mdp(
             )
         legal = legal.copy()
     if observed is not None:
-        observed = np.asarray(observed)
+        observed = _array(where, "observed", observed)
         if (
             observed.shape != (num_states,)
             or not np.issubdtype(observed.dtype, np.integer)

@@ -181,18 +181,28 @@ def check_outcomes(
         if bad.size:
             at = tuple(int(v) for v in bad[0])
             raise AdapterError(
-                f"{env_id}: the next state of outcome {at} is {int(table[at])},"
+                f"{env_id}: {_outcome(at)} has next state {int(table[at])},"
                 f" outside Discrete({num_states}) (rows 0 to {num_states - 1})"
             )
     for table in rewards:
-        table = np.asarray(table)
-        bad = np.argwhere(~np.isfinite(table))
+        table = np.asarray(table, np.float64)
+        with np.errstate(over="ignore"):
+            single = table.astype(np.float32)  # as the loop holds rewards
+        bad = np.argwhere(~np.isfinite(single))
         if bad.size:
             at = tuple(int(v) for v in bad[0])
+            beyond = np.isfinite(table[at])
             raise AdapterError(
-                f"{env_id}: the reward of outcome {at} is {float(table[at])};"
+                f"{env_id}: {_outcome(at)} has reward {float(table[at])};"
                 " rewards must be finite"
-            )
+                + (" in float32 (at most about 3.4e38), as the loop holds them"
+                   if beyond else "")
+            )  # fmt: skip
+
+
+def _outcome(at: tuple[int, ...]) -> str:
+    """``(row, action, k)`` of an outcome table, in words."""
+    return f"outcome {at[2]} of row {at[0]} under action {at[1]}"
 
 
 # The tasks walked (or checked on their tables, or built in): each adapter

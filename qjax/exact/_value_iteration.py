@@ -49,6 +49,7 @@ from jax.typing import ArrayLike
 
 from qjax._checks import is_int
 from qjax._float64 import exact
+from qjax._memory import format_bytes, memory_limit
 from qjax.envs import MDP
 
 # A change below this (times max(1, |v|)) counts as converged: far above the
@@ -109,6 +110,26 @@ def _check_args(where: str, mdp: MDP, discount, horizon, tol, max_iterations):
     if not is_int(max_iterations) or max_iterations < 1:
         raise ValueError(f"{where}: max_iterations={max_iterations!r} must be >= 1")
     return (None if horizon is None else int(horizon)), int(max_iterations)
+
+
+def _check_horizon_size(where: str, mdp: MDP, horizon: int) -> None:
+    """Refuses a finite horizon whose per-step Q-tables and policies (float64
+    ``(H, S, A)`` and int32 ``(H, S)``, and their reversed copy) memory cannot
+    hold.
+
+    Raises:
+      ValueError: naming the horizon, the size and the limit.
+    """
+    states, actions = mdp.transitions.shape[:2]
+    need = 2 * horizon * states * (8 * actions + 4)
+    limit = memory_limit()
+    if need > limit.bytes:
+        raise ValueError(
+            f"{where}: horizon={horizon:,} needs about {format_bytes(need)} for"
+            f" the Q-table and policy of each of its steps ({states:,} states,"
+            f" {actions} actions); {limit.text}: use a shorter horizon, or None"
+            " (the infinite horizon)"
+        )
 
 
 def _float64(mdp: MDP) -> MDP:
@@ -218,6 +239,8 @@ def value_iteration(
     horizon, max_iterations = _check_args(
         "value_iteration", mdp, discount, horizon, tol, max_iterations
     )
+    if horizon is not None:
+        _check_horizon_size("value_iteration", mdp, horizon)
     mdp = _float64(mdp)
     discount = jnp.asarray(discount, jnp.float64)
     v0 = jnp.zeros((mdp.num_states,), jnp.float64)

@@ -137,12 +137,15 @@ def test_a_finite_table_is_checked_whole_when_built():
         np.ones(shape), np.array([[[1]], [[7]]]), np.zeros(shape), np.ones(shape, bool)
     )
     with pytest.raises(
-        ValueError, match=r"^test/bad: the next state of outcome \(1, 0, 0\) is 7,"
+        ValueError,
+        match=r"^test/bad: outcome 0 of row 1 under action 0 has next state 7,"
         r" outside Discrete\(2\) \(rows 0 to 1\)$"
     ):  # fmt: skip
         finite_adapter([outcomes], np.array([1.0, 0.0]), env_id="test/bad")
     nan = outcomes._replace(next_row=np.ones(shape, int), reward=np.full(shape, np.nan))
-    with pytest.raises(ValueError, match=r"reward of outcome \(0, 0, 0\) is nan"):
+    with pytest.raises(
+        ValueError, match=r"outcome 0 of row 0 under action 0 has reward nan"
+    ):
         finite_adapter([nan], np.array([1.0, 0.0]), env_id="test/bad")
 
 

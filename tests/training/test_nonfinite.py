@@ -42,9 +42,7 @@ ENV = NanAfter()
 # Its NaN comes after the 256 steps of the random walk that checks a task, so
 # the config takes it, and training it is what reports it.
 TASK = qjax.envs.from_gymnax("test/NanAfter-v0", ENV, ENV.default_params)
-CONFIG = qjax.Config(
-    env=TASK, max_episodes=4, max_time_steps=None, streak_to_end=None
-)
+CONFIG = qjax.Config(env=TASK, max_episodes=4, max_time_steps=None, streak_to_end=None)
 
 
 def test_a_task_paying_nan_early_is_refused_by_its_config():
