@@ -132,7 +132,8 @@ class Config:
     explore_rates: Any = derived(_DOCS["explore_rates"])
     learning_rates: Any = derived(_DOCS["learning_rates"])
 
-    @one_line_errors  # a value's repr over several lines (an array's): one
+    # Every refusal is one line, a value shown over several (an array) too.
+    @one_line_errors
     def __post_init__(self, trace_decay: Any, exploration_bonus: Any) -> None:
         _learner.refuse_moved(
             trace_decay=trace_decay, exploration_bonus=exploration_bonus
