@@ -24,6 +24,7 @@ import itertools
 import math
 import os
 import pathlib
+import re
 
 import hypothesis
 import hypothesis.extra.numpy as hnp
@@ -202,6 +203,7 @@ def test_config_takes_a_field_or_says_why_in_one_line(fields):
 
 BAD = ["", " ", "abc", "nan", "inf", "-inf", "-1", "0", "-0", "1e308", "1e20"]
 BAD += ["2147483648", "4294967296", "-2147483649", "None", "1.5", "0x10", "--"]
+BAD += ["\n", "1 2", "∞", "1e-400", "-1e308", "'", "[1]", "--help", "-h", "\x00"]
 # Counts that make work: small valid ones only (a valid huge one is a long
 # run the user asked for, not a defect).
 COUNTS = st.sampled_from(BAD + ["1", "2", "3"])
@@ -455,3 +457,43 @@ def test_what_the_fuzzing_found_is_one_line(case):
     with pytest.raises((ValueError, TypeError), match=message) as caught:
         call()
     assert_one_line(caught.value, "")
+
+
+CLI_FOUND = {
+    # --help in place of a value: tyro drew its box of "Missing argument".
+    "help as a value": (
+        ["evaluate", "RUN", "--episodes", "--help"],
+        "qjax evaluate: error: invalid command line (see qjax evaluate --help)",
+    ),
+    "-h as a value": (
+        ["train", "--discount", "-h"],
+        "qjax train: error: invalid command line (see qjax train --help)",
+    ),
+    # The value was echoed as it was: a newline split the message.
+    "a newline for a value": (
+        ["train", "--checkpoint-every", "\n"],
+        "qjax train: error: --checkpoint-every '\\n': expected FLOAT",
+    ),
+    "an empty value": (
+        ["optimum", "FrozenLake-v1", "--horizon", ""],
+        "qjax optimum: error: --horizon '': expected INT or None",
+    ),
+    # 2.5 TB of tables: value iteration was sent to allocate them.
+    "a horizon memory cannot hold": (
+        ["optimum", "FrozenLake-v1", "--horizon", "2147483648"],
+        "qjax optimum: error: --horizon 2147483648: value_iteration:"
+        " horizon=2,147,483,648 needs about 2.5 TB for the Q-table and policy of"
+        " each of its steps (16 states, 4 actions); MEMORY: use a shorter horizon,"
+        " or None (the infinite horizon)",
+    ),
+}
+
+
+@pytest.mark.parametrize("case", CLI_FOUND)
+def test_what_the_fuzzing_found_on_the_command_line_is_one_line(workdir, case):
+    argv, expected = CLI_FOUND[case]
+    before = _tree(workdir)
+    status, stderr = run_command(workdir, argv)
+    stderr = re.sub(r"this machine has [^:]*", "MEMORY", stderr)
+    assert (status, stderr) == (2, expected + "\n")
+    assert _tree(workdir) == before

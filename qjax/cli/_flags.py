@@ -47,6 +47,15 @@ def flag(name: str) -> str:
     return "--" + name.replace("_", "-")
 
 
+def shown(value: str) -> str:
+    """A command-line value as a message writes it: itself, or its repr where
+    it is empty, has spaces at its ends or holds a character that does not
+    print (a newline)."""
+    if value and value.isprintable() and value == value.strip():
+        return value
+    return repr(value)
+
+
 def arg(help: str, metavar: str | None = None, **kwargs: Any) -> Any:
     """tyro's per-flag settings: help text and metavar."""
     return tyro.conf.arg(help=help, metavar=metavar, **kwargs)
@@ -320,7 +329,7 @@ def scan(tokens: Sequence[str], specs: dict[str, FlagSpec], command: str) -> Sca
                 spec.convert(value)
             except ValueError:
                 raise UsageError(
-                    f"{name} {value}: expected {_expected(spec.metavar)}"
+                    f"{name} {shown(value)}: expected {_expected(spec.metavar)}"
                 ) from None
         given[spec.name] = values
     if len(positionals) > len(positional_specs):

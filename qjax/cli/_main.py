@@ -91,27 +91,36 @@ def parse(argv: Sequence[str]) -> tuple[str, Any, dict[str, list[str]]]:
     given = (
         {} if helping else _flags.scan(tokens, _flags.flag_specs(cls), command).given
     )
-    try:
-        args = tyro.cli(
+
+    def cli(console: bool) -> Any:
+        return tyro.cli(
             cls,
             prog=f"{PROG} {command}",
             args=tokens,
-            # Errors were reported by scan; whatever tyro still refuses gets
-            # the line below rather than tyro's drawn box.
-            console_outputs=helping,
+            console_outputs=console,
             config=(tyro.conf.FlagCreatePairsOff,),
         )
+
+    try:
+        # Errors were reported by scan; whatever tyro still refuses gets the
+        # line below rather than tyro's drawn box, with --help among the
+        # tokens too (--episodes --help).
+        args = cli(console=False)
     except SystemExit as exit:
         if exit.code not in (0, None):
             raise UsageError(
                 f"invalid command line (see {PROG} {command} --help)"
             ) from None
+        if helping:
+            cli(console=True)  # prints the help, and exits 0
         raise
     return command, args, given
 
 
 def _error(command: str | None, message: str) -> None:
     where = f"{PROG} {command}" if command else PROG
+    # One line, whatever a value in the message holds (a newline).
+    message = message.replace("\r", "\\r").replace("\n", "\\n")
     print(f"{where}: error: {message}", file=sys.stderr)
 
 

@@ -84,7 +84,10 @@ def run(args: OptimumOptions, argv: list[str], given: dict[str, list[str]]) -> i
     horizon = "task" if args.horizon is None else args.horizon
     if args.no_time_limit:
         horizon = None
-    best = optimum(task, discount=args.discount, horizon=horizon)
+    try:
+        best = optimum(task, discount=args.discount, horizon=horizon)
+    except ValueError as error:  # a horizon whose tables memory cannot hold
+        raise UsageError(f"{flag('horizon')} {args.horizon}: {error}") from None
     model = best.mdp
     what = "success probability" if best.score == "success" else "expected return"
     within = (
