@@ -273,7 +273,8 @@ def command_lines(draw):
     """``(argv, out)``: a command line and what its run may write."""
     command = draw(st.sampled_from(["train", "train", "evaluate", "optimum"]))
     if command == "train":
-        return ["train", *TINY, "--out", "OUT", *_flags(draw, TRAIN)], "OUT"
+        argv = ["train", *TINY, "--out", "OUT", *_flags(draw, TRAIN)]
+        return argv, argv[len(argv) - 1 - argv[::-1].index("--out") + 1]  # the last
     if command == "evaluate":
         run = draw(st.sampled_from(["RUN", "RUN", "", "nowhere", "user.txt"]))
         return ["evaluate", run, *_flags(draw, EVALUATE)], None
@@ -468,6 +469,13 @@ CLI_FOUND = {
     "-h as a value": (
         ["train", "--discount", "-h"],
         "qjax train: error: invalid command line (see qjax train --help)",
+    ),
+    # A literal ~ made a directory named ~ in the working directory.
+    "a literal ~ for --out": (
+        ["train", "--out", "~/runs/a"],
+        "qjax train: error: --out ~/runs/a starts with a literal ~ (no shell"
+        " expanded it), which would make a directory named ~ here; give the path"
+        f" itself, e.g. --out {pathlib.Path.home() / 'runs' / 'a'}",
     ),
     # The value was echoed as it was: a newline split the message.
     "a newline for a value": (

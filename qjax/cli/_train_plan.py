@@ -166,6 +166,12 @@ def _check_out(out: pathlib.Path, raw: list[str]) -> None:
             "--out '' is empty (an unset shell variable?); name a directory of"
             " its own for the run, e.g. --out runs/cartpole"
         )
+    if out.parts and out.parts[0].startswith("~"):
+        raise UsageError(
+            f"--out {out} starts with a literal {out.parts[0]} (no shell expanded"
+            f" it), which would make a directory named {out.parts[0]} here; give"
+            f" the path itself, e.g. --out {out.expanduser()}"
+        )
     where = out.resolve()
     for name, place in (
         ("the current directory", pathlib.Path.cwd()),
