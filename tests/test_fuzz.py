@@ -35,7 +35,7 @@ import numpy as np
 import pytest
 
 import qjax
-from qjax._config import INIT_FIELDS
+from qjax._config import INIT_FIELDS, LEAF_FIELDS
 from qjax.cli._main import main
 
 QJAX_DIR = pathlib.Path(qjax.__file__).resolve().parent
@@ -195,6 +195,10 @@ def test_config_takes_a_field_or_says_why_in_one_line(fields):
         hypothesis.event("refused")
         return
     hypothesis.event("taken")
+    for name, value in fields.items():  # a float field holds real numbers
+        if name in LEAF_FIELDS and value is not None:
+            kind = np.asarray(getattr(config, name)).dtype.kind
+            assert kind in "biuf", (name, getattr(config, name))
     assert isinstance(config, qjax.Config)
     assert config == config.replace()
 
@@ -382,6 +386,11 @@ FOUND = {
     "an array for a static field": (
         lambda: qjax.Config(max_episodes=np.zeros((2, 2))),
         r"^Config.max_episodes=array\(\[\[0., 0.\], \[0., 0.\]\]\) must be an",
+    ),
+    # A complex number was taken as a float field (its imaginary part dropped).
+    "a complex discount": (
+        lambda: qjax.Config(discount=0.5 + 2j),
+        r"^Config.discount=\(0.5\+2j\) must be in \[0, 1\]$",
     ),
     # `tie_break not in (...)` compared an array: "truth value ... ambiguous".
     "an array for a choice": (

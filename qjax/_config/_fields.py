@@ -75,6 +75,8 @@ def concrete(value: Any) -> np.ndarray | None:
         return np.asarray(np.nan)
     if array.dtype == object or not np.issubdtype(array.dtype, np.number):
         return np.asarray(np.nan)
+    if np.issubdtype(array.dtype, np.complexfloating):  # not a real number
+        return np.full(array.shape, np.nan)
     return array.astype(np.float64)
 
 
