@@ -15,10 +15,11 @@ import dataclasses
 from typing import Any
 
 from qjax._checks import is_int
-from qjax._config._fields import TASK_DEFAULT, check_leaf
+from qjax._config._fields import TASK_DEFAULT, check_leaf, same
 from qjax._defaults import task_defaults
 from qjax._memory import INT32_MAX
-from qjax.envs import Discrete, EnvAdapter, env_adapter
+from qjax.envs import AdapterError, Discrete, EnvAdapter, env_adapter
+from qjax.envs._probe import walk_once
 
 BOOTSTRAP_MODES = ("article", "textbook")
 
@@ -57,6 +58,7 @@ def resolve_task(config: Any, article_env_id: str) -> EnvAdapter:
                 f"Config.env_id={env_id!r} differs from Config.env's task"
                 f" {adapter.env_id!r}; give one of them"
             )
+        check_walked(adapter, "Config.env")
     else:
         env_id = article_env_id if env_id is TASK_DEFAULT else env_id
         if not isinstance(env_id, str):
@@ -70,6 +72,20 @@ def resolve_task(config: Any, article_env_id: str) -> EnvAdapter:
     object.__setattr__(config, "env_id", adapter.env_id)
     object.__setattr__(config, "env", adapter)
     return adapter
+
+
+def check_walked(adapter: EnvAdapter, where: str) -> None:
+    """Walks a task that has not been walked at random yet, once (not under a
+    trace: then at its first use outside one; see ``qjax.envs._probe``).
+
+    Raises:
+      ValueError: starting with ``where``, naming the step and the value, if
+        the walk leaves the task's declared space or pays a non-finite reward.
+    """
+    try:
+        walk_once(adapter)
+    except AdapterError as error:
+        raise ValueError(f"{where}: {error}") from None
 
 
 def resolve_defaults(config: Any) -> EnvAdapter:
@@ -88,7 +104,9 @@ def resolve_defaults(config: Any) -> EnvAdapter:
             f" {sorted(unknown)}"
         )
     own = adapter if adapter.retimed_from is None else adapter.retimed_from
-    given_limit = config.time_limit not in (TASK_DEFAULT, own.time_limit)
+    given_limit = config.time_limit is not TASK_DEFAULT and not same(
+        config.time_limit, own.time_limit
+    )
     for name in article:
         if getattr(config, name) is TASK_DEFAULT:
             value = defaults.get(name, article[name])
@@ -132,7 +150,7 @@ def resolve_time_limit(config: Any, adapter: EnvAdapter) -> EnvAdapter:
 
 def validate(config: Any, spec: EnvAdapter) -> None:
     """The bootstrap rule, and the number of actions for the task."""
-    if config.bootstrap not in BOOTSTRAP_MODES:
+    if not (isinstance(config.bootstrap, str) and config.bootstrap in BOOTSTRAP_MODES):
         raise ValueError(
             f"Config.bootstrap={config.bootstrap!r} is not supported; allowed:"
             f" {', '.join(repr(m) for m in BOOTSTRAP_MODES)}"

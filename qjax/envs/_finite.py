@@ -50,9 +50,11 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from qjax._checks import one_line_errors
 from qjax.envs._adapter import Discrete, EnvAdapter
 from qjax.envs._from_gymnax import from_gymnax
 from qjax.envs._mdp import MDP, make_mdp
+from qjax.envs._probe import check_outcomes, mark_walked
 
 
 class Outcomes(NamedTuple):
@@ -93,7 +95,10 @@ def check_legal(
       ValueError: naming ``legal_actions``, for another shape or dtype, or a
         non-terminal row with no legal action.
     """
-    array = np.asarray(legal)
+    try:
+        array = np.asarray(legal)
+    except (TypeError, ValueError):  # ragged: no shape
+        array = np.asarray(None)
     if array.shape != (num_states, num_actions) or array.dtype != np.bool_:
         raise ValueError(
             f"{where}: legal_actions has shape {array.shape} and dtype {array.dtype};"
@@ -162,6 +167,13 @@ def finite_adapter(
     num_states, num_actions = phases[0].prob.shape[:2]
     if observed is not None:
         observed = check_observed(observed, num_states, f"finite_adapter({env_id!r})")
+    # The random walk's checks, on the whole table (exhaustive, no compile).
+    check_outcomes(
+        env_id,
+        int(num_states),
+        [np.where(p.prob > 0, p.next_row, 0) for p in phases],
+        [np.where(p.prob > 0, p.reward, 0.0) for p in phases],
+    )
     # A start of one row is drawn with certainty: the reset reads no key.
     starts = np.flatnonzero(np.asarray(initial) > 0)
     start = int(starts[0]) if starts.size == 1 else None
@@ -171,7 +183,7 @@ def finite_adapter(
     params = finite_params(
         phases, initial, phase_starts=phase_starts, legal=legal, observed=observed
     )
-    return from_gymnax(
+    adapter = from_gymnax(
         env_id,
         env,
         params,
@@ -180,6 +192,8 @@ def finite_adapter(
         time_limit=time_limit,
         **options,
     )
+    mark_walked(adapter)
+    return adapter
 
 
 def legal_action_table(adapter: EnvAdapter) -> np.ndarray | None:
@@ -197,6 +211,7 @@ def legal_action_table(adapter: EnvAdapter) -> np.ndarray | None:
     return None
 
 
+@one_line_errors
 def from_mdp(
     mdp: MDP,
     *,

@@ -21,7 +21,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from qjax._checks import as_int, as_real
+from qjax._checks import as_int, as_real, one_line_errors
 from qjax._memory import INT32_MAX
 from qjax.envs._adapter import (
     MAX_BOX_FEATURES,
@@ -39,6 +39,7 @@ _UNBOUNDED = 1e30
 _CONTINUOUS_ACTIONS = 5
 
 
+@one_line_errors
 def from_gymnax(
     env_id: str,
     env: Any,
@@ -120,7 +121,7 @@ def from_gymnax(
     num_actions, continuous_action = _actions(
         env_id, env, params, num_actions, continuous_action
     )
-    features, observe = _observations(
+    features, observe, bounds = _observations(
         env_id,
         env,
         params,
@@ -135,6 +136,7 @@ def from_gymnax(
     _check_model(env_id, model, features)
     _check_score(env_id, score)
     _check_episode_steps(env_id, episode_steps)
+    _check_defaults(env_id, defaults)
     if not isinstance(restarts, bool):
         raise AdapterError(f"{env_id}: restarts={restarts!r} must be True or False")
     to_env_action = _env_action_fn(continuous_action, action_shape)
@@ -165,6 +167,7 @@ def from_gymnax(
         model=None if model is None else _eager_model(model),
         episode_steps=None if episode_steps is None else float(episode_steps),
         restarts=restarts,
+        observation_bounds=bounds,
     )
 
 
@@ -282,12 +285,17 @@ def _observations(
     obs_low: tuple[float, ...] | None,
     obs_high: tuple[float, ...] | None,
     names: tuple[str, ...] | None,
-) -> tuple[Box | Discrete, Callable[[Any, Any], jax.Array]]:
-    """How an observation becomes a table row: ``(features, observe)``.
+) -> tuple[Box | Discrete, Callable[[Any, Any], jax.Array], Any]:
+    """How an observation becomes a table row: ``(features, observe,
+    bounds)``.
 
     Without ``observe``, both are read from ``env.observation_space(params)``
     (:func:`_features_of_space`); with it, ``features`` must say what it
     produces. Either way the features are checked (:func:`_check_features`).
+    ``bounds`` are the ``(low, high)`` the features are declared to stay
+    within (``EnvAdapter.observation_bounds``): the Box space's own (not
+    ``obs_low``/``obs_high``, which set the discretizer's), or a
+    ``features=Box(...)``'s; None for Discrete features.
 
     Raises:
       AdapterError: for ``features`` without ``observe`` or ``observe``
@@ -296,15 +304,30 @@ def _observations(
     if observe is None:
         if features is not None:
             raise AdapterError(f"{env_id}: features given without observe")
-        features, observe = _features_of_space(
-            env_id, env.observation_space(params), obs_low, obs_high, names
-        )
+        space = env.observation_space(params)
+        features, observe = _features_of_space(env_id, space, obs_low, obs_high, names)
+        bounds = _space_bounds(space) if isinstance(features, Box) else None
     elif not isinstance(features, Box | Discrete):
         raise AdapterError(
             f"{env_id}: observe needs features=qjax.envs.Box(...) or Discrete(n)"
         )
+    else:
+        bounds = (features.low, features.high) if isinstance(features, Box) else None
     _check_features(env_id, features)
-    return features, observe
+    return features, observe, bounds
+
+
+def _space_bounds(space: Any) -> tuple[tuple[float, ...], tuple[float, ...]]:
+    """A Box space's bounds, flat, infinite where a dimension is unbounded
+    (gymnax marks one with float32's largest value)."""
+    shape = tuple(space.shape)
+    low, high = (
+        np.broadcast_to(np.asarray(b, np.float64), shape).reshape(-1)
+        for b in (space.low, space.high)
+    )
+    low = np.where(np.abs(low) < _UNBOUNDED, low, -np.inf)
+    high = np.where(np.abs(high) < _UNBOUNDED, high, np.inf)
+    return tuple(float(v) for v in low), tuple(float(v) for v in high)
 
 
 def _time_limit(env_id: str, params: Any, time_limit: int | None | str) -> int | None:
@@ -368,6 +391,23 @@ def _check_episode_steps(env_id: str, episode_steps: Any) -> None:
         raise AdapterError(
             f"{env_id}: episode_steps={episode_steps!r} must be a finite number >= 1"
             " (the mean episode length under random actions) or None"
+        )
+
+
+def _check_defaults(env_id: str, defaults: Any) -> None:
+    """Refuses ``defaults`` that are not a mapping of field names (strings)."""
+    if defaults is None:
+        return
+    if not isinstance(defaults, Mapping):
+        raise AdapterError(
+            f"{env_id}: defaults is a {type(defaults).__name__}; it must be a"
+            " mapping of qjax.Config field names to values, or None"
+        )
+    odd = [k for k in defaults if not isinstance(k, str)]
+    if odd:
+        raise AdapterError(
+            f"{env_id}: defaults has the key {odd[0]!r}; its keys must be"
+            " qjax.Config field names"
         )
 
 
@@ -558,8 +598,8 @@ def _features_of_space(env_id, space, obs_low, obs_high, names):
         )
     low = np.broadcast_to(np.asarray(space.low, np.float64), shape).reshape(-1)
     high = np.broadcast_to(np.asarray(space.high, np.float64), shape).reshape(-1)
-    low = tuple(float(v) for v in (obs_low if obs_low is not None else low))
-    high = tuple(float(v) for v in (obs_high if obs_high is not None else high))
+    low = _bounds(env_id, "obs_low", obs_low, low)
+    high = _bounds(env_id, "obs_high", obs_high, high)
     if len(low) != size or len(high) != size:
         raise AdapterError(f"{env_id}: obs_low and obs_high need {size} values each")
     # gymnax marks an unbounded dimension with float32's largest value.
@@ -573,6 +613,26 @@ def _features_of_space(env_id, space, obs_low, obs_high, names):
         )
     names = tuple(names) if names is not None else tuple(f"x{i}" for i in range(size))
     return Box(low, high, names), _observation
+
+
+def _bounds(env_id: str, name: str, given: Any, space: np.ndarray) -> tuple:
+    """``given`` bounds (or the space's) as a tuple of floats.
+
+    Raises:
+      AdapterError: naming ``name``, for a value that is not a sequence of
+        numbers.
+    """
+    if given is None:
+        return tuple(float(v) for v in space)
+    if isinstance(given, np.ndarray | jax.Array) and np.ndim(given) == 1:
+        given = list(np.asarray(given))
+    values = [as_real(v) for v in given] if isinstance(given, list | tuple) else None
+    if values is None or None in values:
+        raise AdapterError(
+            f"{env_id}: {name}={given!r} must be a sequence of numbers, one per"
+            " observation dimension"
+        )
+    return tuple(values)
 
 
 def _check_features(env_id: str, features: Box | Discrete) -> None:
