@@ -524,8 +524,29 @@ def worker_blackjack_python(
     }
 
 
+def worker_n_step_compile(n: int, num_seeds: int) -> dict:
+    """A cold compile of a study of n-step Sarsa with ``n`` steps (its program
+    must not grow with ``n``: issue #32)."""
+    os.environ["QJAX_CACHE_DIR"] = "off"
+    import qjax  # before JAX starts (see qjax/runners/_xla.py)
+
+    config = qjax.Config(algorithm=f"n_step_sarsa(n={n})", max_episodes=100)
+    import jax
+
+    start = time.perf_counter()
+    study = qjax.Study(jax.random.key(0), config, num_seeds)
+    setup = time.perf_counter() - start
+    return {
+        "n": n,
+        "num_seeds": num_seeds,
+        "setup_s": setup,
+        "compile_s": study.compile(),
+    }
+
+
 WORKERS = {
     "study": worker_study,
+    "n_step_compile": worker_n_step_compile,
     "startup": worker_startup,
     "trace": worker_trace,
     "vmap_train": worker_vmap_train,
@@ -597,6 +618,8 @@ TASK_CAPS = {
 }
 # The smoke run's tasks: two whose studies the other studies already measure.
 SMOKE_TASKS = ({"env_id": "FrozenLake-v1"}, {"env_id": "CliffWalking-v1"})
+# n of n-step Sarsa whose compile time --n-steps measures.
+N_STEPS = (1, 16, 256)
 # The algorithms benchmarks/numpy_learner.py has.
 NUMPY_ALGORITHMS = ("q_learning", "sarsa", "expected_sarsa", "double_q_learning")
 # Seconds the NumPy learner runs per measurement at most (it reports a rate).
@@ -754,6 +777,11 @@ def main(argv: list[str] | None = None) -> int:
         help="only the studies with XLA's default intra-op threads and with one",
     )
     parser.add_argument(
+        "--n-steps",
+        action="store_true",
+        help="only the cold compile of n-step Sarsa's study at n = 1, 16 and 256",
+    )
+    parser.add_argument(
         "--task-ids",
         default="",
         help="with --tasks: only these comma-separated env ids (and the FrozenLake C"
@@ -789,9 +817,22 @@ def _main(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
         name = "results_device.json" if args.device else "results.json"
         name = "results_tasks.json" if args.tasks else name
         name = "results_threads.json" if args.threads else name
+        name = "results_n_steps.json" if args.n_steps else name
         args.json = ROOT / "benchmarks" / name
     if args.device:
         return _device_main(args)
+    if args.n_steps:
+        report = {"machine": _machine(), "n_steps": []}
+        for n in N_STEPS:
+            row = _median_runs("n_step_compile", args.repeats, n=n, num_seeds=64)
+            report["n_steps"].append(row)
+            print(
+                f"n-step Sarsa, n = {n}: cold compile {row['compile_s']:.2f} s"
+                f" (setup {row['setup_s']:.2f} s), 64 seeds",
+                flush=True,
+            )
+        _write(args.json, report)
+        return 0
     if args.threads:
         repeats = 1 if args.smoke else args.repeats
         report = {"machine": _machine()}
