@@ -69,7 +69,9 @@ def _n_step_sarsa(n: int) -> Algorithm:
             product = jnp.where(inside, d_i * product, product)
             return (total, product), (total, product)
 
-        start = (jnp.float32(0.0), jnp.float32(1.0))
+        # Derived from the transition, so that under shard_map the carry
+        # varies with the seeds as the body's output does.
+        start = (jnp.where(True, 0.0, x.r_t), jnp.where(True, 1.0, x.discount_t))
         _, (rewards, discounts) = jax.lax.scan(
             back, start, (r, discount, slots), reverse=True
         )

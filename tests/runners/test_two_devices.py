@@ -1,0 +1,53 @@
+"""Every built-in algorithm in a study sharded over two CPU devices.
+
+A study runs its blocks under ``shard_map``, which types every value as
+varying with the seeds or not: an algorithm whose loop starts from a
+constant (a scan's initial carry) fails to trace there, though it runs on
+one device (n-step Sarsa did, and with it ``qjax train`` on any machine of
+two cores). The test process has one device, so this runs in a fresh
+process with two, and checks that each study gives ``vmap(train)``'s bits.
+"""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import textwrap
+
+SCRIPT = textwrap.dedent(
+    """
+    import jax, numpy as np, qjax
+    assert len(jax.devices()) == 2
+    names = ["q_learning", "sarsa", "expected_sarsa", "double_q_learning",
+             "n_step_sarsa", "sarsa_lambda", "watkins_q_lambda", "dyna_q",
+             "dyna_q_plus"]
+    key = jax.random.key(5)
+    for name in names:
+        config = qjax.Config(env_id="FrozenLake-v1", algorithm=name, max_episodes=12)
+        study = qjax.study(key, config, 3)
+        keys = jax.random.split(key, 3)
+        batch = jax.jit(jax.vmap(qjax.train, in_axes=(0, None)))(keys, config)
+        for a, b in zip(jax.tree.leaves(study), jax.tree.leaves(batch), strict=True):
+            np.testing.assert_array_equal(np.asarray(a), np.asarray(b))
+        print("ok", name)
+    """
+)
+
+
+def test_every_algorithm_studies_over_two_devices():
+    env = dict(
+        os.environ,
+        JAX_PLATFORMS="cpu",
+        XLA_FLAGS="--xla_force_host_platform_device_count=2",
+    )
+    done = subprocess.run(
+        [sys.executable, "-c", SCRIPT],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=900,  # a guard against a hang (the machine may be loaded)
+        check=False,
+    )
+    assert done.returncode == 0, done.stdout[-2000:] + done.stderr[-4000:]
+    assert done.stdout.count("ok ") == 9, done.stdout
