@@ -69,9 +69,10 @@ def _n_step_sarsa(n: int) -> Algorithm:
             product = jnp.where(inside, d_i * product, product)
             return (total, product), (total, product)
 
-        # Derived from the transition, so that under shard_map the carry
-        # varies with the seeds as the body's output does.
-        start = (jnp.where(True, 0.0, x.r_t), jnp.where(True, 1.0, x.discount_t))
+        # Derived from the buffer (the seed's own state), so that under
+        # shard_map the carry varies with the seeds as the body's output does
+        # (a transition's discount or reward may be a constant).
+        start = (jnp.where(True, 0.0, r[0]), jnp.where(True, 1.0, r[0]))
         _, (rewards, discounts) = jax.lax.scan(
             back, start, (r, discount, slots), reverse=True
         )

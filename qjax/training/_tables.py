@@ -94,6 +94,14 @@ def cellwise(num_states: int, num_actions: int, *, one_kernel: bool) -> bool:
     return cells <= CELLWISE_MAX and (one_kernel or CELLWISE_MAX >= FORCED)
 
 
+def _like(value: Any, cell: jax.Array) -> jax.Array:
+    """``value`` as a pending write of a table whose cells are like ``cell``:
+    its dtype, and under ``shard_map`` varying with the seeds as the cells do
+    (a constant written, as a model's discount, would otherwise change the
+    loop carry's type). XLA folds the select."""
+    return jnp.where(True, jnp.asarray(value, cell.dtype), cell)
+
+
 class QCells:
     """A Q-table inside the training loop's body: cell by cell, or one array.
 
@@ -182,7 +190,8 @@ class QCells:
             return linear_set(q, state, action, value, by_lane=self.by_lane)
         if not self.cellwise:
             return self._write(q, state, action, value)
-        return self._applied(q), state * self.num_actions + action, value
+        cells = self._applied(q)
+        return cells, state * self.num_actions + action, _like(value, cells[0])
 
     def set_where(
         self, q: Any, state: jax.Array, action: jax.Array, value, enabled
@@ -194,7 +203,8 @@ class QCells:
             old = q[state, action]
             return self._write(q, state, action, jnp.where(enabled, value, old))
         cell = jnp.where(enabled, state * self.num_actions + action, -1)
-        return self._applied(q), cell, value
+        cells = self._applied(q)
+        return cells, cell, _like(value, cells[0])
 
     def set_each(self, q: Any, state: jax.Array, action: jax.Array, value) -> Any:
         """Each active cell of ``(state, action)`` set to ``value / tilings``

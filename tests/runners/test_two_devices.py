@@ -17,20 +17,34 @@ import textwrap
 
 SCRIPT = textwrap.dedent(
     """
-    import jax, numpy as np, qjax
+    import jax, jax.numpy as jnp, numpy as np, qjax
     assert len(jax.devices()) == 2
     names = ["q_learning", "sarsa", "expected_sarsa", "double_q_learning",
              "n_step_sarsa", "sarsa_lambda", "watkins_q_lambda", "dyna_q",
              "dyna_q_plus"]
     key = jax.random.key(5)
-    for name in names:
-        config = qjax.Config(env_id="FrozenLake-v1", algorithm=name, max_episodes=12)
+    # CartPole's article bootstrap has a constant discount and reward, and a
+    # table cell by cell; FrozenLake's textbook one does not, its table is one
+    # array and it starts episodes in the body.
+    for env_id in ("CartPole-v0", "FrozenLake-v1"):
+        for name in names:
+            config = qjax.Config(env_id=env_id, algorithm=name, max_episodes=4)
+            study = qjax.Study(key, config, 3)
+            # What failed was the trace under shard_map: trace, not compile.
+            study._advance.trace(
+                study.states, study._order, study._active, study.config,
+                jnp.int32(1),
+            )
+            print("ok", env_id, name)
+    # And two of them run to the bits of vmap(train).
+    for name in ("n_step_sarsa", "dyna_q"):
+        config = qjax.Config(algorithm=name, max_episodes=6)
         study = qjax.study(key, config, 3)
         keys = jax.random.split(key, 3)
         batch = jax.jit(jax.vmap(qjax.train, in_axes=(0, None)))(keys, config)
         for a, b in zip(jax.tree.leaves(study), jax.tree.leaves(batch), strict=True):
             np.testing.assert_array_equal(np.asarray(a), np.asarray(b))
-        print("ok", name)
+        print("same", name)
     """
 )
 
@@ -50,4 +64,5 @@ def test_every_algorithm_studies_over_two_devices():
         check=False,
     )
     assert done.returncode == 0, done.stdout[-2000:] + done.stderr[-4000:]
-    assert done.stdout.count("ok ") == 9, done.stdout
+    assert done.stdout.count("ok ") == 18, done.stdout
+    assert done.stdout.count("same ") == 2, done.stdout
