@@ -28,6 +28,13 @@ CHILD = textwrap.dedent(
     import json, os, sys
     kind, fields, seeds, out = sys.argv[1:]
     fields, seeds = json.loads(fields), int(seeds)
+    def peak():  # the process's own high-water mark of resident memory, bytes
+        with open("/proc/self/status") as status:
+            for line in status:
+                if line.startswith("VmHWM:"):
+                    return int(line.split()[1]) * 1024
+        import resource
+        return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
     import jax, qjax
     from qjax.training import training_sizes
     if kind == "lib":
@@ -39,6 +46,7 @@ CHILD = textwrap.dedent(
         )
         print(json.dumps({"estimate": sizes.total}), flush=True)
         jax.block_until_ready(study.run())
+        print(json.dumps({"peak": peak()}), flush=True)
         os._exit(0)
     qjax.use_cpu_cores()  # as qjax.cli.main does, before JAX starts
     from qjax.cli import main
@@ -52,7 +60,7 @@ CHILD = textwrap.dedent(
     for name, value in fields.items():
         argv += ["--" + name.replace("_", "-"), str(value)]
     status = main(argv)
-    sys.stdout.flush()
+    print(json.dumps({"peak": peak()}), flush=True)
     os._exit(status)
     """
 )
@@ -68,11 +76,14 @@ def _peak(kind: str, fields: dict, seeds: int, out: str) -> tuple[int, int]:
         env=env,
         text=True,
     )
-    stdout, stderr = child.stdout.read(), child.stderr.read()
-    _, status, usage = os.wait4(child.pid, 0)
-    assert os.waitstatus_to_exitcode(status) == 0, stderr[-3000:]
-    estimate = json.loads(stdout.splitlines()[0])["estimate"]
-    return usage.ru_maxrss * 1024, estimate
+    stdout, stderr = child.communicate()
+    assert child.returncode == 0, stderr[-3000:]
+    # The child reports its own peak (its first and last JSON lines): a
+    # rusage read by the parent is at the mercy of whoever reaps the child.
+    lines = [json.loads(x) for x in stdout.splitlines() if x.startswith("{")]
+    estimate, peak = lines[0]["estimate"], lines[-1]["peak"]
+    assert peak > 0, stdout[-2000:]
+    return peak, estimate
 
 
 SIZES = {
@@ -109,7 +120,7 @@ def test_the_estimate_holds_the_peak_within_a_factor_of_two(tmp_path):
     report = []
     for name, (kind, _, _) in SIZES.items():
         peak, estimate = peaks[name]
-        used = peak - peaks[f"base {kind}"][0]
+        used = max(peak - peaks[f"base {kind}"][0], 1)
         report.append(
             f"{name}: {used / 1e6:.0f} MB over a small run, estimate"
             f" {estimate / 1e6:.0f} MB ({estimate / used:.2f}x)"
