@@ -199,20 +199,29 @@ def _run_body_starts(ts: TrainState, config: Config) -> TrainState:
     if ts.episode_length is None:
         return ts
     index = jnp.where(ended.ended, ended.episode, config.max_episodes)
+    logs = (ended.length, ended.episode_return, ended.streak, ended.td, ended.td_abs)
+    return _write_records(ts, index, *logs)
+
+
+def _write_records(ts: TrainState, index, length, returns, streak, td, td_abs):
+    """The per-episode records with ``values[i]`` written at episode
+    ``index[i]`` (an index past ``max_episodes`` writes nothing); the logs
+    are arrays or tuples of per-slot scalars."""
 
     def write(buffer, values):
+        values = jnp.stack(values) if isinstance(values, tuple) else values
         return buffer.at[index].set(values, mode="drop")
 
     ts = ts._replace(
-        episode_length=write(ts.episode_length, ended.length),
-        episode_returns=write(ts.episode_returns, ended.episode_return),
-        episode_streak=write(ts.episode_streak, ended.streak),
+        episode_length=write(ts.episode_length, length),
+        episode_returns=write(ts.episode_returns, returns),
+        episode_streak=write(ts.episode_streak, streak),
     )
     if ts.episode_td_error is None:
         return ts
     return ts._replace(
-        episode_td_error=write(ts.episode_td_error, ended.td),
-        episode_td_abs=write(ts.episode_td_abs, ended.td_abs),
+        episode_td_error=write(ts.episode_td_error, td),
+        episode_td_abs=write(ts.episode_td_abs, td_abs),
     )
 
 
@@ -258,22 +267,8 @@ def _record(ts: TrainState, chunk: Chunk, was_stopped, config: Config) -> TrainS
     index = jnp.where(
         slot_ids < num_ended, first_episode + slot_ids, config.max_episodes
     )
-
-    def write(buffer, values):
-        values = jnp.stack(values) if isinstance(values, tuple) else values
-        return buffer.at[index].set(values, mode="drop")
-
-    ts = ts._replace(
-        episode_length=write(ts.episode_length, chunk.log_length),
-        episode_returns=write(ts.episode_returns, chunk.log_return),
-        episode_streak=write(ts.episode_streak, chunk.log_streak),
-    )
-    if ts.episode_td_error is None:
-        return ts
-    return ts._replace(
-        episode_td_error=write(ts.episode_td_error, chunk.log_td),
-        episode_td_abs=write(ts.episode_td_abs, chunk.log_td_abs),
-    )
+    logs = (chunk.log_length, chunk.log_return, chunk.log_streak)
+    return _write_records(ts, index, *logs, chunk.log_td, chunk.log_td_abs)
 
 
 def _track_solved(
