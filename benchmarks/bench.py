@@ -609,8 +609,6 @@ TASK_CAPS = {
     "MountainCar-v0": 400,  # of 40,000 episodes of up to 200 steps
     "MountainCarContinuous-v0": 100,  # of 1,500 of up to 999 steps
     "Acrobot-v1": 200,  # of 3,000 of up to 500 steps
-    # Hands of one or two steps: 20,000 of them took 227 s at 256 seeds.
-    "Blackjack-v1": 2000,
     "Pendulum-v1": 500,  # of 1,000 of 200 steps
     "FrozenLake8x8-v1": 800,  # of 4,000 of up to 200 steps
     # A row of a preset is capped by the preset's name: tile coding's sums

@@ -636,8 +636,9 @@ def epsilon_greedy_act(
     """An ``act`` that is epsilon-greedy over ``values(tables, state, s)``.
 
     Greedy ties as ``Decision.tie_break`` says, exploration over the legal
-    actions only, the random draws from ``Decision.bits`` (see
-    :func:`epsilon_greedy_from_bits`).
+    actions only, the random draws from ``Decision.bits`` alone, a random
+    tie-break included (see :func:`epsilon_greedy_from_bits`), so that an
+    algorithm whose update needs no ``tie_bits`` draws no more words.
 
     Args:
       values: ``(tables, state, s) -> (num_actions,)``: the values the policy
@@ -664,7 +665,7 @@ def epsilon_greedy_act(
     def act(tables: Any, state: Any, d: Decision) -> jax.Array:
         return epsilon_greedy_from_bits(
             d.bits, values(tables, state, d.s), d.epsilon, d.legal,
-            tie_break=d.tie_break, tie_bits=d.tie_bits,
+            tie_break=d.tie_break,
         )  # fmt: skip
 
     return act

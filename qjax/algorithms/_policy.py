@@ -205,15 +205,18 @@ def epsilon_greedy_from_bits(
       q_values: float array of shape ``(num_actions,)``.
       epsilon: exploration probability in ``[0, 1]``.
       legal: optional bool ``(num_actions,)``.
-      tie_break: ``"first"`` or ``"random"`` (then ``tie_bits`` is needed).
-      tie_bits: uint32 scalar for a random tie-break.
+      tie_break: ``"first"`` or ``"random"``.
+      tie_bits: uint32 scalar for a random tie-break; None: the second word
+        of ``bits``. That word picks the action only when the first one says
+        explore, so a greedy choice leaves it unused and independent of the
+        first: the tie-break is uniform among the maximizers without a
+        random word of its own.
 
     Returns:
       int32 scalar action.
 
     Raises:
-      ValueError: as :func:`greedy`, for a random tie-break without
-        ``tie_bits`` or a ``tie_break`` it does not know.
+      ValueError: as :func:`greedy`, for a ``tie_break`` it does not know.
 
     Example:
       >>> import jax.numpy as jnp, qjax
@@ -237,6 +240,8 @@ def epsilon_greedy_from_bits(
     if tie_break == "first" and legal is None:
         best = max_and_argmax(q_values)[1]
     else:
+        if tie_bits is None:
+            tie_bits = bits[1]
         best = greedy(q_values, legal, tie_break=tie_break, tie_bits=tie_bits)
     return jnp.where(explore, random_action, best)
 

@@ -89,8 +89,39 @@ def _draw(key: jax.Array, cumulative: jax.Array, last: jax.Array) -> jax.Array:
     if cumulative.shape[-1] == 1:
         return jnp.int32(0)
     u = key_uniform(key)
-    index = jnp.sum(cumulative <= u).astype(jnp.int32)
-    return jnp.minimum(index, last)
+    return jnp.minimum(count_at_most(cumulative, u), last)
+
+
+# Outcome rows up to this long are searched in one pass; longer ones (a start
+# spread over Taxi's 300 rows or Blackjack's hands) in two.
+ONE_PASS_MAX = 32
+
+
+def count_at_most(cumulative: jax.Array, u: jax.Array) -> jax.Array:
+    """``sum(cumulative <= u)`` of a non-decreasing 1-D ``cumulative``.
+
+    Rows longer than ``ONE_PASS_MAX`` are searched in two passes of about
+    ``sqrt(n)`` comparisons: the blocks whose last entry is at most ``u``
+    (every entry of such a block is, the row being non-decreasing), then the
+    entries of the next block. The count is the same as one pass over all
+    ``n`` entries; the loop compares each seed's draw every transition (the
+    start of an episode is computed whether one begins or not), where ``n``
+    comparisons of a long start row cost more than the rest of the step.
+    """
+    n = cumulative.shape[-1]
+    if n <= ONE_PASS_MAX:
+        return jnp.sum(cumulative <= u).astype(jnp.int32)
+    width = int(np.ceil(np.sqrt(n)))
+    blocks = -(-n // width)
+    # Padding above any u in [0, 1): never counted.
+    padded = jnp.concatenate(
+        [cumulative, jnp.full((blocks * width - n,), 2.0, cumulative.dtype)]
+    ).reshape(blocks, width)
+    full = jnp.sum(padded[:, -1] <= u).astype(jnp.int32)
+    # All blocks full only for u at or above the last entry: the next block
+    # is then past the end, and the count n.
+    inside = jnp.sum(padded[jnp.minimum(full, blocks - 1)] <= u).astype(jnp.int32)
+    return jnp.where(full == blocks, jnp.int32(n), full * width + inside)
 
 
 class FiniteEnv(environment.Environment):

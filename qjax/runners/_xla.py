@@ -10,9 +10,12 @@ dispatch rather than arithmetic sets its speed.
 XLA also has a pass that compiles a whole small while loop (no scatter, sort
 or custom call inside) into one kernel. Its size limit is the backend option
 ``xla_cpu_small_while_loop_byte_threshold`` (1 kB by default);
-:func:`fuse_small_loops` raises it to 1 MiB, which covers a chunk of the
-training loop for a block of seeds, and about doubles a study's speed
-(``benchmarks/bench.py`` measures both ways side by side).
+:func:`fuse_small_loops` raises it to 64 MiB, which covers a chunk of the
+training loop for a block of seeds with a table of up to
+``qjax.training._tables.LANE_WRITE_MAX`` cells, and about doubles a study's
+speed (``benchmarks/bench.py`` measures both ways side by side). A larger
+loop (a ``vmap`` over very many seeds) stays kernel by kernel, where XLA's
+thread pool shares its lanes among the cores.
 
 Inside one kernel LLVM may contract a multiply into the add that uses it (one
 rounding instead of two) wherever both sit in one basic block. Over a batch,
@@ -48,7 +51,7 @@ import os
 import re
 
 OPTION = "xla_cpu_small_while_loop_byte_threshold"
-LOOP_BYTES = 1 << 20
+LOOP_BYTES = 1 << 26
 # Keeps the loops over a batch's lanes as loops (see the module docstring).
 NO_UNROLL = "xla_cpu_disable_loop_unrolling"
 ENV_VAR = "QJAX_FUSE_LOOPS"

@@ -16,6 +16,7 @@ import jax
 import jax.numpy as jnp
 
 from qjax._config import Config
+from qjax._select import set_cells, take
 from qjax.envs import Discrete
 from qjax.training import _random, _transition
 from qjax.training._keys import key_bits
@@ -250,23 +251,38 @@ def _write_records(
 
 def _track_solved_ended(ts: TrainState, ended, config: Config) -> TrainState:
     """:func:`_track_solved` over a chunk's transitions, in order (a loop of
-    its own, outside the transitions' kernel)."""
+    its own, outside the transitions' kernel).
+
+    The window's sum is taken once per chunk and then moved by each return
+    written into the ring buffer (the one cell a transition can change, read
+    and written lane by lane), instead of summing all ``window`` returns after
+    every transition: that sum was a reduction per transition, which kept the
+    loop from compiling as one kernel and cost a third of a FrozenLake
+    study's time. For integer returns (every task with a threshold but
+    MountainCarContinuous) every partial sum is exact, so the rule decides as
+    before; otherwise the sum is the exact one at each chunk's start, moved by
+    at most ``CHUNK_STEPS`` rounded steps.
+    """
     window, threshold = config.env.window, config.env.threshold
 
     def one(i, carry):
-        recent, solved = carry
+        recent, total, solved = carry
         episode, here = ended.episode[i], ended.ended[i]
-        recent = jnp.where(
-            here, recent.at[episode % window].set(ended.episode_return[i]), recent
-        )
-        reached = (episode + 1 >= window) & (jnp.sum(recent) / window >= threshold)
+        cell = episode % window
+        old = take(recent, cell)[0]
+        new = jnp.where(here, ended.episode_return[i], old)
+        recent = set_cells(recent, cell, 0, new)
+        total = total + (new - old)  # + 0 where nothing ended
+        reached = (episode + 1 >= window) & (total / window >= threshold)
         solved = jnp.where(here & (solved < 0) & reached, episode + 1 - window, solved)
-        return recent, solved
+        return recent, total, solved
 
-    recent, solved = jax.lax.fori_loop(
-        0, CHUNK_STEPS, one, (ts.recent_returns, ts.solved_episode)
+    # (window, 1): a column, so that set_cells writes one cell of it per lane.
+    recent = ts.recent_returns[:, None]
+    recent, _, solved = jax.lax.fori_loop(
+        0, CHUNK_STEPS, one, (recent, jnp.sum(ts.recent_returns), ts.solved_episode)
     )
-    return ts._replace(recent_returns=recent, solved_episode=solved)
+    return ts._replace(recent_returns=recent[:, 0], solved_episode=solved)
 
 
 def _record(ts: TrainState, chunk: Chunk, was_stopped, config: Config) -> TrainState:

@@ -54,18 +54,20 @@ CELLWISE_MAX = 64
 FORCED = 10**9
 
 
-# Tables of at most this many cells (16 KiB of float32 per seed, so a block
-# of 64 seeds stays within the 1 MiB of a loop compiled as one kernel) of
-# tasks with discrete observations are written lane by lane
-# (qjax._select.set_cells) rather than by a scatter, so that their loops
-# compile as one kernel. Measured at 64-seed blocks: CliffWalking's 192 cells
-# 1.4x, Taxi's 3,000 1.0x; MountainCar's 19,200 0.9x (its block's tables pass
-# the 1 MiB anyway). Tasks with continuous observations keep the scatter: a
+# Tables of at most this many cells (256 KiB of float32 per seed, so a block
+# of 64 seeds stays within the 64 MiB of a loop compiled as one kernel, see
+# qjax.runners._xla) of tasks with discrete observations are written lane by
+# lane (qjax._select.set_cells) rather than by a scatter, so that their loops
+# compile as one kernel (a scatter keeps a loop kernel by kernel).
+# ``benchmarks/layouts.py`` and ``bench.py --tasks`` measure the layouts;
+# a 64-seed block of Taxi's 3,000 cells passed the 1 MiB limit of earlier
+# versions and ran kernel by kernel, far slower.
+# Tasks with continuous observations keep the scatter: a
 # loop compiled as one kernel rounds some float dynamics differently from one
 # run kernel by kernel (Pendulum's, see qjax.runners._xla), and whether a loop
 # fits one kernel depends on how many seeds it carries, so their results
 # would depend on the batch (Acrobot's loop would be 1.2x as fast).
-LANE_WRITE_MAX = 4096
+LANE_WRITE_MAX = 65536
 
 
 def cellwise(num_states: int, num_actions: int, *, one_kernel: bool) -> bool:

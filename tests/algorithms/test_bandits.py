@@ -23,7 +23,9 @@ TESTBED = "TenArmedTestbed-sutton-barto"
 #
 # The random words are read as qjax's policies read them (documented in
 # qjax.algorithms._policy): the top 24 bits of a word are a uniform in [0, 1),
-# a random arm is word % k, a random tie is the (word % m)-th of m maximizers.
+# a random arm is word % k, a random tie is the (word % m)-th of m maximizers;
+# epsilon-greedy draws its tie from the second word (a greedy pull leaves it
+# unused), UCB and the others from their own tie word.
 
 
 def _uniform(word) -> float:
@@ -35,10 +37,10 @@ def _argmax_random(values, tie_word) -> int:
     return int(best[int(tie_word) % len(best)])
 
 
-def _epsilon_greedy(q, epsilon, words, tie_word) -> int:
+def _epsilon_greedy(q, epsilon, words) -> int:
     if _uniform(words[0]) < epsilon:
         return int(words[1]) % len(q)
-    return _argmax_random(q, tie_word)
+    return _argmax_random(q, words[1])
 
 
 class NumpySampleAverage:
@@ -48,7 +50,7 @@ class NumpySampleAverage:
         self.epsilon, self.q, self.n = epsilon, np.zeros(ARMS), np.zeros(ARMS)
 
     def act(self, words, tie_word):
-        return _epsilon_greedy(self.q, self.epsilon, words, tie_word)
+        return _epsilon_greedy(self.q, self.epsilon, words)
 
     def learn(self, a, r):
         self.n[a] += 1

@@ -119,6 +119,34 @@ def test_epsilon_greedy_frequencies_match_probs(legal, epsilon, tie_break):
         assert not np.any(~np.asarray(legal)[np.asarray(actions)])
 
 
+@pytest.mark.parametrize(
+    "legal,epsilon", [(None, 0.3), (None, 0.0), ([True, False, True, True], 0.6)]
+)
+def test_a_tie_drawn_from_the_action_word_keeps_the_probs(legal, epsilon):
+    # Without tie_bits the greedy tie comes from the second word, the one a
+    # random action would use: the two never decide the same pull, so the
+    # frequencies are still epsilon_greedy_probs'.
+    q = jnp.array([1.0, 3.0, 3.0, 0.0])
+    legal = None if legal is None else jnp.array(legal)
+    words = jax.random.bits(jax.random.key(2), (40_000, 2), jnp.uint32)
+    actions = jax.jit(
+        jax.vmap(
+            lambda w: qjax.algorithms.epsilon_greedy_from_bits(
+                w, q, epsilon, legal, tie_break="random"
+            )
+        )
+    )(words)
+    want = qjax.algorithms.epsilon_greedy_probs(q, epsilon, legal, tie_break="random")
+    np.testing.assert_allclose(_frequencies(actions, 4), want, atol=0.015)
+    # The greedy pulls (the first word says exploit) are uniform among the
+    # legal maximizers.
+    greedy = np.asarray(words[:, 0] >> 8) * 2.0**-24 >= epsilon
+    ties = np.asarray(actions)[greedy]
+    maximizers = [1, 2] if legal is None else [2]
+    assert sorted(np.unique(ties)) == maximizers
+    assert abs(np.mean(ties == maximizers[0]) - 1 / len(maximizers)) < 0.015
+
+
 def test_greedy_tie_breaks_and_masks():
     q = jnp.array([2.0, 5.0, 5.0, 5.0])
     assert int(qjax.algorithms.greedy(q)) == 1

@@ -93,3 +93,37 @@ def test_summary_only_studies_agree(monkeypatch):
         monkeypatch, lambda: qjax.study(KEYS[0], config, 5, summary_only=True)
     )
     _assert_same(pool, body)
+
+
+def _one_step_task(window: int):
+    # One step an episode: action 1 pays 0.3 (not exact in float32), action 0
+    # nothing; solved once the window's mean reaches 0.25.
+    p = np.zeros((2, 2, 2))
+    p[0, :, 1] = 1.0
+    p[1, :, 1] = 1.0
+    rewards = np.zeros((2, 2, 2))
+    rewards[0, 1, 1] = 0.3
+    mdp = qjax.envs.make_mdp(p, rewards, [False, True], [1.0, 0.0])
+    return qjax.envs.from_mdp(
+        mdp, env_id=f"one-step-{window}", threshold=0.25, window=window
+    )
+
+
+@pytest.mark.parametrize("window", [10, 100])
+def test_the_solve_rule_in_the_body_is_gyms_rule(window):
+    # Many episodes end within a chunk (one per transition), and with a window
+    # of 10 the ring buffer wraps within one: the running sum of the window
+    # must still decide as the window's own mean does.
+    config = qjax.Config(env=_one_step_task(window), max_episodes=600)
+    assert _transition.starts_in_body(config, KEYS[0])
+    keys = jax.random.split(jax.random.key(5), 8)
+    result = jax.tree.map(
+        np.asarray, jax.jit(jax.vmap(qjax.train, in_axes=(0, None)))(keys, config)
+    )
+    for i in range(len(keys)):
+        returns = result.episode_return[i].astype(np.float64)
+        means = np.convolve(returns, np.ones(window), "valid") / window
+        reached = np.flatnonzero(means >= 0.25)
+        want = int(reached[0]) if reached.size else -1
+        assert int(result.solved_episode[i]) == want, i
+    assert np.all(result.solved_episode >= 0)

@@ -89,5 +89,6 @@ def test_tables_of_discrete_tasks_up_to_lane_write_max_are_written_by_lane():
     assert not discrete_task(qjax.Config(env_id="Acrobot-v1"))
     assert QCells(48, 4, by_lane=True).by_lane  # CliffWalking's
     assert QCells(500, 6, by_lane=True).by_lane  # Taxi's
-    assert not QCells(6400, 3, by_lane=True).by_lane  # more than LANE_WRITE_MAX
+    assert QCells(441, 11, by_lane=True).by_lane  # Jack's car rental
+    assert not QCells(30000, 3, by_lane=True).by_lane  # more than LANE_WRITE_MAX
     assert not QCells(324, 3).by_lane  # Acrobot's: continuous observations
