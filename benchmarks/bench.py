@@ -27,22 +27,24 @@ the article's task and of FrozenLake-v1 and CliffWalking-v1 with their
 defaults, each next to its task stepped by random actions through the same
 adapter. Then the tasks section (``--tasks`` runs it alone, into
 ``results_tasks.json``, where ``--task-ids`` replaces only the rows of the
-tasks it names; ``--skip-others`` leaves it out): a 1,024-seed study of every
+tasks it names and ``--algorithm-rows`` only the other algorithms' rows;
+``--skip-others`` leaves it out): a 1,024-seed study of every
 built-in task with its defaults (the longest with ``max_episodes`` capped, see
 ``TASK_CAPS``), of MountainCar-v0 tile coded (the ``mountaincar-tiles``
-preset) and of the other algorithms on CartPole-v0, each next to the task
-stepped at random, to a vectorized NumPy Q-learner over as many seeds
-(``benchmarks/numpy_learner.py``; a task it has no stepper for is noted, not
-measured) and to the same learner as a plain C loop over as many seeds on
-every core, the limit of ordinary compiled code (``benchmarks/c_loops.py``
-picks it from the row's config: ``c_loop.c`` for CartPole-v0,
-``c_loop_finite.c`` over the outcome table of any finite task,
-``c_loop_blackjack.c``, ``c_loop_mountaincar.c`` on the grid or the tiles;
-the other rows say why they have none), with the learned scores of both (the
-mean return of the last 100 episodes) and the jaxpr operations of one
-transition (``benchmarks/jaxpr_ops.py``); FrozenLake-v1's study next to its
-hand-written C loop (``benchmarks/c_loop_frozenlake.c``); and a
-100,000-episode Blackjack-v1 study of 4 seeds against Gymnasium's "Solving
+preset) and of the other algorithms on CartPole-v0 and FrozenLake-v1 (each
+run in turn with Q-learning's study of its task, and read against it as the
+median of the pairs' ratios), each next to the task stepped at random, to a
+vectorized NumPy Q-learner over as many seeds (``benchmarks/numpy_learner.py``;
+a task it has no stepper for is noted, not measured) and to the same learner
+as a plain C loop over as many seeds on every core, the limit of ordinary
+compiled code (``benchmarks/c_loops.py`` picks it from the row's config:
+``c_loop.c`` for CartPole-v0, ``c_loop_finite.c`` over the outcome table of
+any finite task, ``c_loop_blackjack.c``, ``c_loop_mountaincar.c`` on the grid
+or the tiles; the other rows say why they have none), with the learned
+scores of both (the mean return of the last 100 episodes) and the jaxpr
+operations of one transition (``benchmarks/jaxpr_ops.py``); FrozenLake-v1's
+study next to its hand-written C loop (``benchmarks/c_loop_frozenlake.c``);
+and a 100,000-episode Blackjack-v1 study of 4 seeds against Gymnasium's "Solving
 Blackjack with Q-Learning" tutorial loop, per episode. Before the tasks
 section, XLA:CPU's intra-op threads: an 8-seed MountainCar-v0 study (its
 large table runs kernel by kernel) and a 1,024-seed ``Config()`` study (one
@@ -615,8 +617,13 @@ TASK_CAPS = {
     # over 16 tilings make a transition several times a grid's.
     "mountaincar-tiles": 200,  # of 1,000 of up to 200 steps
 }
-# The smoke run's tasks: two whose studies the other studies already measure.
-SMOKE_TASKS = ({"env_id": "FrozenLake-v1"}, {"env_id": "CliffWalking-v1"})
+# The smoke run's tasks: two whose studies the other studies already measure,
+# and one algorithm against Q-learning on its task.
+SMOKE_TASKS = (
+    {"env_id": "FrozenLake-v1"},
+    {"env_id": "CliffWalking-v1"},
+    {"env_id": "FrozenLake-v1", "algorithm": "sarsa"},
+)
 # n of n-step Sarsa whose compile time --n-steps measures.
 N_STEPS = (1, 16, 256)
 # The algorithms benchmarks/numpy_learner.py has.
@@ -729,10 +736,33 @@ def _median_runs(name: str, repeats: int, first: dict | None = None, **kwargs) -
         return runs[0]
     more = repeats if first is not None else repeats - 1
     runs += [_run_worker(name, **kwargs) for _ in range(more)]
+    return _medians(runs)
+
+
+def _medians(runs: list[dict]) -> dict:
+    """The medians of the runs' numeric figures, with the runs themselves."""
     keys = [k for k, v in runs[0].items() if isinstance(v, int | float)]
     summary = {k: statistics.median(r[k] for r in runs) for k in keys}
     summary["runs"] = runs
     return summary
+
+
+def _paired_runs(repeats: int, q_kwargs: dict, kwargs: dict) -> dict:
+    """An algorithm's study and Q-learning's on the same task, run in turn
+    (Q-learning, the algorithm, ``repeats`` times), so that a drift of the
+    machine's speed moves both: the algorithm's medians as ``study``, and
+    ``over_q_learning``, the median of the ratios of each pair's rates."""
+    pairs = [
+        (_run_worker("study", **q_kwargs), _run_worker("study", **kwargs))
+        for _ in range(repeats)
+    ]
+    return {
+        "study": _medians([run for _, run in pairs]),
+        "over_q_learning": statistics.median(
+            run["transitions_per_s"] / q["transitions_per_s"] for q, run in pairs
+        ),
+        "q_learning_transitions_per_s": [q["transitions_per_s"] for q, _ in pairs],
+    }
 
 
 def _machine() -> dict:
@@ -789,6 +819,13 @@ def main(argv: list[str] | None = None) -> int:
         " loop and Blackjack rows only if FrozenLake-v1 and Blackjack-v1 are among"
         " them),"
         " merged into the JSON's rows by config (the other rows stay)",
+    )
+    parser.add_argument(
+        "--algorithm-rows",
+        action="store_true",
+        help="with --tasks: only the other algorithms' rows (of the tasks that"
+        " --task-ids names, or all), each study run in turn with Q-learning's on"
+        " its task, merged into the JSON's rows as with --task-ids",
     )
     parser.add_argument("--repeats", type=int, default=3, help="runs per figure")
     parser.add_argument("--json", type=Path, default=None, help="where the JSON goes")
@@ -851,7 +888,8 @@ def _main(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
                 f"--task-ids: not in bench.py's TASK_IDS: {', '.join(unknown)}"
             )
         earlier = None
-        if only and not args.smoke and args.json.exists():
+        partial = bool(only) or args.algorithm_rows
+        if partial and not args.smoke and args.json.exists():
             # Only some tasks: the other rows (and the C loop and Blackjack
             # rows, unless measured again) stay as the file has them.
             previous = json.loads(args.json.read_text())
@@ -861,10 +899,13 @@ def _main(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
                 row.setdefault("date", date)
             report = {**previous, "machine": report["machine"]}
             print(
-                f"--task-ids: merging into {args.json} ({len(earlier)} rows there)",
+                f"--tasks: merging into {args.json} ({len(earlier)} rows there)",
                 flush=True,
             )
-        _tasks_section(report, args.smoke, repeats, seeds, {}, args.json, only, earlier)
+        _tasks_section(
+            report, args.smoke, repeats, seeds, {}, args.json, only, earlier,
+            algorithms_only=args.algorithm_rows,
+        )  # fmt: skip
         _write(args.json, report)
         return 0
 
@@ -982,6 +1023,7 @@ def _tasks_section(
     path: Path | None = None,
     only: tuple[str, ...] = (),
     earlier: list[dict] | None = None,
+    algorithms_only: bool = False,
 ) -> None:
     """Every built-in task's study (MountainCar's tiles, the other algorithms'
     on CartPole-v0) next to the task stepped at random, the NumPy learner and
@@ -994,10 +1036,14 @@ def _tasks_section(
     the report is written there after each row (the section runs long).
     ``earlier`` holds rows of an earlier report that this one keeps: a row
     measured now replaces the one of the same config, the others stay.
+    ``algorithms_only`` keeps only the other algorithms' rows (and leaves out
+    the FrozenLake C loop and Blackjack rows).
     """
     studies = SMOKE_TASKS if smoke else TASK_STUDIES
     if only:
         studies = tuple(f for f in studies if f.get("env_id", "CartPole-v0") in only)
+    if algorithms_only:
+        studies = tuple(f for f in studies if "algorithm" in f)
     steps = 100 if smoke else 1000
     numpy_seconds = 2.0 if smoke else NUMPY_SECONDS
     caps = [
@@ -1020,6 +1066,11 @@ def _tasks_section(
             num_seeds=num_seeds, summary_only=False, max_episodes=cap, config=fields
         )
         key = json.dumps(kwargs, sort_keys=True)
+        paired = None
+        if "algorithm" in fields:  # side by side with Q-learning on its task
+            q_kwargs = {**kwargs, "config": {"env_id": env_id}}
+            paired = _paired_runs(repeats, q_kwargs, kwargs)
+            measured[key] = paired["study"]
         if key not in measured:
             measured[key] = _median_runs("study", repeats, **kwargs)
         study = measured[key]
@@ -1071,10 +1122,9 @@ def _tasks_section(
             "jaxpr_ops": jaxpr_ops,
             "date": time.strftime("%Y-%m-%d"),
         }
-        if "algorithm" in fields:  # against Q-learning's row of the task
-            q_rows = [r for r in rows if r["config"] == {"env_id": env_id}]
-            if q_rows:
-                row["over_q_learning"] = rate / q_rows[0]["transitions_per_s"]
+        if paired is not None:
+            row["over_q_learning"] = paired["over_q_learning"]
+            row["q_learning_transitions_per_s"] = paired["q_learning_transitions_per_s"]
         rows.append(row)
         print(_task_line(row), flush=True)
         report["tasks"] = _merged_rows(earlier, rows)
@@ -1083,6 +1133,8 @@ def _tasks_section(
     print(_tasks_table(report.get("tasks", rows)), flush=True)
 
     ids = {f.get("env_id", "CartPole-v0") for f in studies}
+    if algorithms_only:
+        return
     if "FrozenLake-v1" in ids:
         _frozen_lake_c_row(report, rows, repeats, num_seeds)
     if not only or "Blackjack-v1" in ids:

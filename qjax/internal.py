@@ -14,7 +14,8 @@ user who wants to checkpoint or inspect it.
   config), config), config)``);
 * :data:`CHUNK_STEPS`: transitions per chunk;
 * :func:`epsilon_greedy_from_bits`: the policy, from given random words;
-* :class:`QCells`: how the loop carries a small Q-table cell by cell;
+* :class:`QCells`: how the loop carries a Q-table (one array written lane by
+  lane or by a scatter, or cell by cell);
 * :class:`StudySchedule`, :func:`study_schedule`: how a study lays seeds out
   on a CPU or a GPU (``qjax.Study(..., schedule=...)``);
 * :func:`fuse_small_loops`: the XLA:CPU option that compiles a loop chunk as

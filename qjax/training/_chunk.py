@@ -39,7 +39,7 @@ SCAN_UNROLL = 1
 # that hand-off costs more than the work (the README's performance section
 # has the figures). So the body carries only per-seed scalars (under vmap:
 # one array element per seed): the loop state's fields that change per
-# transition, the Q-table cell by cell (qjax.training._tables.QCells), and
+# transition, the Q-table (laid out by qjax.training._tables.QCells), and
 # the random bits, computed in the body from the seed's counter one
 # transition ahead (qjax.training._random) rather than sliced from a
 # per-chunk array. With blocks of up to 128 seeds (qjax.runners._study) no

@@ -62,16 +62,27 @@ FORCED = 10**9
 # ``benchmarks/layouts.py`` and ``bench.py --tasks`` measure the layouts;
 # a 64-seed block of Taxi's 3,000 cells passed the 1 MiB limit of earlier
 # versions and ran kernel by kernel, far slower.
-# Tasks with continuous observations keep the scatter: a
-# loop compiled as one kernel rounds some float dynamics differently from one
-# run kernel by kernel (Pendulum's, see qjax.runners._xla), and whether a loop
-# fits one kernel depends on how many seeds it carries, so their results
-# would depend on the batch (Acrobot's loop would be 1.2x as fast).
+# Tasks with continuous observations keep the scatter for tables of more than
+# CELLWISE_MAX cells: a loop compiled as one kernel rounds some float dynamics
+# differently from one run kernel by kernel (Pendulum's, see
+# qjax.runners._xla), and whether a loop fits one kernel depends on how many
+# seeds it carries, so their results would depend on the batch (Acrobot's
+# loop would be 1.2x as fast). Their small tables (CartPole's 18 x 2), whose
+# loops are one kernel either way, are written lane by lane too.
 LANE_WRITE_MAX = 65536
 
 
 def cellwise(num_states: int, num_actions: int, *, one_kernel: bool) -> bool:
-    """Whether the loop carries a table cell by cell (else as one array).
+    """Whether a table is small enough, in a body of one kernel, to be carried
+    cell by cell rather than as one array written by a scatter.
+
+    :class:`QCells` writes such a table lane by lane as one array instead,
+    unless ``CELLWISE_MAX`` is ``FORCED`` (``benchmarks/layouts.py``): that
+    keeps the loop one kernel too, compiles faster, and costs an elementwise
+    pass over the whole table (an eligibility trace's) one operation rather
+    than one per cell. Side by side on CartPole-v0 (1,024 seeds, the same
+    bits): Q-learning 1.0 to 1.45x, Expected Sarsa 1.1 to 1.2x, Dyna-Q 1.7x,
+    Sarsa(lambda) 5.7x and Q(lambda) 8.6x the rate of cell by cell.
 
     Cell by cell pays only for a small table in a body that XLA compiles as
     one kernel (see ``qjax.runners._xla``): the cells are then values of one
@@ -107,15 +118,17 @@ def _like(value: Any, cell: jax.Array) -> jax.Array:
 class QCells:
     """A Q-table inside the training loop's body: cell by cell, or one array.
 
-    A small table (CartPole's 18 x 2) in a body that XLA compiles as one
-    kernel (see :func:`cellwise`) is carried as a tuple of per-cell scalars,
-    so that under ``vmap`` each cell is one small array across seeds. A write
-    is then kept pending, as ``(cell, value)``, and applied at the next
-    transition: every cell's new value is a select on the pending pair and
-    only reads carried values, instead of each cell recomputing the whole
-    update. Other tables (MountainCar's or Pendulum's tilings, FrozenLake's
-    table) stay one ``(num_states, num_actions)`` array, read with a gather
-    and written with a scatter. Both layouts hold the same values.
+    A table is one ``(num_states, num_actions)`` array, read with a gather
+    and written lane by lane (``by_lane``, and every small table in a body
+    of one kernel, such as CartPole's 18 x 2: see :func:`cellwise`) or with
+    a scatter (the larger tables of continuous tasks: MountainCar's or
+    Pendulum's grids and tilings). With ``CELLWISE_MAX`` set to ``FORCED``
+    (``benchmarks/layouts.py``) a small table is carried instead as a tuple
+    of per-cell scalars, so that under ``vmap`` each cell is one small array
+    across seeds. A write is then kept pending, as ``(cell, value)``, and
+    applied at the next transition: every cell's new value is a select on
+    the pending pair and only reads carried values, instead of each cell
+    recomputing the whole update. Every layout holds the same values.
 
     A tile-coded table (``tilings > 1``, Sutton & Barto, 2nd ed., sections
     9.5.4 and 10.1) is always one array, and a state is then int32
@@ -132,7 +145,8 @@ class QCells:
         XLA compiles it as one kernel, where carrying cells pays).
       tilings: tilings of a tile-coded table (1: not tile coded).
       by_lane: write the table lane by lane (``qjax._select.set_cells``)
-        rather than by a scatter, for tables of at most 4,096 cells.
+        rather than by a scatter, for tables of at most ``LANE_WRITE_MAX``
+        cells (a small table in a body of one kernel is, regardless).
 
     Attributes:
       num_states, num_actions, tilings: as given.
@@ -145,8 +159,8 @@ class QCells:
       >>> cells = QCells(18, 2)  # CartPole-v0's table
       >>> q = cells.unpack(jnp.zeros((18, 2)))
       >>> q = cells.set(q, jnp.int32(3), jnp.int32(1), 0.5)
-      >>> cells.cellwise, cells.row(q, jnp.int32(3)).tolist(), cells.pack(q)[3].tolist()
-      (True, [0.0, 0.5], [0.0, 0.5])
+      >>> cells.by_lane, cells.cellwise, cells.row(q, jnp.int32(3)).tolist()
+      (True, False, [0.0, 0.5])
     """
 
     def __init__(
@@ -160,15 +174,16 @@ class QCells:
     ):
         self.num_states, self.num_actions = num_states, num_actions
         self.tilings = tilings
-        self.by_lane = by_lane and num_states * num_actions <= LANE_WRITE_MAX
+        # A small table in a body of one kernel (see cellwise) is written lane
+        # by lane whatever the observations: the loop stays one kernel.
+        small = tilings == 1 and cellwise(
+            num_states, num_actions, one_kernel=one_kernel
+        )
+        self.by_lane = (by_lane or small) and num_states * num_actions <= LANE_WRITE_MAX
         # A table written lane by lane keeps its loop one kernel as one array,
         # which is faster than cell by cell (FrozenLake-v1's 16 x 4 1.6x,
         # DeepSea's 1.2x, Catch's and UmbrellaChain's 1.1x; a bandit's alike).
-        self.cellwise = (
-            tilings == 1
-            and (not self.by_lane or CELLWISE_MAX >= FORCED)
-            and cellwise(num_states, num_actions, one_kernel=one_kernel)
-        )
+        self.cellwise = small and CELLWISE_MAX >= FORCED
 
     def _write(self, q: jax.Array, state, action, value) -> jax.Array:
         if self.by_lane:

@@ -35,6 +35,7 @@ from qjax.algorithms import (
     on_policy_mc_control,
 )
 from qjax.envs._blackjack_model import row_of
+from qjax.training import _tables
 
 F32 = np.float32
 S, A = 6, 2
@@ -97,7 +98,12 @@ XS = transitions(EPISODES)
 
 def drive(rule, xs, *, cellwise=False):
     """The rule's state after ``xs``, through one of the two table layouts."""
-    tables = internal.QCells(S, A, one_kernel=True) if cellwise else ArrayTables()
+    tables = ArrayTables()
+    if cellwise:  # the layout benchmarks/layouts.py forces
+        with pytest.MonkeyPatch.context() as patch:
+            patch.setattr(_tables, "CELLWISE_MAX", _tables.FORCED)
+            tables = internal.QCells(S, A, one_kernel=True)
+        assert tables.cellwise
 
     def is_table(x):
         return jnp.shape(x) == (S, A)

@@ -39,6 +39,7 @@ from qjax.algorithms import (
     sarsa_lambda,
     watkins_q_lambda,
 )
+from qjax.training import _tables
 
 F32 = np.float32
 S, A = 5, 2  # the chain's states and actions
@@ -238,8 +239,10 @@ def stacked(rows, trace_decay=LAMBDA, exploration_bonus=KAPPA):
 
 def drive(rule, xs, *, cellwise):
     """The rule's state after ``xs``, updated through one of the two layouts."""
-    if cellwise:
-        tables = internal.QCells(S, A, one_kernel=True)
+    if cellwise:  # the layout benchmarks/layouts.py forces
+        with pytest.MonkeyPatch.context() as patch:
+            patch.setattr(_tables, "CELLWISE_MAX", _tables.FORCED)
+            tables = internal.QCells(S, A, one_kernel=True)
         assert tables.cellwise
     else:
         tables = ArrayTables()

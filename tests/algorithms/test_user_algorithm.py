@@ -172,8 +172,8 @@ def numpy_ucb(n: int, config: qjax.Config, c: float = 0.5):
     return q, counts, np.asarray(lengths)
 
 
-# Both of the loop's table layouts: cell by cell (5 x 2 cells) and one array
-# (40 x 2 cells, more than QCells carries cell by cell).
+# Two sizes of table: 5 x 2 cells, within qjax.training._tables.CELLWISE_MAX,
+# and 40 x 2, beyond it.
 SIZES = tuple(TASKS)
 
 

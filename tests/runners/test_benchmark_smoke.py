@@ -85,12 +85,17 @@ def test_benchmark_smoke_writes_every_figure(tmp_path):
         assert row["transitions_per_s"] > 0 and row["over_random_stepping"] > 0
     assert "study" in proc.stdout and "ratios" in proc.stdout
     assert "FrozenLake-v1" in proc.stdout
-    # Every task against random stepping and the NumPy learner (two, tiny).
+    # Every task against random stepping and the NumPy learner (two, tiny),
+    # and an algorithm against Q-learning, the two studies run in turn.
     tasks = report["tasks"]
     assert [row["config"] for row in tasks] == [
         {"env_id": "FrozenLake-v1"},
         {"env_id": "CliffWalking-v1"},
+        {"env_id": "FrozenLake-v1", "algorithm": "sarsa"},
     ]
+    (q_rate,) = tasks[2]["q_learning_transitions_per_s"]
+    assert tasks[2]["over_q_learning"] == tasks[2]["transitions_per_s"] / q_rate
+    assert "over_q_learning" not in tasks[0]
     for row in tasks:
         assert row["num_seeds"] == 8 and row["max_episodes_cap"] == 40
         for key in ("transitions_per_s", "random_env_steps_per_s"):

@@ -12,10 +12,20 @@ from qjax.training import _tables
 from qjax.training._tables import QCells
 
 
-def test_cell_by_cell_only_for_small_tables_in_a_one_kernel_body():
-    assert QCells(18, 2, one_kernel=True).cellwise  # CartPole's
-    assert not QCells(16, 4, one_kernel=False).cellwise  # FrozenLake's
-    assert not QCells(48, 4, one_kernel=True).cellwise  # more than CELLWISE_MAX
+def test_which_layout_a_table_gets(monkeypatch):
+    # A small table in a body of one kernel is written lane by lane, whatever
+    # the observations (CartPole's); so is a discrete task's up to
+    # LANE_WRITE_MAX cells; a continuous task's large table takes a scatter.
+    cartpole = QCells(18, 2, one_kernel=True)
+    assert cartpole.by_lane and not cartpole.cellwise
+    assert QCells(16, 4, one_kernel=False, by_lane=True).by_lane  # FrozenLake's
+    assert not QCells(16, 4, one_kernel=False).by_lane  # a large pool's scatter
+    assert not QCells(6400, 3, one_kernel=True).by_lane  # MountainCar's grid
+    assert not QCells(48, 4, one_kernel=True).by_lane  # more than CELLWISE_MAX
+    assert not QCells(18, 2, tilings=4).by_lane  # tile coded: rows, not a cell
+    # Cell by cell only where benchmarks/layouts.py forces it.
+    monkeypatch.setattr(_tables, "CELLWISE_MAX", _tables.FORCED)
+    assert QCells(18, 2, one_kernel=True).cellwise
 
 
 def _train(config, cellwise_max, monkeypatch):
@@ -29,15 +39,19 @@ def _train(config, cellwise_max, monkeypatch):
     [
         dict(max_episodes=40),
         dict(algorithm="double_q_learning", max_episodes=40),
+        dict(algorithm="sarsa_lambda", max_episodes=30),
         dict(env_id="FrozenLake-v1", max_episodes=60),
     ],
 )
-def test_both_layouts_give_the_same_bits(fields, monkeypatch):
-    config = qjax.Config(**fields)
+def test_every_layout_gives_the_same_bits(fields, monkeypatch):
+    # Cell by cell, one array written lane by lane (the default for these),
+    # and one array written by a scatter (CELLWISE_MAX = 0, for CartPole).
+    config, default = qjax.Config(**fields), _tables.CELLWISE_MAX
     cells = _train(config, _tables.FORCED, monkeypatch)
-    array = _train(config, 0, monkeypatch)
-    for a, b in zip(jax.tree.leaves(cells), jax.tree.leaves(array), strict=True):
-        np.testing.assert_array_equal(np.asarray(a), np.asarray(b))
+    for cellwise_max in (default, 0):
+        array = _train(config, cellwise_max, monkeypatch)
+        for a, b in zip(jax.tree.leaves(cells), jax.tree.leaves(array), strict=True):
+            np.testing.assert_array_equal(np.asarray(a), np.asarray(b))
 
 
 @pytest.mark.parametrize("tiles", [False, True])
