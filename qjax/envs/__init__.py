@@ -3,8 +3,7 @@
 * ``_adapter``: :class:`EnvAdapter`, everything qjax knows about one task
   (with :class:`Box`, :class:`Discrete` and :class:`AdapterError`);
 * ``_from_gymnax``: :func:`from_gymnax`, which builds one from a gymnax
-  ``Environment``, step by step; ``_gymnax``: gymnax's import, the plotting
-  libraries of its renderers deferred to their first use;
+  ``Environment``, step by step;
 * ``_registry``: :func:`prepare_env` and :func:`add_env` (``qjax.register_env``
   checks a task with these), :func:`registered_envs`,
   :func:`env_adapter`;
