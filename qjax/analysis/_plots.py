@@ -33,6 +33,11 @@ _FIGSIZE = (7.0, 4.0)
 _DPI = 100
 _SUFFIXES = (".png", ".svg", ".pdf")
 _SCORES = ("length", "return", "success")
+# The most points a curve draws: several per pixel of the figure's width. A
+# longer run is drawn at this many of its episodes (steps), evenly spaced:
+# matplotlib holds kilobytes per point drawn, and Agg refuses a path of some
+# millions of points ("Exceeded cell block limit").
+MAX_POINTS = 5_000
 
 # gids of the artists, so that callers and tests can find them on an Axes.
 MEDIAN_GID = "median"
@@ -70,7 +75,10 @@ def plot_learning_curve(
     At each episode the statistics run over the seeds *still training* at that
     episode. Seeds stop once their streak of long episodes is long enough, so
     late episodes are summarized over the slow seeds only, and the curve's
-    tail is the slow seeds' story (the x axis ends at the longest run).
+    tail is the slow seeds' story (the x axis ends at the longest run). A run
+    of more than 5,000 episodes is drawn at 5,000 of them, evenly spaced,
+    first and last included (:func:`drawn_points`): each point is the exact
+    statistic at its episode.
     Episodes that a seed never ran hold 0 in a :class:`~qjax.TrainResult`;
     they are masked with ``num_episodes`` when given, else a seed's trailing
     zeros count as not run (an episode that ran lasted at least one step).
@@ -166,8 +174,8 @@ def plot_learning_curve(
     horizon = int(ran.sum(axis=1).max())
     if horizon == 0:
         raise ValueError(f"{where}: no seed ran any episode")
-    lengths, ran = lengths[:, :horizon], ran[:, :horizon]
-    episodes = np.arange(horizon)
+    episodes = drawn_points(horizon)
+    lengths, ran = lengths[:, episodes], ran[:, episodes]
 
     masked = np.where(ran, lengths, np.nan)
     # Every column has at least one running seed: a seed that ran episode e
@@ -421,7 +429,12 @@ def plot_step_curves(
         FigureCanvasAgg(figure)
         axes = tuple(figure.subplots(2, 1, sharex=True))
     top, bottom = axes
-    x = np.arange(1, curves.average_reward.shape[0] + 1)
+    # More steps than MAX_POINTS are drawn at MAX_POINTS of them.
+    drawn = drawn_points(curves.average_reward.shape[0])
+    curves = curves._replace(
+        **{k: v[drawn] for k, v in curves._asdict().items() if v is not None}
+    )
+    x = drawn + 1
     (line,) = top.plot(x, curves.average_reward, label=label, gid=MEDIAN_GID, lw=1)
     top.fill_between(
         x, curves.average_reward - curves.reward_se,
@@ -511,6 +524,23 @@ def _include_reference_lines(ax: Axes) -> None:
     if max(levels) > high:
         high = max(levels) + margin
     ax.set_ylim(low, high)
+
+
+def drawn_points(count: int) -> np.ndarray:
+    """The indices of a curve's points that are drawn, of ``count``.
+
+    All of them up to :data:`MAX_POINTS`, else that many evenly spaced, the
+    first and the last among them.
+
+    Example:
+      >>> from qjax.analysis._plots import drawn_points
+      >>> drawn = drawn_points(10**6)
+      >>> drawn_points(4).tolist(), len(drawn), int(drawn[0]), int(drawn[-1])
+      ([0, 1, 2, 3], 5000, 0, 999999)
+    """
+    if count <= MAX_POINTS:
+        return np.arange(count)
+    return np.unique(np.linspace(0, count - 1, MAX_POINTS).round().astype(np.int64))
 
 
 def _success_rate(success: np.ndarray, ran: np.ndarray, window: int) -> np.ndarray:
@@ -646,7 +676,9 @@ def plot_value_error(
     se = np.zeros_like(mean)
     if len(errors) > 1:
         se = errors.std(axis=0, ddof=1) / np.sqrt(len(errors))
-    episodes = np.arange(1, errors.shape[1] + 1)
+    # More episodes than MAX_POINTS are drawn at MAX_POINTS of them.
+    drawn = drawn_points(errors.shape[1])
+    episodes, mean, se = drawn + 1, mean[drawn], se[drawn]
     if initial is not None:
         episodes = np.concatenate([[0], episodes])
         mean = np.concatenate([[initial], mean])

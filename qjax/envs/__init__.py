@@ -3,7 +3,8 @@
 * ``_adapter``: :class:`EnvAdapter`, everything qjax knows about one task
   (with :class:`Box`, :class:`Discrete` and :class:`AdapterError`);
 * ``_from_gymnax``: :func:`from_gymnax`, which builds one from a gymnax
-  ``Environment``, step by step;
+  ``Environment``, step by step; ``_gymnax``: gymnax's import, the plotting
+  libraries of its renderers deferred to their first use;
 * ``_registry``: :func:`prepare_env` and :func:`add_env` (``qjax.register_env``
   checks a task with these), :func:`registered_envs`,
   :func:`env_adapter`;

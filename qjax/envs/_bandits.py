@@ -44,6 +44,7 @@ import numpy as np
 from qjax.envs._adapter import AdapterError, Discrete, EnvAdapter
 from qjax.envs._bandit_learner import TESTBED_LEARNER
 from qjax.envs._from_gymnax import from_gymnax
+from qjax.envs._gymnax import import_gymnax
 
 NUM_ARMS = 10
 STEPS = 1000
@@ -91,6 +92,8 @@ def _environment(num_arms: int, mean: float, walk: float, steps: int):
     """The testbed as a gymnax ``Environment`` and its parameters (gymnax is
     imported here, on first use)."""
     from flax import struct
+
+    import_gymnax()
     from gymnax.environments import environment, spaces
 
     @struct.dataclass

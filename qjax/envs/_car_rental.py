@@ -41,7 +41,6 @@ Reference: Sutton & Barto (2018), Example 4.2 and Figure 4.2.
 from __future__ import annotations
 
 import numpy as np
-from scipy import stats
 
 from qjax.envs._adapter import EnvAdapter
 from qjax.envs._finite import from_mdp
@@ -61,6 +60,10 @@ def clipped_poisson(mean: float, caps: np.ndarray) -> np.ndarray:
     """``P(min(X, cap) = k)`` for ``X ~ Poisson(mean)``: float ``(len(caps),
     MAX_CARS + 1)``, one row per cap, ``k`` in ``0 .. MAX_CARS`` (0 past the
     cap; the tail ``P(X >= cap)`` at ``k = cap``)."""
+    # Imported here: scipy.stats takes most of a second to import, which the
+    # registry would otherwise pay for every process (qjax.envs._builtin).
+    from scipy import stats
+
     k = np.arange(MAX_CARS + 1)
     caps = np.asarray(caps)[:, None]
     pmf = stats.poisson.pmf(k, mean)[None, :]

@@ -22,10 +22,11 @@ import numpy as np
 
 from qjax.envs._adapter import Box, EnvAdapter
 from qjax.envs._from_gymnax import from_gymnax
+from qjax.envs._gymnax import import_gymnax
 
 
 def cartpole(env_id: str, max_steps: int, threshold: float) -> EnvAdapter:
-    import gymnax
+    gymnax = import_gymnax()
 
     env, params = gymnax.make("CartPole-v1")
     params = params.replace(max_steps_in_episode=max_steps)
@@ -52,7 +53,7 @@ def cartpole(env_id: str, max_steps: int, threshold: float) -> EnvAdapter:
 
 
 def mountain_car() -> EnvAdapter:
-    import gymnax
+    gymnax = import_gymnax()
 
     env, params = gymnax.make("MountainCar-v0")
     return from_gymnax(
@@ -71,7 +72,7 @@ def mountain_car() -> EnvAdapter:
 
 
 def mountain_car_continuous() -> EnvAdapter:
-    import gymnax
+    gymnax = import_gymnax()
 
     env, params = gymnax.make("MountainCarContinuous-v0")
     return from_gymnax(
@@ -105,7 +106,7 @@ def _acrobot_features(obs, env_state) -> jax.Array:
 
 
 def acrobot() -> EnvAdapter:
-    import gymnax
+    gymnax = import_gymnax()
 
     env, params = gymnax.make("Acrobot-v1")
     return from_gymnax(
@@ -135,7 +136,7 @@ def _pendulum_features(obs, env_state) -> jax.Array:
 
 
 def pendulum() -> EnvAdapter:
-    import gymnax
+    gymnax = import_gymnax()
 
     env, params = gymnax.make("Pendulum-v1")
     return from_gymnax(

@@ -12,7 +12,13 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 from flax import struct
-from gymnax.environments import environment, spaces
+
+from qjax.envs._gymnax import import_gymnax
+
+# Before gymnax's first import, so that its renderers' plotting libraries stay
+# unimported (see qjax.envs._gymnax).
+import_gymnax()
+from gymnax.environments import environment, spaces  # noqa: E402
 
 
 @struct.dataclass

@@ -32,6 +32,7 @@ from qjax.envs._adapter import (
     Discrete,
     EnvAdapter,
 )
+from qjax.envs._gymnax import import_gymnax
 
 # A Box bound this large (or infinite) means the dimension is unbounded.
 _UNBOUNDED = 1e30
@@ -255,6 +256,7 @@ def _actions(
     Raises:
       AdapterError: for any other action space, or options that contradict it.
     """
+    import_gymnax()
     from gymnax.environments import spaces
 
     space = env.action_space(params)
@@ -606,6 +608,7 @@ def _features_of_space(env_id, space, obs_low, obs_high, names):
       AdapterError: for any other space, an image or a longer vector, bounds
         of the wrong length, or an unbounded dimension.
     """
+    import_gymnax()
     from gymnax.environments import spaces
 
     if isinstance(space, spaces.Discrete):

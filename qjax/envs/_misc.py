@@ -55,6 +55,7 @@ import jax.numpy as jnp
 from qjax.envs._adapter import Discrete, EnvAdapter
 from qjax.envs._from_gymnax import from_gymnax
 from qjax.envs._grids import grid_map
+from qjax.envs._gymnax import import_gymnax
 from qjax.envs._tabulate import tabulate
 
 # --- FourRooms -----------------------------------------------------------------
@@ -79,6 +80,8 @@ def four_rooms_model(adapter: EnvAdapter):
     ``resample_goal_pos`` off).
     """
     import numpy as np
+
+    import_gymnax()
     from gymnax.environments.misc.rooms import EnvState
 
     env, params = adapter.env, adapter.params
@@ -128,7 +131,7 @@ def _four_rooms_tiles(env_map, goal: tuple[int, int]) -> tuple[str, ...]:
 
 
 def four_rooms() -> EnvAdapter:
-    import gymnax
+    gymnax = import_gymnax()
     import numpy as np
 
     env, params = gymnax.make("FourRooms-misc")
@@ -209,7 +212,7 @@ def deep_sea_model(adapter: EnvAdapter):
 
 
 def deep_sea() -> EnvAdapter:
-    import gymnax
+    gymnax = import_gymnax()
 
     env, params = gymnax.make("DeepSea-bsuite")
     size = env.size
@@ -242,7 +245,7 @@ def _catch_row(columns: int):
 
 
 def catch() -> EnvAdapter:
-    import gymnax
+    gymnax = import_gymnax()
 
     env, params = gymnax.make("Catch-bsuite")
     rows, columns = env.rows, env.columns
@@ -273,7 +276,7 @@ def _umbrella_row(obs, env_state) -> jax.Array:
 
 
 def umbrella_chain() -> EnvAdapter:
-    import gymnax
+    gymnax = import_gymnax()
 
     env, params = gymnax.make("UmbrellaChain-bsuite")
     length = int(params.chain_length)
@@ -305,7 +308,7 @@ def _discounting_row(limit: int):
 
 
 def discounting_chain() -> EnvAdapter:
-    import gymnax
+    gymnax = import_gymnax()
 
     env, params = gymnax.make("DiscountingChain-bsuite")
     limit = int(params.max_steps_in_episode)
@@ -336,6 +339,7 @@ def _bernoulli_row(obs, env_state) -> jax.Array:
 
 def bernoulli_bandit() -> EnvAdapter:
 
+    import_gymnax()
     from gymnax.environments.misc.bernoulli_bandit import BernoulliBandit
 
     env = BernoulliBandit()
@@ -362,6 +366,7 @@ def _gaussian_row(obs, env_state) -> jax.Array:
 
 
 def gaussian_bandit() -> EnvAdapter:
+    import_gymnax()
     from gymnax.environments.misc.gaussian_bandit import GaussianBandit
 
     env = GaussianBandit()

@@ -48,6 +48,7 @@ from qjax.envs._finite import finite_adapter
 from qjax.envs._from_gymnax import from_gymnax
 from qjax.envs._grids import grid_map
 from qjax.envs._gymnasium import FROZEN_LAKE_MOVES, from_gymnasium_toy_text
+from qjax.envs._gymnax import import_gymnax
 from qjax.envs._tabulate import tabulate
 
 # Gymnasium's standard maps (gymnasium/envs/toy_text/frozen_lake.py MAPS).
@@ -81,6 +82,7 @@ def _frozen_lake_moves() -> tuple[tuple[int, int], ...]:
     with the environment's public ``step_env``; where the agent lands is the
     move (0 left, 1 down, 2 right, 3 up; a slip turns it by 90 degrees).
     """
+    import_gymnax()
     from gymnax.environments.misc.frozen_lake import EnvState, FrozenLake
 
     lake = FrozenLake(desc=("FFF", "FSF", "FFG"), is_slippery=False)
@@ -103,6 +105,7 @@ def frozen_lake_model(adapter: EnvAdapter):
     ``_transition_action``); the moves and rewards are gymnax's, stepped from
     every cell. The goal and the holes are terminal.
     """
+    import_gymnax()
     from gymnax.environments.misc.frozen_lake import EnvState, FrozenLake
 
     env = adapter.env
@@ -174,7 +177,7 @@ def frozen_lake(
 
 
 def frozen_lake_misc() -> EnvAdapter:
-    import gymnax
+    gymnax = import_gymnax()
 
     env, params = gymnax.make("FrozenLake-misc")
     desc = FROZEN_LAKE_MAPS["4x4"]

@@ -27,16 +27,19 @@ seeds and the padding a study adds to fill whole blocks on every device):
 * ``checkpoint``: a host copy of the loop states and records
   (``Study.state_arrays``, what ``qjax train`` writes to checkpoint.npz) and
   the writer's buffers;
-* ``outputs``: what ``qjax train`` holds beside the result while writing it
-  (a host copy gathered from several devices, the ``.npz`` writer's buffers)
-  and drawing learning_curve.png (float64 copies and masks of the
-  per-episode arrays).
+* ``outputs``: what ``qjax train`` holds beside the result while writing
+  results.npz (a host copy gathered from several devices, the ``.npz``
+  writer's buffers);
+* ``pictures``: what it holds beside the result while drawing
+  learning_curve.png after that (float64 copies and masks of the per-episode
+  arrays, and the curve's points: at most :data:`PICTURE_POINTS`).
 
 These are not all held at once: :attr:`TrainingSizes.total` is the largest
 of the phases a run goes through, each the sum of what it holds (training:
 the states, their working copy and the rate tables; a checkpoint: the states
 and their host copy; the final call: the states and the result; the command's
-outputs: the result and its copies). The figures follow what the
+outputs: the result and the writer's buffers; its pictures, drawn after: the
+result and the picture's copies). The figures follow what the
 measurements in ``tests/training/test_sizes.py`` find (the peak resident
 memory of a fresh process, less a small run's), with :data:`SLACK` over them
 for the allocator's fragmentation.
@@ -71,9 +74,15 @@ TD_ARRAYS = 2
 # the like are in the baseline a measurement subtracts).
 WRITER_BYTES = 2 * 16 * 2**20
 # learning_curve.png: per episode and seed, the float64 copy of the scores,
-# their success rate (cumulative sums, float64), the masks and the masked
-# copy that the quantiles sort (qjax.analysis._plots).
-PICTURE_BYTES_PER_EPISODE = 8 * 8
+# their success rate (cumulative sums, float64) and the masks (16 to 48
+# bytes measured, qjax.analysis._plots); per point drawn, matplotlib's line,
+# band and their paths (a 2,000,000-episode curve of one seed: 60 MB, 32 MB
+# of them its copies). A curve draws at most PICTURE_POINTS points, as
+# qjax.analysis._plots.MAX_POINTS says (this layer is below it; a test holds
+# the two equal).
+PICTURE_BYTES_PER_EPISODE = 6 * 8
+PICTURE_BYTES_PER_POINT = 4 * 1024
+PICTURE_POINTS = 5_000
 # Over the sum of the parts: what the allocator holds besides (freed buffers
 # it keeps, pages of arrays a call copies to the device and back).
 SLACK = 1.5
@@ -92,11 +101,14 @@ class TrainingSizes(NamedTuple):
       checkpoint: int, a host copy of the states and the writer's buffers
         (0 without ``checkpoint=True``).
       outputs: int, what ``qjax train`` holds beside the result while
-        writing it (0 without ``outputs=True``).
+        writing results.npz (0 without ``outputs=True``).
       finishing: int, the final call's temporaries and result copies.
+      pictures: int, what ``qjax train`` holds beside the result while
+        drawing learning_curve.png (0 without ``pictures=True``).
 
     ``phases`` (a property) is the bytes held in each phase of a run
-    (``training``, ``checkpoint``, ``result``, ``outputs``); ``total`` the
+    (``training``, ``checkpoint``, ``result``, ``outputs``, ``pictures``);
+    ``total`` the
     peak, the largest phase times ``SLACK`` (1.5). The parts are estimates
     from the shapes (see the module's docstring), not measurements of a run.
 
@@ -116,6 +128,7 @@ class TrainingSizes(NamedTuple):
     checkpoint: int
     outputs: int
     finishing: int = 0
+    pictures: int = 0
 
     @property
     def phases(self) -> dict[str, int]:
@@ -126,6 +139,7 @@ class TrainingSizes(NamedTuple):
             "checkpoint": states + self.checkpoint + self.rates,
             "result": states + self.finishing + self.rates + self.result,
             "outputs": self.rates + self.result + self.outputs,
+            "pictures": self.rates + self.result + self.pictures,
         }
 
     @property
@@ -238,13 +252,14 @@ def training_sizes(
     # divide evenly, else on every device whole; its temporaries, about 3
     # int32 per episode on each device.
     copies = 1 if seeds % devices == 0 else devices
-    extra = 0
+    extra = picture = 0
     if outputs:
         # np.asarray gathers a result spread over several devices; the
-        # writer buffers a chunk.
+        # writer buffers a chunk. The pictures are drawn once it is done.
         extra = (result if devices > 1 else 0) + _writer(result)
         if pictures:
-            extra += PICTURE_BYTES_PER_EPISODE * episodes * seeds
+            picture = PICTURE_BYTES_PER_EPISODE * episodes * seeds
+            picture += PICTURE_BYTES_PER_POINT * min(episodes, PICTURE_POINTS)
     return TrainingSizes(
         loop_state=state * lanes,
         episode_records=lane_records * lanes,
@@ -254,6 +269,7 @@ def training_sizes(
         checkpoint=copy,
         outputs=extra,
         finishing=(copies - 1) * result + devices * 3 * 4 * episodes,
+        pictures=picture,
     )
 
 

@@ -14,6 +14,7 @@ from PIL import Image
 import qjax
 from qjax.analysis._plots import (
     BAND_GID,
+    MAX_POINTS,
     MEDIAN_GID,
     OPTIMUM_GID,
     SEED_GID,
@@ -89,6 +90,34 @@ def test_median_line_is_median_of_running_seeds(real_study):
     np.testing.assert_allclose(high, q75)
     # The trailing zeros of stopped seeds never pull the median down.
     assert np.all(line.get_ydata() > 0)
+
+
+def test_a_long_run_is_drawn_at_evenly_spaced_exact_episodes():
+    # 12,001 episodes of 3 seeds, one stopping early: the curve keeps
+    # MAX_POINTS of them, first and last included, each the exact median.
+    rng = np.random.default_rng(0)
+    lengths = rng.integers(1, 200, size=(3, 12_001))
+    num_episodes = np.array([12_001, 12_001, 7_000])
+    ax = plot_learning_curve(lengths, num_episodes=num_episodes, per_seed=True)
+    line = the_line(ax, MEDIAN_GID)
+    x = np.asarray(line.get_xdata())
+    assert len(x) == MAX_POINTS and x[0] == 0 and x[-1] == 12_000
+    assert np.all(np.diff(x) >= 2) and np.all(np.diff(x) <= 3)
+    running = np.arange(12_001)[None] < num_episodes[:, None]
+    expected = np.nanmedian(np.where(running, lengths, np.nan)[:, x], axis=0)
+    np.testing.assert_array_equal(line.get_ydata(), expected)
+    # The seed that stopped draws only the episodes it ran.
+    seed_lines = lines_with_gid(ax, SEED_GID)
+    assert max(seed_lines[2].get_xdata()) < 7_000
+    np.testing.assert_array_equal(seed_lines[0].get_ydata(), lengths[0, x])
+
+
+def test_a_curve_of_millions_of_episodes_saves(tmp_path):
+    # Agg refused a path of 2,000,000 points ("Exceeded cell block limit").
+    lengths = np.random.default_rng(1).integers(1, 200, size=2_000_000)
+    ax = plot_learning_curve(lengths, threshold=None)
+    save_figure(ax.figure, tmp_path / "long.png")
+    assert Image.open(tmp_path / "long.png").size == (700, 400)
 
 
 def test_train_result_input_and_inferred_num_episodes_agree(real_study):
@@ -356,3 +385,27 @@ def test_importing_plots_and_stats_stays_light():
         [sys.executable, "-c", code], capture_output=True, text=True, check=True
     )
     assert out.stdout.strip() == "[]"
+
+
+# --- plot_step_curves, plot_value_error --------------------------------------------
+
+
+def test_step_and_value_error_curves_are_the_means_at_the_drawn_points():
+    rng = np.random.default_rng(2)
+    rewards = rng.normal(size=(4, 9_000))
+    top, _ = qjax.analysis.plot_step_curves(rewards)
+    line = the_line(top, MEDIAN_GID)
+    x = np.asarray(line.get_xdata())  # steps, from 1
+    assert len(x) == MAX_POINTS and x[0] == 1 and x[-1] == 9_000
+    np.testing.assert_allclose(line.get_ydata(), rewards.mean(axis=0)[x - 1])
+    short, _ = qjax.analysis.plot_step_curves(rewards[:, :30])
+    np.testing.assert_array_equal(
+        the_line(short, MEDIAN_GID).get_xdata(), np.arange(1, 31)
+    )
+
+    errors = rng.uniform(size=(3, 6_000))
+    ax = qjax.analysis.plot_value_error(errors, initial=0.9)
+    (line,) = ax.lines
+    x = np.asarray(line.get_xdata())  # episodes, 0 for the initial values
+    assert len(x) == MAX_POINTS + 1 and x[0] == 0 and x[1] == 1 and x[-1] == 6_000
+    np.testing.assert_allclose(line.get_ydata()[1:], errors.mean(axis=0)[x[1:] - 1])

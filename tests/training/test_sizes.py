@@ -49,6 +49,11 @@ CHILD = textwrap.dedent(
         print(json.dumps({"peak": peak()}), flush=True)
         os._exit(0)
     qjax.use_cpu_cores()  # as qjax.cli.main does, before JAX starts
+    # The command imports matplotlib and loads its fonts when it draws, after
+    # the study's memory is freed: done first, they are in both runs'
+    # baselines, and the difference is what the run's size adds.
+    import io
+    qjax.plot_learning_curve([1, 2]).figure.savefig(io.BytesIO(), format="png")
     from qjax.cli import main
     from qjax.cli._train_plan import run_layout
     sizes = training_sizes(
@@ -56,7 +61,10 @@ CHILD = textwrap.dedent(
         pictures=True, **run_layout(seeds),
     )
     print(json.dumps({"estimate": sizes.total}), flush=True)
-    argv = ["train", "--seeds", str(seeds), "--out", out, "--no-progress"]
+    # A checkpoint after the first call: the run goes through every phase
+    # that the estimate counts (checkpoint, result, results.npz, pictures).
+    argv = ["train", "--seeds", str(seeds), "--out", out, "--no-progress",
+            "--checkpoint-every", "0"]
     for name, value in fields.items():
         argv += ["--" + name.replace("_", "-"), str(value)]
     status = main(argv)
@@ -154,3 +162,27 @@ def test_a_run_too_big_for_memory_is_one_line_before_it_allocates(tmp_path):
     assert not out.exists()
     # Nothing but the config's rate tables (800 MB) was allocated.
     assert usage.ru_maxrss * 1024 < 2e9
+
+
+def test_the_pictures_are_drawn_after_the_writer_is_done():
+    import qjax
+    from qjax.analysis._plots import MAX_POINTS
+    from qjax.training import _sizes, training_sizes
+
+    assert _sizes.PICTURE_POINTS == MAX_POINTS
+    config = qjax.Config(env_id="FrozenLake-v1", max_episodes=100_000)
+    sizes = training_sizes(config, 8, outputs=True, pictures=True)
+    plain = training_sizes(config, 8, outputs=True)
+    assert plain.pictures == 0 and sizes.outputs == plain.outputs
+    # Two phases, not one sum: the writer's buffers are freed before drawing.
+    phases = sizes.phases
+    assert phases["outputs"] == sizes.rates + sizes.result + sizes.outputs
+    assert phases["pictures"] == sizes.rates + sizes.result + sizes.pictures
+    # Per episode and seed, plus the curve's points, at most MAX_POINTS.
+    longer = training_sizes(
+        config.replace(max_episodes=200_000), 8, outputs=True, pictures=True
+    )
+    assert (
+        longer.pictures - sizes.pictures
+        == _sizes.PICTURE_BYTES_PER_EPISODE * 8 * 100_000
+    )
