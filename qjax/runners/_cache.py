@@ -34,6 +34,7 @@ Reference: JAX, "Persistent compilation cache"
 from __future__ import annotations
 
 import os
+import warnings
 from pathlib import Path
 
 import jax
@@ -121,6 +122,13 @@ def enable_compile_cache(directory: str | os.PathLike | None = None) -> Path:
         compilation_cache.reset_cache()
     jax.config.update("jax_enable_compilation_cache", True)
     jax.config.update("jax_compilation_cache_dir", str(path))
+    # JAX writes an entry in place, so a process that reads it while another
+    # writes it (two studies sharing the cache, the test suite's workers)
+    # finds it truncated; JAX then compiles the program instead, the same
+    # program, and says so on stderr, which would break a one-line error.
+    warnings.filterwarnings(
+        "ignore", "Error reading persistent compilation cache entry", UserWarning
+    )
     if jax.config.jax_persistent_cache_min_compile_time_secs > MIN_COMPILE_SECONDS:
         jax.config.update(
             "jax_persistent_cache_min_compile_time_secs", MIN_COMPILE_SECONDS
@@ -165,7 +173,5 @@ def enable_compile_cache_by_default() -> Path | None:
         return enable_compile_cache(value or None)
     except ValueError as error:
         # A cache that cannot be written must not stop qjax from working.
-        import warnings
-
         warnings.warn(f"qjax: compile cache off: {error}", stacklevel=2)
         return None

@@ -146,6 +146,29 @@ def test_an_unusable_cache_directory_warns_and_qjax_still_trains(tmp_path):
     assert "cannot be created" in done.stderr
 
 
+def test_an_entry_read_while_another_process_writes_it_is_compiled_quietly(tmp_path):
+    # JAX writes an entry in place: a reader can find it cut short, as here.
+    done = _python(
+        textwrap.dedent(
+            """
+            import pathlib, jax, qjax
+            jax.config.update("jax_persistent_cache_min_compile_time_secs", 0)
+            jax.jit(lambda x: x * 3 + 1)(1.0).block_until_ready()
+            cache = qjax.compile_cache_dir()
+            entries = [p for p in cache.rglob("*") if p.is_file()]
+            for entry in entries:
+                entry.write_bytes(entry.read_bytes()[:20])
+            jax.clear_caches()
+            print(float(jax.jit(lambda x: x * 3 + 1)(2.0)), len(entries) > 0)
+            """
+        ),
+        tmp_path,
+        QJAX_CACHE_DIR=str(tmp_path / "cache"),
+    )
+    assert done.stdout.split() == ["7.0", "True"], done.stderr
+    assert "Error reading persistent compilation cache" not in done.stderr
+
+
 def test_enable_compile_cache_rejects_a_path_that_is_a_file(tmp_path):
     blocker = tmp_path / "a-file"
     blocker.write_text("x")
