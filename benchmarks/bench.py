@@ -893,11 +893,9 @@ def _main(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
             # Only some tasks: the other rows (and the C loop and Blackjack
             # rows, unless measured again) stay as the file has them.
             previous = json.loads(args.json.read_text())
-            earlier = previous.get("tasks", [])
-            date = previous.get("machine", {}).get("date")
-            for row in earlier:
-                row.setdefault("date", date)
-            report = {**previous, "machine": report["machine"]}
+            earlier, report = _partial_report(
+                previous, report["machine"], only, args.algorithm_rows
+            )
             print(
                 f"--tasks: merging into {args.json} ({len(earlier)} rows there)",
                 flush=True,
@@ -1139,6 +1137,32 @@ def _tasks_section(
         _frozen_lake_c_row(report, rows, repeats, num_seeds)
     if not only or "Blackjack-v1" in ids:
         _blackjack_row(report, smoke, repeats)
+
+
+def _partial_report(
+    previous: dict, machine: dict, only: tuple[str, ...], algorithm_rows: bool
+) -> tuple[list[dict], dict]:
+    """The rows a partial ``--tasks`` run starts from and the report it writes.
+
+    The file's rows keep their dates (a row without one takes the file's),
+    and its machine, date and command stay those of the run that wrote it;
+    the partial run is listed after them in ``machine["merged"]`` with the
+    rows it measures again (``--task-ids``' ids, or the algorithm rows).
+    """
+    earlier = previous.get("tasks", [])
+    date = previous.get("machine", {}).get("date")
+    for row in earlier:
+        row.setdefault("date", date)
+    if algorithm_rows:
+        rows = "the algorithm rows of " + (", ".join(only) or "every task")
+    else:
+        rows = sorted(only)
+    merges = [*previous.get("machine", {}).get("merged", [])]
+    merges.append(
+        {"date": machine["date"], "command": machine["command"], "rows": rows}
+    )
+    kept = {**previous.get("machine", machine), "merged": merges}
+    return earlier, {**previous, "machine": kept}
 
 
 def _merged_rows(earlier: list[dict] | None, rows: list[dict]) -> list[dict]:

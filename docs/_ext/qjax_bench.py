@@ -24,6 +24,10 @@ def _load(name: str) -> dict:
     return json.loads((BENCH / name).read_text())
 
 
+def _rows_named(rows: list[str] | str) -> str:
+    return ", ".join(rows) if isinstance(rows, list) else rows
+
+
 def _provenance(data: dict, *, date: str | None = None, command: str | None = None):
     machine = data.get("machine", {})
     if isinstance(machine, dict):
@@ -38,10 +42,18 @@ def _provenance(data: dict, *, date: str | None = None, command: str | None = No
         where = str(machine) if machine else "not recorded"
     date = date or data.get("date") or "not recorded"
     command = command or data.get("command")
+    # Rows measured again by a later, partial run (bench.py --task-ids).
+    merges = machine.get("merged", []) if isinstance(machine, dict) else []
+    merged = [
+        f":rows measured again: {escape(_rows_named(m['rows']))}"
+        f" on {escape(m['date'])} by ``{m['command']}``"
+        for m in merges
+    ]
     return [
         f":machine: {escape(where)}",
         f":date: {escape(date)}",
         f":command: ``{command}``" if command else ":command: not recorded",
+        *merged,
         "",
     ]
 

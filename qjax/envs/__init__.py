@@ -12,9 +12,11 @@
   ``_classic_control`` (CartPole, MountainCar, Acrobot, Pendulum);
   ``_toy_text`` (FrozenLake-v1, FrozenLake8x8-v1, CliffWalking-v1 and
   Blackjack-v1, each stepped from its exact table of outcomes, and gymnax's
-  FrozenLake-misc); ``_misc`` (FourRooms-misc, DeepSea-bsuite, Catch-bsuite,
-  UmbrellaChain-bsuite, DiscountingChain-bsuite, BernoulliBandit-misc,
-  GaussianBandit-misc, each with a documented table row); and the ids a
+  FrozenLake-misc, stepped from the model of gymnax's step); ``_misc``
+  (FourRooms-misc and DeepSea-bsuite, stepped from the models of gymnax's
+  steps, and Catch-bsuite, UmbrellaChain-bsuite, DiscountingChain-bsuite,
+  BernoulliBandit-misc, GaussianBandit-misc through gymnax's own, each with
+  a documented table row); and the ids a
   table cannot hold (MinAtar's images, MemoryChain, ...), refused with why;
 * ``_blackjack_model``: Blackjack's exact infinite-deck model over qjax's
   rows; ``_blackjack_table``: the sampled game over the same states, the

@@ -196,6 +196,53 @@ def finite_adapter(
     return adapter
 
 
+def stepped_from_model(
+    adapter: EnvAdapter, *, state_name: str | None = None
+) -> EnvAdapter:
+    """The same task as ``adapter``, stepped from its exact model.
+
+    ``adapter`` is a task with a ``model`` (a gymnax environment whose finite
+    MDP is tabulated from its own step, as FourRooms', DeepSea's and gymnax's
+    FrozenLake's are); the task returned is :func:`from_mdp` of that model
+    under the same id, rows, time limit, solve rule, score, drawing and
+    description. A step is then one uniform draw against a row of cumulative
+    probabilities, instead of the environment's own step with its key splits
+    and Threefry draws: the same distribution of outcomes from every row,
+    drawn from another random stream (none at all where every step has one
+    outcome and the start is one row, as DeepSea's).
+
+    ``state_name``: what a row stands for; None: ``adapter``'s.
+
+    Reference: Sutton & Barto (2018), section 3.1 (``p(s', r | s, a)``).
+
+    Raises:
+      ValueError: naming the task, if it has no model, or a model with
+        hidden states (``observed``), which a row per state cannot show.
+    """
+    if adapter.model is None:
+        raise ValueError(f"{adapter.env_id}: no finite model to step from")
+    model = adapter.model(adapter)
+    if model.observed is not None:
+        raise ValueError(
+            f"{adapter.env_id}: its model hides states (observed); stepping it"
+            " needs a row per state"
+        )
+    return from_mdp(
+        model,
+        env_id=adapter.env_id,
+        time_limit=adapter.time_limit,
+        threshold=adapter.threshold,
+        window=adapter.window,
+        score=adapter.score,
+        terminated=adapter.terminated,
+        defaults=adapter.defaults,
+        drawing=adapter.drawing,
+        description=adapter.description,
+        state_name=adapter.features.name if state_name is None else state_name,
+        episode_steps=adapter.episode_steps,
+    )
+
+
 def legal_action_table(adapter: EnvAdapter) -> np.ndarray | None:
     """The bool ``(S, A)`` legal actions of a finite task's rows, or None.
 

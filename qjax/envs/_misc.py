@@ -28,6 +28,15 @@
   others' 1); deterministic, never terminates, truncated at 100 steps. The
   observation shows the chosen chain (-1 before the choice) and the time: the
   row is ``(context + 1) * 101 + time`` (6 * 101 = 606 rows).
+* FourRooms and DeepSea step from their exact models
+  (:func:`four_rooms_model`, :func:`deep_sea_model`, tabulated from gymnax's
+  own step when the task is built; ``_finite.stepped_from_model``): one
+  uniform draw against a row of cumulative probabilities, where gymnax's
+  step splits its key and draws Threefry values every transition. The rows
+  above are the model's states; the environment state is a ``FiniteState``.
+  The same distributions from every row (``tests/exact/test_mdp.py`` samples
+  gymnax's own step against the models); DeepSea, deterministic with one
+  start, draws nothing, so its runs are gymnax's bit for bit.
 * ``BernoulliBandit-misc`` (Wang et al., 2017): two arms paying 1 with
   probability 0.1 and 0.9, which is which drawn at every reset, for 100
   pulls. A table cannot see the draw, but the observation shows the last
@@ -53,6 +62,7 @@ import jax
 import jax.numpy as jnp
 
 from qjax.envs._adapter import Discrete, EnvAdapter
+from qjax.envs._finite import stepped_from_model
 from qjax.envs._from_gymnax import from_gymnax
 from qjax.envs._grids import grid_map
 from qjax.envs._gymnax import import_gymnax
@@ -136,7 +146,7 @@ def four_rooms() -> EnvAdapter:
 
     env, params = gymnax.make("FourRooms-misc")
     goal = tuple(int(v) for v in np.asarray(env.goal_fixed))
-    return from_gymnax(
+    gymnax_task = from_gymnax(
         "FourRooms-misc",
         env,
         params,
@@ -151,6 +161,7 @@ def four_rooms() -> EnvAdapter:
         ),
         description="find the goal in four rooms (13x13, slippery, 500 steps)",
     )
+    return stepped_from_model(gymnax_task)
 
 
 # --- DeepSea -------------------------------------------------------------------
@@ -216,7 +227,7 @@ def deep_sea() -> EnvAdapter:
 
     env, params = gymnax.make("DeepSea-bsuite")
     size = env.size
-    return from_gymnax(
+    gymnax_task = from_gymnax(
         "DeepSea-bsuite",
         env,
         params,
@@ -228,6 +239,7 @@ def deep_sea() -> EnvAdapter:
         episode_steps=size,  # every episode dives one row a step
         description=f"dive to the bottom-right of a {size}x{size} deep sea (bsuite)",
     )
+    return stepped_from_model(gymnax_task)
 
 
 # --- Catch ---------------------------------------------------------------------

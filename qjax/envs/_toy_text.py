@@ -11,8 +11,9 @@ a step, against a row of cumulative probabilities):
   goal, 0 elsewhere; an episode ends in a hole or at the goal. Gymnasium's
   solve rule: an average return of 0.70 (4x4) and 0.85 (8x8) over 100
   episodes; the score is the success rate. ``FrozenLake-misc`` is gymnax's
-  own registration and environment (the 4x4 map with its defaults, the same
-  task), its model tabulated from gymnax's step.
+  own registration (the 4x4 map with its defaults, the same task), its
+  model tabulated from gymnax's step, and stepped from that model
+  (:func:`~qjax.envs._finite.stepped_from_model`), as the others are.
 * ``CliffWalking-v1``: Gymnasium's table ``P`` (the 4x12 grid of Sutton &
   Barto's Example 6.6, deterministic): -1 per step, -100 and back to the
   start for a step into the cliff, the episode ends at the goal. The row is
@@ -44,7 +45,7 @@ from qjax.envs._adapter import EnvAdapter
 from qjax.envs._blackjack_learner import BLACKJACK_LEARNER
 from qjax.envs._blackjack_model import row_of
 from qjax.envs._blackjack_table import blackjack_table
-from qjax.envs._finite import finite_adapter
+from qjax.envs._finite import finite_adapter, stepped_from_model
 from qjax.envs._from_gymnax import from_gymnax
 from qjax.envs._grids import grid_map
 from qjax.envs._gymnasium import FROZEN_LAKE_MOVES, from_gymnasium_toy_text
@@ -181,7 +182,7 @@ def frozen_lake_misc() -> EnvAdapter:
 
     env, params = gymnax.make("FrozenLake-misc")
     desc = FROZEN_LAKE_MAPS["4x4"]
-    return from_gymnax(
+    gymnax_task = from_gymnax(
         "FrozenLake-misc",
         env,
         params,
@@ -192,6 +193,9 @@ def frozen_lake_misc() -> EnvAdapter:
         drawing=grid_map("frozen_lake", desc, _frozen_lake_moves()),
         episode_steps=7.8,
         description="gymnax's FrozenLake (slippery 4x4, 100 steps)",
+    )
+    return stepped_from_model(
+        gymnax_task, state_name="cell of the 4x4 map (row * 4 + col)"
     )
 
 

@@ -226,6 +226,39 @@ def _set(s, a, k, entry):
     return change
 
 
+def test_a_gymnax_task_stepped_from_its_model_keeps_the_task():
+    """stepped_from_model keeps the id, limits, solve rule and drawing, takes
+    the model's rows, and refuses a task without a model (or with hidden
+    states) naming it."""
+    import gymnax
+
+    from qjax.envs._finite import stepped_from_model
+
+    env, params = gymnax.make("FrozenLake-misc")
+    blind = qjax.envs.from_gymnax(
+        "test/Blind-v0", env, params, threshold=0.7, score="success",
+        terminated="a hole or the goal", description="a lake",
+    )  # fmt: skip
+    with pytest.raises(ValueError, match="test/Blind-v0: no finite model"):
+        stepped_from_model(blind)
+    lake = qjax.mdp("FrozenLake-misc")
+    with pytest.raises(ValueError, match="test/Blind-v0: its model hides states"):
+        stepped_from_model(
+            blind._replace(model=lambda _: lake._replace(observed=np.arange(16)))
+        )
+    task = stepped_from_model(blind._replace(model=lambda _: lake), state_name="cell")
+    assert type(task.env).__name__ == "FiniteEnv"
+    assert task.features == qjax.envs.Discrete(16, "cell")
+    kept = ("env_id", "time_limit", "threshold", "window", "score", "terminated")
+    assert [getattr(task, f) for f in kept] == [getattr(blind, f) for f in kept]
+    assert task.description == "a lake"
+    np.testing.assert_array_equal(qjax.mdp(task).transitions, lake.transitions)
+    # The built-in FrozenLake-misc is that task, under gymnax's own limits.
+    builtin = qjax.envs.env_adapter("FrozenLake-misc")
+    assert builtin.time_limit == int(params.max_steps_in_episode) == 100
+    assert type(builtin.env).__name__ == "FiniteEnv"
+
+
 @pytest.mark.parametrize(
     ("change", "match"),
     [

@@ -81,19 +81,38 @@ def test_catch_rows_decode_the_state():
     assert int(row) == expected
 
 
-def test_deep_sea_optimal_path():
+def test_deep_sea_follows_gymnax_step_for_step():
+    """qjax's DeepSea (stepped from its model) and gymnax's own, side by
+    side: the same rows, rewards and ends along random paths and along the
+    treasure's path (gymnax's "right" action in every cell)."""
+    import gymnax
+
+    env, params = gymnax.make("DeepSea-bsuite")
     adapter = qjax.envs.env_adapter("DeepSea-bsuite")
-    _, env_state = adapter.reset(jax.random.key(0))
-    mapping = np.asarray(env_state.action_mapping)
-    total = 0.0
-    for t in range(8):
-        action = mapping[int(env_state.row), int(env_state.column)]
-        row, env_state, reward, term, trunc = adapter.step(
-            jax.random.key(t), env_state, jnp.int32(action), 2
-        )
-        total += float(reward)
-    assert bool(term) and int(row) == 8 * 8 + 7
-    np.testing.assert_allclose(total, 0.99, rtol=1e-5)
+    rng = np.random.default_rng(0)
+    for episode in range(6):
+        _, theirs = env.reset_env(jax.random.key(0), params)
+        row, ours = adapter.reset(jax.random.key(episode))
+        mapping = np.asarray(theirs.action_mapping)
+        total = 0.0
+        for t in range(8):
+            assert int(row) == int(theirs.row) * 8 + int(theirs.column)
+            if episode == 0:  # the treasure's path
+                action = int(mapping[int(theirs.row), int(theirs.column)])
+            else:
+                action = int(rng.integers(2))
+            _, theirs, reward, done, _ = env.step_env(
+                jax.random.key(t), theirs, jnp.int32(action), params
+            )
+            row, ours, our_reward, term, trunc = adapter.step(
+                jax.random.key(t), ours, jnp.int32(action), 2
+            )
+            assert float(our_reward) == float(reward) and bool(term) == bool(done)
+            total += float(reward)
+        assert bool(term) and int(row) == int(theirs.row) * 8 + int(theirs.column)
+        if episode == 0:
+            assert int(row) == 8 * 8 + 7
+            np.testing.assert_allclose(total, 0.99, rtol=1e-5)
 
 
 def test_bandit_rows():

@@ -83,9 +83,11 @@ def test_cliff_walking_equals_gymnasium_P():
     assert float(model.rewards[36, 1, 36]) == -100.0
 
 
-@pytest.mark.parametrize("env_id", ["FrozenLake-v1", "FourRooms-misc"])
+@pytest.mark.parametrize(
+    "env_id", ["FrozenLake-v1", "FrozenLake-misc", "FourRooms-misc", "DeepSea-bsuite"]
+)
 def test_slippery_models_match_sampled_steps(env_id):
-    """The mixed moves equal the environment's own sampled step frequencies."""
+    """qjax's sampled steps from the start have the model's frequencies."""
     adapter = qjax.envs.env_adapter(env_id)
     model = qjax.mdp(env_id)
     _, state = adapter.reset(jax.random.key(0))
@@ -106,11 +108,83 @@ def test_slippery_models_match_sampled_steps(env_id):
         assert np.all(np.abs(freq - expected) <= 5 * se + 1e-9), (action, freq)
 
 
+def _gymnax_states(env_id):
+    """gymnax's own environment, a batch of its states (one per cell a step
+    can start from) and each state's table row, written here from gymnax's
+    state fields."""
+    import gymnax
+
+    env, params = gymnax.make(env_id)
+    if env_id == "FrozenLake-misc":
+        tiles = np.asarray(env.desc).reshape(-1)
+        cells = np.flatnonzero((tiles != 2) & (tiles != 3))  # not a hole or goal
+        states = env.reset_env(jax.random.key(0), params)[1].replace(
+            position=jnp.asarray(cells, jnp.int32),
+            time=jnp.zeros(cells.size, jnp.int32),
+        )
+        return env, params, states, lambda s: s.position
+    if env_id == "FourRooms-misc":
+        cells = np.argwhere(np.asarray(env.env_map))
+        goal = np.asarray(env.goal_fixed)
+        cells = cells[np.any(cells != goal, axis=1)]
+        states = env.reset_env(jax.random.key(0), params)[1]
+        states = states.replace(
+            pos=jnp.asarray(cells, jnp.int32),
+            goal=jnp.broadcast_to(states.goal, (len(cells), 2)),
+            time=jnp.zeros(len(cells), jnp.int32),
+        )
+        return env, params, states, lambda s: s.pos[..., 0] * 13 + s.pos[..., 1]
+    assert env_id == "DeepSea-bsuite"
+    start = env.reset_env(jax.random.key(0), params)[1]
+    cells = np.arange(64)
+    states = jax.tree.map(
+        lambda leaf: jnp.broadcast_to(leaf, (64, *jnp.shape(leaf))), start
+    ).replace(row=jnp.asarray(cells // 8), column=jnp.asarray(cells % 8))
+    return env, params, states, lambda s: s.row * 8 + s.column
+
+
+@pytest.mark.parametrize(
+    "env_id", ["FrozenLake-misc", "FourRooms-misc", "DeepSea-bsuite"]
+)
+def test_models_match_gymnax_own_sampled_steps(env_id):
+    """From every cell a step starts from, under every action, gymnax's own
+    environment (which qjax's task no longer steps) lands in each row with
+    the model's probability and pays the model's reward."""
+    env, params, states, row_of = _gymnax_states(env_id)
+    model = qjax.mdp(env_id)
+    n = 4_000
+
+    def sample(key, state, action):
+        _, after, reward, done, _ = env.step_env(key, state, action, params)
+        return row_of(after), reward, done
+
+    by_action = jax.vmap(
+        jax.vmap(jax.vmap(sample, (0, None, None)), (None, 0, None)), (None, None, 0)
+    )
+    keys = jax.random.split(jax.random.key(5), n)
+    actions = jnp.arange(model.num_actions)
+    rows, rewards, dones = (
+        np.asarray(x) for x in jax.jit(by_action)(keys, states, actions)
+    )  # (A, cells, n)
+    starts = np.asarray(row_of(states))
+    for a in range(model.num_actions):
+        for c, s in enumerate(starts):
+            freq = np.bincount(rows[a, c], minlength=model.num_states) / n
+            expected = np.asarray(model.transitions[s, a])
+            se = np.sqrt(expected * (1 - expected) / n)
+            assert np.all(np.abs(freq - expected) <= 5 * se + 1e-9), (s, a, freq)
+            paid = np.asarray(model.rewards)[s, a, rows[a, c]]
+            np.testing.assert_allclose(rewards[a, c], paid, rtol=1e-6, atol=1e-7)
+            np.testing.assert_array_equal(
+                dones[a, c], np.asarray(model.terminal)[rows[a, c]]
+            )
+
+
 def test_four_rooms_and_deep_sea_structure():
+    import gymnax
+
     rooms = qjax.mdp("FourRooms-misc")
-    open_cells = np.asarray(
-        qjax.envs.env_adapter("FourRooms-misc").env.env_map
-    ).reshape(-1)
+    open_cells = np.asarray(gymnax.make("FourRooms-misc")[0].env_map).reshape(-1)
     goal = 8 * 13 + 9
     assert bool(rooms.terminal[goal])
     np.testing.assert_array_equal(
@@ -128,11 +202,8 @@ def test_four_rooms_and_deep_sea_structure():
     assert set(np.unique(np.asarray(sea.transitions))) <= {0.0, 1.0}
     np.testing.assert_array_equal(np.asarray(sea.terminal), np.arange(72) >= 64)
     # Always taking the env's "right" action reaches the treasure: 1 - 0.01.
-    mapping = np.asarray(
-        qjax.envs.env_adapter("DeepSea-bsuite")
-        .reset(jax.random.key(0))[1]
-        .action_mapping
-    )
+    env, params = gymnax.make("DeepSea-bsuite")
+    mapping = np.asarray(env.reset_env(jax.random.key(0), params)[1].action_mapping)
     right = np.zeros(72, np.int32)
     right[:64] = mapping.reshape(-1)
     value = qjax.policy_value(sea, jnp.asarray(right), 1.0, 8)

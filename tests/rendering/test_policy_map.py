@@ -46,7 +46,9 @@ def blocked_cells(env_id: str) -> set[int]:
         return {i for i, tile in enumerate(flat) if tile in "HG"}
     if env_id == "CliffWalking-v1":
         return {3 * 12 + col for col in range(1, 12)}
-    env = qjax.envs.env_adapter(env_id).env
+    import gymnax
+
+    env = gymnax.make(env_id)[0]  # gymnax's own FourRooms, the map's source
     walls = {int(i) for i in np.flatnonzero(np.asarray(env.env_map) == 0)}
     goal = np.asarray(env.goal_fixed)
     return walls | {int(goal[0]) * 13 + int(goal[1])}
@@ -145,7 +147,9 @@ def _moves_from_dynamics(env_id: str) -> np.ndarray:
             new = env.transition(state, jnp.array([action]), key)
             moves.append(tuple(np.asarray(new.player_position).reshape(2) - (1, 5)))
         return np.array(moves)
-    return np.asarray(qjax.envs.env_adapter(env_id).env.directions)
+    import gymnax
+
+    return np.asarray(gymnax.make(env_id)[0].directions)
 
 
 @pytest.mark.parametrize("env_id", GRID_TASKS)

@@ -379,9 +379,11 @@ def test_result_does_not_depend_on_chunk_sizes(monkeypatch, chunk_steps, reset_p
 def test_short_episodes_take_more_starts_per_chunk_with_the_same_result(monkeypatch):
     from qjax.training import _transition
 
-    # DeepSea's episodes last 8 steps: 8 starts per chunk (more than a tuple
+    # Catch's episodes last 9 steps: 8 starts per chunk (more than a tuple
     # pool holds, so the array pool and logs), where long episodes take 3.
-    config = qjax.Config(env_id="DeepSea-bsuite", max_episodes=40)
+    # (Catch is a gymnax task, so its starts come from a pool, not the body.)
+    config = qjax.Config(env_id="Catch-bsuite", max_episodes=40)
+    assert not _transition.starts_in_body(config, jax.random.key(0))
     chunk = qjax.training._chunk.CHUNK_STEPS
     assert _transition.reset_pool(config, chunk) == 8 > _transition.TUPLE_POOL_MAX
     assert _transition.reset_pool(DEFAULT, chunk) == _transition.RESET_POOL
@@ -390,7 +392,7 @@ def test_short_episodes_take_more_starts_per_chunk_with_the_same_result(monkeypa
     expected = train_jit(key, config)
     ts, chunks = _drive(key, config)
     assert_trees_equal(finalize_jit(ts, config), expected)
-    # No chunk waits: 40 episodes of 8 steps are 5 chunks (and one to stop).
+    # No chunk waits: 40 episodes of 9 steps are 6 chunks (and one to stop).
     assert chunks <= math.ceil(int(expected.num_steps) / chunk) + 1
     keys = jax.random.split(key, 3)
     batched = jax.jit(jax.vmap(qjax.train, in_axes=(0, None)))(keys, config)
