@@ -203,10 +203,16 @@ def from_gymnax(
 def _eager_model(model: Callable[[EnvAdapter], Any]) -> Callable[[EnvAdapter], Any]:
     """``model``, built outside any trace even when first asked for inside
     one (``qjax.mdp`` in a jitted function): a model is NumPy tables read from
-    the environment's steps, which a trace would turn into tracers."""
+    the environment's steps, which a trace would turn into tracers.
+
+    Only inside a trace does it run under ``jax.ensure_compile_time_eval``,
+    which runs the model's jitted programs operation by operation, each
+    compiled on its own: several times as long as one compiled program."""
 
     @functools.wraps(model)
     def eager(adapter: EnvAdapter) -> Any:
+        if not isinstance(jnp.zeros(()), jax.core.Tracer):
+            return model(adapter)
         with jax.ensure_compile_time_eval():
             return model(adapter)
 

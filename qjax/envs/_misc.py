@@ -189,18 +189,21 @@ def deep_sea_model(adapter: EnvAdapter):
     import numpy as np
 
     size = adapter.env.size
-    _, start = adapter.env.reset_env(jax.random.key(0), adapter.params)
     cells = np.arange(size * size)
-    states = jax.tree.map(
-        lambda leaf: jnp.broadcast_to(
-            jnp.asarray(leaf), (cells.size, *jnp.shape(leaf))
-        ),
-        start,
-    )
-    states = states.replace(
-        row=jnp.asarray(cells // size, jnp.int32),
-        column=jnp.asarray(cells % size, jnp.int32),
-    )
+
+    @jax.jit  # one program: each operation run outside one compiles on its own
+    def cell_states(params):
+        _, start = adapter.env.reset_env(jax.random.key(0), params)
+        states = jax.tree.map(
+            lambda leaf: jnp.broadcast_to(leaf, (cells.size, *jnp.shape(leaf))),
+            start,
+        )
+        return states.replace(
+            row=jnp.asarray(cells // size, jnp.int32),
+            column=jnp.asarray(cells % size, jnp.int32),
+        )
+
+    states = cell_states(adapter.params)
     row_of = _deep_sea_row(size)
 
     def step(key, state, action):

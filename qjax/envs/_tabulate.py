@@ -84,7 +84,7 @@ def tabulate(
       [-2.0, -1.0, 0.0]
     """
     rows = np.asarray(rows, np.int64)
-    actions = jnp.arange(num_actions, dtype=jnp.int32)
+    actions = np.arange(num_actions, dtype=np.int32)
 
     def one(key, state, action):
         next_row, reward, done = step(key, state, action)
@@ -95,12 +95,20 @@ def tabulate(
         )
 
     by_action = jax.vmap(one, in_axes=(None, None, 0))
-    # Two keys in one program: the same step, stepped twice.
-    outcomes = jax.jit(
-        jax.vmap(jax.vmap(by_action, in_axes=(None, 0, None)), in_axes=(0, None, None))
-    )(jax.random.split(jax.random.key(0)), states, actions)
-    first = [np.asarray(x[0]) for x in outcomes]
-    second = [np.asarray(x[1]) for x in outcomes]
+    by_state = jax.vmap(by_action, in_axes=(None, 0, None))
+
+    # Two keys in one program: the same step, stepped twice. Everything runs
+    # in the one compiled program (the keys too) and the outcomes are read as
+    # NumPy: each operation run outside it would compile on its own.
+    @jax.jit
+    def both(states, actions):
+        return jax.vmap(by_state, in_axes=(0, None, None))(
+            jax.random.split(jax.random.key(0)), states, actions
+        )
+
+    outcomes = [np.asarray(x) for x in both(states, actions)]
+    first = [x[0] for x in outcomes]
+    second = [x[1] for x in outcomes]
     if not all(np.array_equal(a, b) for a, b in zip(first, second, strict=True)):
         raise ValueError(
             f"{where}: the step function depends on its key; tabulate needs a"
