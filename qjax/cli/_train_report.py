@@ -72,9 +72,12 @@ def print_summary(run_dir: pathlib.Path, config: Config, summary: dict) -> None:
         within = (
             f"within {exact['horizon']} steps" if exact["horizon"] else "no time limit"
         )
+        # null in summary.json marks -inf (a policy that never ends), not 0.
+        median = exact["median_greedy_value"]
+        median = float("-inf") if median is None else median
         print(
             f"greedy policies, exact expected {exact['score']} ({within}): median"
-            f" {exact['median_greedy_value'] or float('-inf'):.4f}, that is"
+            f" {median:.4f}, that is"
             f" {exact['median_fraction_of_optimum']:.3f} of the optimum"
             f" {exact['optimum']:.4f}"
         )

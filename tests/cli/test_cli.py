@@ -289,6 +289,18 @@ def test_frozen_lake_run_writes_the_policy_map(in_process, tmp_path):
     _rundir.remove_run_files(run_dir)
 
 
+def test_an_exact_median_of_zero_is_printed_as_zero(in_process, tmp_path):
+    """A greedy policy worth exactly 0 (DeepSea's, early: "right" costs and
+    nothing has reached the treasure) prints as 0; null in summary.json, a
+    policy that never ends, is the one that prints as -inf."""
+    args = ["train", "--env-id", "DeepSea-bsuite", "--max-episodes", "20"]
+    completed = in_process([*args, "--seeds", "2", "--out", "sea", "--no-progress"])
+    assert completed.returncode == 0, completed.stderr
+    exact = json.loads((tmp_path / "sea" / "summary.json").read_text())["exact"]
+    assert exact["median_greedy_value"] == 0.0
+    assert "median 0.0000, that is 0.000 of the optimum 0.9900" in completed.stdout
+
+
 # --- qjax evaluate -------------------------------------------------------------------
 
 
