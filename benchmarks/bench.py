@@ -1139,6 +1139,10 @@ def _tasks_section(
         _blackjack_row(report, smoke, repeats)
 
 
+# What a partial run records of its machine (the file's ``machine`` has more).
+MACHINE_FIELDS = ("platform", "processor", "cpu_count", "python", "jax")
+
+
 def _partial_report(
     previous: dict, machine: dict, only: tuple[str, ...], algorithm_rows: bool
 ) -> tuple[list[dict], dict]:
@@ -1159,7 +1163,13 @@ def _partial_report(
         rows = sorted(only)
     merges = [*previous.get("machine", {}).get("merged", [])]
     merges.append(
-        {"date": machine["date"], "command": machine["command"], "rows": rows}
+        {
+            "date": machine["date"],
+            "command": machine["command"],
+            "rows": rows,
+            # The partial run's own machine, in case it is not the file's.
+            **{k: machine.get(k) for k in MACHINE_FIELDS},
+        }
     )
     kept = {**previous.get("machine", machine), "merged": merges}
     return earlier, {**previous, "machine": kept}

@@ -28,14 +28,18 @@ def _rows_named(rows: list[str] | str) -> str:
     return ", ".join(rows) if isinstance(rows, list) else rows
 
 
+def _where(machine: dict) -> str:
+    return (
+        f"{machine.get('cpu_count')} CPU cores ({machine.get('processor')},"
+        f" {machine.get('platform')}), Python {machine.get('python')},"
+        f" JAX {machine.get('jax')}"
+    )
+
+
 def _provenance(data: dict, *, date: str | None = None, command: str | None = None):
     machine = data.get("machine", {})
     if isinstance(machine, dict):
-        where = (
-            f"{machine.get('cpu_count')} CPU cores ({machine.get('processor')},"
-            f" {machine.get('platform')}), Python {machine.get('python')},"
-            f" JAX {machine.get('jax')}"
-        )
+        where = _where(machine)
         date = date or machine.get("date")
         command = command or machine.get("command")
     else:
@@ -47,6 +51,12 @@ def _provenance(data: dict, *, date: str | None = None, command: str | None = No
     merged = [
         f":rows measured again: {escape(_rows_named(m['rows']))}"
         f" on {escape(m['date'])} by ``{m['command']}``"
+        # A partial run on another machine says which.
+        + (
+            ""
+            if m.get("jax") is None or _where(m) == where
+            else f", {escape(_where(m))}"
+        )
         for m in merges
     ]
     return [

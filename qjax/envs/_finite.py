@@ -216,17 +216,33 @@ def stepped_from_model(
     Reference: Sutton & Barto (2018), section 3.1 (``p(s', r | s, a)``).
 
     Raises:
-      ValueError: naming the task, if it has no model, or a model with
-        hidden states (``observed``), which a row per state cannot show.
+      ValueError: naming the task, if it has no model, a model with hidden
+        states (``observed``), which a row per state cannot show, or a field
+        a finite model's task cannot carry (a continuous action, restarts,
+        optimal actions read from the environment's state, legal actions
+        that the model's ``legal`` does not give).
     """
+    where = f"stepped_from_model({adapter.env_id!r})"
     if adapter.model is None:
-        raise ValueError(f"{adapter.env_id}: no finite model to step from")
+        raise ValueError(f"{where}: the task has no finite model to step from")
     model = adapter.model(adapter)
     if model.observed is not None:
         raise ValueError(
-            f"{adapter.env_id}: its model hides states (observed); stepping it"
-            " needs a row per state"
+            f"{where}: its model hides states (observed); stepping it needs a"
+            " row per state"
         )
+    kept_out = {
+        "continuous_action": adapter.continuous_action is not None,
+        "restarts": adapter.restarts,
+        "optimal_actions": adapter.optimal_actions is not None,
+        "legal_actions": adapter.legal_actions is not None and model.legal is None,
+    }
+    for field, is_set in kept_out.items():
+        if is_set:
+            raise ValueError(
+                f"{where}: the task sets {field}, which a task stepped from its"
+                " model cannot carry"
+            )
     return from_mdp(
         model,
         env_id=adapter.env_id,

@@ -32,6 +32,7 @@ from qjax.envs._adapter import (
     Discrete,
     EnvAdapter,
 )
+from qjax.envs._eager import eager
 from qjax.envs._gymnax import import_gymnax
 
 # A Box bound this large (or infinite) means the dimension is unbounded.
@@ -203,20 +204,15 @@ def from_gymnax(
 def _eager_model(model: Callable[[EnvAdapter], Any]) -> Callable[[EnvAdapter], Any]:
     """``model``, built outside any trace even when first asked for inside
     one (``qjax.mdp`` in a jitted function): a model is NumPy tables read from
-    the environment's steps, which a trace would turn into tracers.
-
-    Only inside a trace does it run under ``jax.ensure_compile_time_eval``,
-    which runs the model's jitted programs operation by operation, each
-    compiled on its own: several times as long as one compiled program."""
+    the environment's steps, which a trace would turn into tracers (see
+    ``qjax.envs._eager``)."""
 
     @functools.wraps(model)
-    def eager(adapter: EnvAdapter) -> Any:
-        if not isinstance(jnp.zeros(()), jax.core.Tracer):
-            return model(adapter)
-        with jax.ensure_compile_time_eval():
+    def built(adapter: EnvAdapter) -> Any:
+        with eager():
             return model(adapter)
 
-    return eager
+    return built
 
 
 def _check_environment(env_id: str, env: Any) -> None:

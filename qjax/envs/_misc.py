@@ -2,13 +2,13 @@
 
 * ``FourRooms-misc`` (Sutton, Precup & Singh, 1999): the 13x13 map of four
   rooms, start (4, 1) and goal (8, 9) fixed (gymnax's defaults). The row is
-  the agent's cell ``y * 13 + x`` from ``env_state.pos`` (169 rows, the walls'
-  never visited; the observation repeats the fixed goal). Stochastic: with
+  the agent's cell ``y * 13 + x`` from gymnax's state's ``pos`` (169 rows, the
+  walls' never visited; the observation repeats the fixed goal). Stochastic: with
   probability 1/3 * 4/3 a uniformly random action replaces the chosen one.
   Reward 1 at the goal, which ends the episode; 500-step limit (gymnax's).
 * ``DeepSea-bsuite`` (Osband et al., 2019): an 8x8 grid descended one row
   per step, so every episode lasts 8 steps. The observation is a one-hot
-  image; the row is ``env_state.row * 8 + env_state.column`` (the row reaches
+  image; the row is ``row * 8 + column`` of gymnax's state (its row reaches
   8 when the episode ends: 9 * 8 = 72 rows). gymnax's defaults: deterministic
   moves and rewards, a fixed per-cell action mapping (from key 0); +1 for
   "right" at the bottom-right cell, a cost of 0.01 / 8 for each "right".
@@ -141,12 +141,19 @@ def _four_rooms_tiles(env_map, goal: tuple[int, int]) -> tuple[str, ...]:
 
 
 def four_rooms() -> EnvAdapter:
+    """``FourRooms-misc``, stepped from its model (:func:`four_rooms_model`)."""
+    return stepped_from_model(four_rooms_on_gymnax())
+
+
+def four_rooms_on_gymnax() -> EnvAdapter:
+    """``FourRooms-misc`` stepped through gymnax's own step: its model's
+    source (and the tests' peer)."""
     gymnax = import_gymnax()
     import numpy as np
 
     env, params = gymnax.make("FourRooms-misc")
     goal = tuple(int(v) for v in np.asarray(env.goal_fixed))
-    gymnax_task = from_gymnax(
+    return from_gymnax(
         "FourRooms-misc",
         env,
         params,
@@ -161,7 +168,6 @@ def four_rooms() -> EnvAdapter:
         ),
         description="find the goal in four rooms (13x13, slippery, 500 steps)",
     )
-    return stepped_from_model(gymnax_task)
 
 
 # --- DeepSea -------------------------------------------------------------------
@@ -226,11 +232,18 @@ def deep_sea_model(adapter: EnvAdapter):
 
 
 def deep_sea() -> EnvAdapter:
+    """``DeepSea-bsuite``, stepped from its model (:func:`deep_sea_model`)."""
+    return stepped_from_model(deep_sea_on_gymnax())
+
+
+def deep_sea_on_gymnax() -> EnvAdapter:
+    """``DeepSea-bsuite`` stepped through gymnax's own step: its model's
+    source (and the tests' peer)."""
     gymnax = import_gymnax()
 
     env, params = gymnax.make("DeepSea-bsuite")
     size = env.size
-    gymnax_task = from_gymnax(
+    return from_gymnax(
         "DeepSea-bsuite",
         env,
         params,
@@ -242,7 +255,6 @@ def deep_sea() -> EnvAdapter:
         episode_steps=size,  # every episode dives one row a step
         description=f"dive to the bottom-right of a {size}x{size} deep sea (bsuite)",
     )
-    return stepped_from_model(gymnax_task)
 
 
 # --- Catch ---------------------------------------------------------------------

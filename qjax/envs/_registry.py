@@ -17,9 +17,8 @@ from __future__ import annotations
 from collections.abc import Callable
 from typing import Any
 
-import jax
-
 from qjax.envs._adapter import AdapterError, EnvAdapter
+from qjax.envs._eager import eager
 from qjax.envs._from_gymnax import from_gymnax
 from qjax.envs._probe import (
     check_random_walk,
@@ -72,7 +71,7 @@ def prepare_env(
     _check_new(env_id)
     if not callable(make):
         raise ValueError(f"register_env: make={make!r} must be a callable")
-    with jax.ensure_compile_time_eval():
+    with eager():
         made = make()
     if not (isinstance(made, tuple) and len(made) == 2):
         raise ValueError(
@@ -80,9 +79,9 @@ def prepare_env(
             " return (env, env_params) of a gymnax Environment"
         )
     try:
-        with jax.ensure_compile_time_eval():
+        with eager():  # the random walk too: it reads its steps as NumPy
             adapter = from_gymnax(env_id, *made, **options)
-        walk = check_random_walk(adapter)
+            walk = check_random_walk(adapter)
         if adapter.episode_steps is None:  # short episodes: more starts per chunk
             adapter = adapter._replace(episode_steps=mean_episode_steps(walk))
     except TypeError as error:  # an unknown option
@@ -225,7 +224,7 @@ def env_adapter(env_id: str) -> EnvAdapter:
         )
     if env_id not in _ADAPTERS:
         # Built outside any trace, even when first asked for inside one.
-        with jax.ensure_compile_time_eval():
+        with eager():
             adapter = _FACTORIES[env_id]()
         if env_id in _BUILTIN:
             mark_walked(adapter)  # the suite checks every built-in task
@@ -319,7 +318,7 @@ def _load_builtins() -> None:
     # Eager even under a trace: importing the families imports gymnax and
     # Gymnasium, whose modules build jnp constants (gymnax's FrozenLake
     # directions) that a trace would turn into tracers for good.
-    with jax.ensure_compile_time_eval():
+    with eager():
         from qjax.envs import _builtin
 
     _FACTORIES.update(_builtin.BUILTINS)

@@ -178,11 +178,20 @@ def frozen_lake(
 
 
 def frozen_lake_misc() -> EnvAdapter:
+    """``FrozenLake-misc``, stepped from its model (:func:`frozen_lake_model`)."""
+    return stepped_from_model(
+        frozen_lake_misc_on_gymnax(), state_name="cell of the 4x4 map (row * 4 + col)"
+    )
+
+
+def frozen_lake_misc_on_gymnax() -> EnvAdapter:
+    """``FrozenLake-misc`` stepped through gymnax's own step: its model's
+    source (and the tests' peer)."""
     gymnax = import_gymnax()
 
     env, params = gymnax.make("FrozenLake-misc")
     desc = FROZEN_LAKE_MAPS["4x4"]
-    gymnax_task = from_gymnax(
+    return from_gymnax(
         "FrozenLake-misc",
         env,
         params,
@@ -193,9 +202,6 @@ def frozen_lake_misc() -> EnvAdapter:
         drawing=grid_map("frozen_lake", desc, _frozen_lake_moves()),
         episode_steps=7.8,
         description="gymnax's FrozenLake (slippery 4x4, 100 steps)",
-    )
-    return stepped_from_model(
-        gymnax_task, state_name="cell of the 4x4 map (row * 4 + col)"
     )
 
 

@@ -239,19 +239,34 @@ def test_a_gymnax_task_stepped_from_its_model_keeps_the_task():
         "test/Blind-v0", env, params, threshold=0.7, score="success",
         terminated="a hole or the goal", description="a lake",
     )  # fmt: skip
-    with pytest.raises(ValueError, match="test/Blind-v0: no finite model"):
+    where = r"stepped_from_model\('test/Blind-v0'\)"
+    with pytest.raises(ValueError, match=f"{where}: the task has no finite model"):
         stepped_from_model(blind)
     lake = qjax.mdp("FrozenLake-misc")
-    with pytest.raises(ValueError, match="test/Blind-v0: its model hides states"):
+    with pytest.raises(ValueError, match=f"{where}: its model hides states"):
         stepped_from_model(
             blind._replace(model=lambda _: lake._replace(observed=np.arange(16)))
         )
-    task = stepped_from_model(blind._replace(model=lambda _: lake), state_name="cell")
+    sighted = blind._replace(model=lambda _: lake)
+    for field, value in (
+        ("restarts", True),
+        ("optimal_actions", lambda state: np.ones(4, bool)),
+        ("legal_actions", lambda state: np.ones(4, bool)),
+        ("continuous_action", (-1.0, 1.0)),
+    ):
+        with pytest.raises(ValueError, match=f"{where}: the task sets {field}"):
+            stepped_from_model(sighted._replace(**{field: value}))
+    drawing = qjax.envs.env_adapter("FrozenLake-misc").drawing
+    sighted = sighted._replace(drawing=drawing, episode_steps=7.8)
+    sighted = sighted._replace(defaults={"discount": 0.9})
+    task = stepped_from_model(sighted, state_name="cell")
     assert type(task.env).__name__ == "FiniteEnv"
     assert task.features == qjax.envs.Discrete(16, "cell")
-    kept = ("env_id", "time_limit", "threshold", "window", "score", "terminated")
-    assert [getattr(task, f) for f in kept] == [getattr(blind, f) for f in kept]
-    assert task.description == "a lake"
+    kept = (
+        "env_id", "time_limit", "threshold", "window", "score", "terminated",
+        "description", "drawing", "episode_steps", "defaults",
+    )  # fmt: skip
+    assert [getattr(task, f) for f in kept] == [getattr(sighted, f) for f in kept]
     np.testing.assert_array_equal(qjax.mdp(task).transitions, lake.transitions)
     # The built-in FrozenLake-misc is that task, under gymnax's own limits.
     builtin = qjax.envs.env_adapter("FrozenLake-misc")

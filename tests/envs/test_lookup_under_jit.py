@@ -32,7 +32,21 @@ def sizes():
 
 traced = jax.jit(lambda: [jnp.array(x) for x in sizes()[1:]])()
 ids, *eager = sizes()
-print(json.dumps([ids, [x.tolist() for x in traced], eager]))
+
+# A user's gymnax task whose model is tabulated from its step, registered and
+# tabulated inside a trace (the model's programs then run eagerly).
+import gymnax
+from qjax.envs._toy_text import frozen_lake_model
+
+def lake():
+    qjax.register_env(
+        "test/TracedLake-v0", lambda: gymnax.make("FrozenLake-misc"),
+        model=frozen_lake_model,
+    )
+    return jnp.asarray(qjax.mdp("test/TracedLake-v0").transitions)
+
+same = bool((jax.jit(lake)() == qjax.mdp("FrozenLake-misc").transitions).all())
+print(json.dumps([ids, [x.tolist() for x in traced], eager, same]))
 """
 
 
@@ -48,6 +62,30 @@ def test_every_registered_task_can_be_set_up_inside_jit():
         timeout=300,
     )
     assert done.returncode == 0, done.stderr[-3000:]
-    ids, traced, eager = json.loads(done.stdout.strip().splitlines()[-1])
+    ids, traced, eager, same = json.loads(done.stdout.strip().splitlines()[-1])
     assert ids == list(qjax.registered_envs())
     assert traced == [list(x) for x in eager]
+    assert same  # the model tabulated inside the trace is the built-in one
+
+
+def test_eager_enters_compile_time_eval_only_inside_a_trace():
+    """Outside a trace nothing is entered (jitted programs stay whole); inside
+    one, the work under it sees concrete values."""
+    import jax
+    import jax.numpy as jnp
+
+    from qjax.envs._eager import eager, under_trace
+
+    assert not under_trace()
+    assert type(eager()).__name__ == "nullcontext"
+    seen = []
+
+    def f(x):
+        seen.append(under_trace())
+        with eager():
+            seen.append(under_trace())
+            seen.append(float(jnp.ones(()) * 2))  # concrete: no tracer error
+        return x
+
+    jax.jit(f)(1.0)
+    assert seen == [True, False, 2.0]

@@ -115,6 +115,28 @@ def test_deep_sea_follows_gymnax_step_for_step():
             np.testing.assert_allclose(total, 0.99, rtol=1e-5)
 
 
+def test_deep_sea_stepped_from_its_model_keeps_gymnaxs_bits():
+    """DeepSea draws nothing (one start, one outcome a step), so the task
+    stepped from its model learns bit for bit as the one stepped through
+    gymnax's own step (its episodes started from a pool, not in the body)."""
+    from qjax.envs._misc import deep_sea_on_gymnax
+
+    ours = qjax.Config(env_id="DeepSea-bsuite", max_episodes=60)
+    theirs = qjax.Config(env=deep_sea_on_gymnax(), max_episodes=60)
+    assert type(ours.env.env).__name__ == "FiniteEnv"
+    assert type(theirs.env.env).__name__ == "DeepSea"
+    key = jax.random.key(11)
+    for a, b in (
+        (jax.jit(qjax.train)(key, ours), jax.jit(qjax.train)(key, theirs)),
+        (qjax.study(key, ours, 3), qjax.study(key, theirs, 3)),
+    ):
+        np.testing.assert_array_equal(np.asarray(a.q_table), np.asarray(b.q_table))
+        np.testing.assert_array_equal(
+            np.asarray(a.episode_return), np.asarray(b.episode_return)
+        )
+        assert float(np.asarray(a.q_table).std()) > 0  # it learned something
+
+
 def test_bandit_rows():
     adapter = qjax.envs.env_adapter("BernoulliBandit-misc")
     row, env_state = adapter.reset(jax.random.key(0))

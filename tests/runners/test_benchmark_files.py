@@ -56,8 +56,12 @@ def test_a_partial_run_keeps_the_files_machine_and_lists_itself():
     machine = report["machine"]
     assert (machine["date"], machine["command"]) == (FULL["date"], FULL["command"])
     assert machine["merged"] == [
-        {"date": "2026-12-25", "command": later["command"], "rows": ["A", "B"]}
-    ]
+        {
+            "date": "2026-12-25", "command": later["command"], "rows": ["A", "B"],
+            "platform": None, "processor": None, "cpu_count": 2, "python": None,
+            "jax": None,
+        }
+    ]  # fmt: skip
     # A second partial run is listed after the first.
     again = {**later, "command": "bench.py --algorithm-rows"}
     _, second = bench._partial_report(report, again, (), True)
@@ -89,3 +93,8 @@ def test_the_performance_page_names_the_rows_measured_again():
     assert not any(
         "measured again" in line for line in page._provenance({"machine": FULL})
     )
+    # A partial run on another machine says which.
+    other = {"cpu_count": 8, "processor": "arm", "platform": "p", "python": "3"}
+    data["machine"]["merged"][0].update(other, jax="1")
+    (line,) = [x for x in page._provenance(data) if "measured again" in x]
+    assert line.endswith(", 8 CPU cores (arm, p), Python 3, JAX 1")
