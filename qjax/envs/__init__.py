@@ -7,7 +7,9 @@
   libraries of its renderers deferred to their first use;
 * ``_registry``: :func:`prepare_env` and :func:`add_env` (``qjax.register_env``
   checks a task with these), :func:`registered_envs`,
-  :func:`env_adapter`;
+  :func:`env_adapter`; ``_eager``: a task built outside any trace, under
+  ``jax.ensure_compile_time_eval`` only where it is first asked for inside
+  one;
 * ``_builtin``: the ids registered out of the box, by family:
   ``_classic_control`` (CartPole, MountainCar, Acrobot, Pendulum);
   ``_toy_text`` (FrozenLake-v1, FrozenLake8x8-v1, CliffWalking-v1 and
