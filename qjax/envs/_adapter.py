@@ -167,6 +167,18 @@ class EnvAdapter(NamedTuple):
         records whether each action taken was one
         (``TrainResult.step_optimal``, with ``Config.record_steps``). None:
         not known.
+      rounds_alike: whether the task's step gives the same bits in a loop
+        that XLA compiles as one kernel as in one run kernel by kernel (see
+        ``qjax.runners._xla``): its float arithmetic leaves LLVM no choice of
+        which multiply to contract into an add. CartPole's, MountainCar's and
+        Acrobot's dynamics do (their pinned results hold both ways); an
+        update of the shape ``y + (a * sin(x) + b * y) * dt`` does not
+        (Pendulum's). The loop then writes such a task's large tables (an 80
+        x 80 grid, a tile coding's weights) lane by lane, which keeps their
+        results the same for any batch of seeds and, tile coded, runs about
+        twice as fast as a scatter. Discrete tasks round alike regardless.
+        False (the default): a continuous task's tables of more than 64
+        cells are written by a scatter.
 
     Build one with :func:`~qjax.envs.from_gymnax` (or
     :func:`qjax.register_env`, :func:`~qjax.envs.from_mdp`); get a
@@ -207,6 +219,7 @@ class EnvAdapter(NamedTuple):
     retimed_from: EnvAdapter | None = None
     observation_bounds: tuple[tuple[float, ...], tuple[float, ...]] | None = None
     optimal_actions: Callable[[Any], jax.Array] | None = None
+    rounds_alike: bool = False
 
     @property
     def obs_dim(self) -> int:

@@ -46,6 +46,7 @@ def cartpole(env_id: str, max_steps: int, threshold: float) -> EnvAdapter:
         threshold=threshold,
         score="length",
         terminated="the pole fell or the cart left the track",
+        rounds_alike=True,
         drawing="cartpole",
         description=f"balance a pole on a cart ({max_steps} steps, solved at"
         f" {threshold:g})",
@@ -66,6 +67,7 @@ def mountain_car() -> EnvAdapter:
         feature_names=("position", "velocity"),
         threshold=-110.0,
         terminated="the car reached the flag",
+        rounds_alike=True,
         drawing="mountain_car",
         description="drive an underpowered car up a hill (200 steps, solved at -110)",
     )
@@ -123,6 +125,7 @@ def acrobot() -> EnvAdapter:
         ),
         threshold=-100.0,
         terminated="the tip swung above the line",
+        rounds_alike=True,
         drawing="acrobot",
         description="swing a two-link arm's tip above a line (500 steps, solved at"
         " -100)",

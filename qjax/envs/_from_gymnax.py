@@ -67,6 +67,7 @@ def from_gymnax(
     episode_steps: float | None = None,
     restarts: bool = False,
     optimal_actions: Callable[[Any], jax.Array] | None = None,
+    rounds_alike: bool = False,
 ) -> EnvAdapter:
     """Builds the :class:`EnvAdapter` of a gymnax ``Environment``.
 
@@ -114,6 +115,11 @@ def from_gymnax(
       optimal_actions: ``env_state -> bool (num_actions,)``, the optimal
         actions in a state where the task knows them (a bandit's best arms),
         for the per-step record of optimal actions; None: not known.
+      rounds_alike: True for dynamics whose float arithmetic gives the same
+        bits in a loop compiled as one kernel as kernel by kernel, so that
+        their large tables may be written lane by lane (see
+        :class:`EnvAdapter`); check it as ``tests/training/test_tables.py``
+        does for the built-in tasks.
 
     Returns:
       An :class:`EnvAdapter`.
@@ -163,6 +169,10 @@ def from_gymnax(
     _check_defaults(env_id, defaults)
     if not isinstance(restarts, bool):
         raise AdapterError(f"{env_id}: restarts={restarts!r} must be True or False")
+    if not isinstance(rounds_alike, bool):
+        raise AdapterError(
+            f"{env_id}: rounds_alike={rounds_alike!r} must be True or False"
+        )
     if optimal_actions is not None and not callable(optimal_actions):
         raise AdapterError(
             f"{env_id}: optimal_actions={optimal_actions!r} must be a function"
@@ -198,6 +208,7 @@ def from_gymnax(
         restarts=restarts,
         observation_bounds=bounds,
         optimal_actions=optimal_actions,
+        rounds_alike=rounds_alike,
     )
 
 

@@ -21,7 +21,7 @@ from qjax.envs import Discrete
 from qjax.training import _random, _transition
 from qjax.training._keys import key_bits
 from qjax.training._state import TrainState, episode_start
-from qjax.training._tables import QCells, seed_zeros
+from qjax.training._tables import ROUNDS_ALIKE_LANE_MAX, QCells, seed_zeros
 from qjax.training._transition import Chunk, begin_episode, end_chunk, transition
 
 # Transitions per lax.scan chunk: a seed wastes at most this many after it stops.
@@ -46,11 +46,17 @@ SCAN_UNROLL = 1
 # buffer exceeds 512 bytes.
 
 
-def discrete_task(config: Config) -> bool:
-    """Whether the task's observation is a row itself (a ``Discrete`` one):
-    its tables may be written lane by lane (see
-    ``qjax.training._tables.LANE_WRITE_MAX``)."""
-    return isinstance(config.env.features, Discrete)
+def lane_writes(config: Config) -> bool:
+    """Whether the task's tables are written lane by lane (see
+    ``qjax.training._tables.LANE_WRITE_MAX``): its observation is a row
+    itself (a ``Discrete`` one), or its dynamics round alike in a loop of one
+    kernel and kernel by kernel (``EnvAdapter.rounds_alike``), so that how a
+    loop compiles cannot change its results, and its table is at most
+    ``ROUNDS_ALIKE_LANE_MAX`` cells."""
+    if isinstance(config.env.features, Discrete):
+        return True
+    cells = config.num_states * config.num_actions
+    return config.env.rounds_alike and cells <= ROUNDS_ALIKE_LANE_MAX
 
 
 def _is_table(leaf: Any, table: QCells) -> bool:
@@ -100,7 +106,7 @@ def run_lane_chunk(ts: TrainState, config: Config) -> TrainState:
         config.num_actions,
         one_kernel=small,
         tilings=config.tilings,
-        by_lane=discrete_task(config),
+        by_lane=lane_writes(config),
     )
     first = pool[0] if small else jax.tree.map(lambda leaf: leaf[0], pool)
     run = begin_episode(old, first, begin)._replace(
@@ -173,7 +179,7 @@ def _run_body_starts(ts: TrainState, config: Config) -> TrainState:
         config.num_actions,
         one_kernel=True,
         tilings=config.tilings,
-        by_lane=discrete_task(config),
+        by_lane=lane_writes(config),
     )
     # A seed waiting since the last chunk begins its episode at the first
     # transition, as it would at any other.

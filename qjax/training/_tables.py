@@ -63,13 +63,22 @@ FORCED = 10**9
 # a 64-seed block of Taxi's 3,000 cells passed the 1 MiB limit of earlier
 # versions and ran kernel by kernel, far slower.
 # Tasks with continuous observations keep the scatter for tables of more than
-# CELLWISE_MAX cells: a loop compiled as one kernel rounds some float dynamics
-# differently from one run kernel by kernel (Pendulum's, see
-# qjax.runners._xla), and whether a loop fits one kernel depends on how many
-# seeds it carries, so their results would depend on the batch (Acrobot's
-# loop would be 1.2x as fast). Their small tables (CartPole's 18 x 2), whose
-# loops are one kernel either way, are written lane by lane too.
+# CELLWISE_MAX cells unless their dynamics round alike both ways
+# (EnvAdapter.rounds_alike: CartPole's, MountainCar's, Acrobot's): a loop
+# compiled as one kernel rounds some float dynamics differently from one run
+# kernel by kernel (Pendulum's, see qjax.runners._xla), and whether a loop
+# fits one kernel depends on how many seeds it carries, so their results
+# would depend on the batch. Tile coded, the lane writes replace a scatter of
+# one row per tiling (ROUNDS_ALIKE_LANE_MAX below). Small tables (CartPole's
+# 18 x 2), whose loops are one kernel either way, are written lane by lane
+# whatever the task.
 LANE_WRITE_MAX = 65536
+# A continuous task whose dynamics round alike is written lane by lane only up
+# to this many cells: past it, a loop of one kernel over the larger table ran
+# slower than the scatter's loop of kernels (64-seed vmap(train) of
+# MountainCar-v0 side by side: a 20 x 20 grid 2.0x, 40 x 40 1.14x, 60 x 60
+# 1.0x, its default 80 x 80 0.78x; tile coded, 16 tilings' 8,112 cells, 2.0x).
+ROUNDS_ALIKE_LANE_MAX = 8192
 
 
 def cellwise(num_states: int, num_actions: int, *, one_kernel: bool) -> bool:
@@ -121,14 +130,15 @@ class QCells:
     A table is one ``(num_states, num_actions)`` array, read with a gather
     and written lane by lane (``by_lane``, and every small table in a body
     of one kernel, such as CartPole's 18 x 2: see :func:`cellwise`) or with
-    a scatter (the larger tables of continuous tasks: MountainCar's or
-    Pendulum's grids and tilings). With ``CELLWISE_MAX`` set to ``FORCED``
-    (``benchmarks/layouts.py``) a small table is carried instead as a tuple
-    of per-cell scalars, so that under ``vmap`` each cell is one small array
-    across seeds. A write is then kept pending, as ``(cell, value)``, and
-    applied at the next transition: every cell's new value is a select on
-    the pending pair and only reads carried values, instead of each cell
-    recomputing the whole update. Every layout holds the same values.
+    a scatter (the larger tables of continuous tasks whose dynamics do not
+    round alike in both of XLA's emitters: Pendulum's grids and tilings).
+    With ``CELLWISE_MAX`` set to ``FORCED`` (``benchmarks/layouts.py``) a
+    small table is carried instead as a tuple of per-cell scalars, so that
+    under ``vmap`` each cell is one small array across seeds. A write is
+    then kept pending, as ``(cell, value)``, and applied at the next
+    transition: every cell's new value is a select on the pending pair and
+    only reads carried values, instead of each cell recomputing the whole
+    update. Every layout holds the same values.
 
     A tile-coded table (``tilings > 1``, Sutton & Barto, 2nd ed., sections
     9.5.4 and 10.1) is always one array, and a state is then int32

@@ -289,3 +289,14 @@ def test_bad_episode_steps_is_refused(value):
         ValueError, match=r"episode_steps=.* must be a finite number >= 1"
     ):
         qjax.envs.from_gymnax("test/Lake-v0", env, params, episode_steps=value)
+
+
+def test_rounds_alike_is_declared_by_the_task():
+    # A continuous task's tables go lane by lane only where it declares that
+    # its dynamics round alike however the loop compiles (EnvAdapter).
+    env, params = gymnax.make("MountainCar-v0")
+    assert not qjax.envs.from_gymnax("test/Car-v0", env, params).rounds_alike
+    task = qjax.envs.from_gymnax("test/Car-v0", env, params, rounds_alike=True)
+    assert task.rounds_alike and task.with_time_limit(None).rounds_alike
+    with pytest.raises(ValueError, match=r"rounds_alike='yes' must be True or False"):
+        qjax.envs.from_gymnax("test/Car-v0", env, params, rounds_alike="yes")

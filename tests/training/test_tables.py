@@ -15,7 +15,8 @@ from qjax.training._tables import QCells
 def test_which_layout_a_table_gets(monkeypatch):
     # A small table in a body of one kernel is written lane by lane, whatever
     # the observations (CartPole's); so is a discrete task's up to
-    # LANE_WRITE_MAX cells; a continuous task's large table takes a scatter.
+    # LANE_WRITE_MAX cells; a continuous task's large table takes a scatter
+    # unless its dynamics round alike (the test below).
     cartpole = QCells(18, 2, one_kernel=True)
     assert cartpole.by_lane and not cartpole.cellwise
     assert QCells(16, 4, one_kernel=False, by_lane=True).by_lane  # FrozenLake's
@@ -97,12 +98,57 @@ def test_lane_by_lane_writes_equal_a_scatter(tiles, batched):
 
 
 def test_tables_of_discrete_tasks_up_to_lane_write_max_are_written_by_lane():
-    from qjax.training._chunk import discrete_task
+    from qjax.training._chunk import lane_writes
 
-    assert discrete_task(qjax.Config(env_id="CliffWalking-v1"))
-    assert not discrete_task(qjax.Config(env_id="Acrobot-v1"))
+    assert lane_writes(qjax.Config(env_id="CliffWalking-v1"))
+    # Continuous tasks: where their dynamics round alike in both emitters
+    # and the table is at most ROUNDS_ALIKE_LANE_MAX cells.
+    assert lane_writes(qjax.Config(env_id="Acrobot-v1"))  # 324 x 3
+    assert lane_writes(qjax.preset("mountaincar-tiles"))  # 2,704 x 3
+    assert not lane_writes(qjax.Config(env_id="MountainCar-v0"))  # 6,400 x 3
+    assert not lane_writes(qjax.Config(env_id="Pendulum-v1"))
+    assert not lane_writes(qjax.Config(env_id="MountainCarContinuous-v0"))
     assert QCells(48, 4, by_lane=True).by_lane  # CliffWalking's
     assert QCells(500, 6, by_lane=True).by_lane  # Taxi's
     assert QCells(441, 11, by_lane=True).by_lane  # Jack's car rental
     assert not QCells(30000, 3, by_lane=True).by_lane  # more than LANE_WRITE_MAX
     assert not QCells(324, 3).by_lane  # Acrobot's: continuous observations
+
+
+@pytest.mark.parametrize(
+    "config",
+    [
+        qjax.preset("mountaincar-tiles").replace(max_episodes=3),
+        # Acrobot's own tile coding (230,496 cells) keeps the scatter; a
+        # smaller one of its dynamics is written lane by lane.
+        qjax.preset("acrobot-tiles").replace(
+            tilings=4, buckets=(4, 4, 4, 4), max_episodes=2
+        ),
+    ],
+    ids=["mountaincar", "acrobot"],
+)
+def test_tile_codings_written_lane_by_lane_keep_the_scatters_bits(config, monkeypatch):
+    # MountainCar's and Acrobot's dynamics round alike in a loop of one kernel
+    # and kernel by kernel (EnvAdapter.rounds_alike), so their tile codings'
+    # weights are written lane by lane; a scatter (the layout of a task that
+    # does not round alike) keeps the loop kernel by kernel. Both must give
+    # the same bits. (Acrobot's grid is checked by its golden preset, pinned
+    # when it took the scatter.)
+    from qjax.training import _chunk
+
+    assert _chunk.lane_writes(config)
+    keys = jax.random.split(jax.random.key(5), 2)
+
+    def run():
+        jax.clear_caches()  # the layout is read at trace time
+        lowered = jax.jit(jax.vmap(qjax.train, in_axes=(0, None))).lower(keys, config)
+        scatters = lowered.as_text().count("stablehlo.scatter")
+        return scatters, lowered.compile()(keys, config)
+
+    lane_scatters, lanes = run()
+    monkeypatch.setattr(_chunk, "lane_writes", lambda config: False)
+    scatters, scatter = run()
+    assert lane_scatters < scatters  # two programs: the table's writes differ
+    assert int(np.asarray(lanes.episode_length).sum()) > 200
+    for a, b in zip(jax.tree.leaves(lanes), jax.tree.leaves(scatter), strict=True):
+        np.testing.assert_array_equal(np.asarray(a), np.asarray(b))
