@@ -170,15 +170,17 @@ class EnvAdapter(NamedTuple):
       rounds_alike: whether the task's step gives the same bits in a loop
         that XLA compiles as one kernel as in one run kernel by kernel (see
         ``qjax.runners._xla``): its float arithmetic leaves LLVM no choice of
-        which multiply to contract into an add. CartPole's, MountainCar's and
-        Acrobot's dynamics do (their pinned results hold both ways); an
-        update of the shape ``y + (a * sin(x) + b * y) * dt`` does not
-        (Pendulum's). The loop then writes such a task's large tables (an 80
-        x 80 grid, a tile coding's weights) lane by lane, which keeps their
-        results the same for any batch of seeds and, tile coded, runs about
-        twice as fast as a scatter. Discrete tasks round alike regardless.
-        False (the default): a continuous task's tables of more than 64
-        cells are written by a scatter.
+        which multiply to contract into an add. CartPole's, MountainCar-v0's
+        and Acrobot's dynamics do (``tests/training/test_tables.py`` and the
+        golden Acrobot preset check it); an update of the shape ``y + (a *
+        sin(x) + b * y) * dt`` does not (Pendulum's). The loop then writes
+        such a task's tables of up to 8,192 cells
+        (``qjax.training._tables.ROUNDS_ALIKE_LANE_MAX``: a tile coding's
+        weights, not MountainCar's 80 x 80 grid) lane by lane, up to about
+        twice as fast as a scatter; rounding alike is what keeps its results
+        the same for any batch of seeds. Discrete tasks round alike
+        regardless. False (the default): a continuous task's tables of more
+        than 64 cells are written by a scatter.
 
     Build one with :func:`~qjax.envs.from_gymnax` (or
     :func:`qjax.register_env`, :func:`~qjax.envs.from_mdp`); get a

@@ -56,7 +56,8 @@ FORCED = 10**9
 
 # Tables of at most this many cells (256 KiB of float32 per seed, so a block
 # of 64 seeds stays within the 64 MiB of a loop compiled as one kernel, see
-# qjax.runners._xla) of tasks with discrete observations are written lane by
+# qjax.runners._xla) of tasks with discrete observations (and of continuous
+# tasks that round alike, up to ROUNDS_ALIKE_LANE_MAX) are written lane by
 # lane (qjax._select.set_cells) rather than by a scatter, so that their loops
 # compile as one kernel (a scatter keeps a loop kernel by kernel).
 # ``benchmarks/layouts.py`` and ``bench.py --tasks`` measure the layouts;
@@ -64,14 +65,14 @@ FORCED = 10**9
 # versions and ran kernel by kernel, far slower.
 # Tasks with continuous observations keep the scatter for tables of more than
 # CELLWISE_MAX cells unless their dynamics round alike both ways
-# (EnvAdapter.rounds_alike: CartPole's, MountainCar's, Acrobot's): a loop
-# compiled as one kernel rounds some float dynamics differently from one run
-# kernel by kernel (Pendulum's, see qjax.runners._xla), and whether a loop
-# fits one kernel depends on how many seeds it carries, so their results
-# would depend on the batch. Tile coded, the lane writes replace a scatter of
-# one row per tiling (ROUNDS_ALIKE_LANE_MAX below). Small tables (CartPole's
-# 18 x 2), whose loops are one kernel either way, are written lane by lane
-# whatever the task.
+# (EnvAdapter.rounds_alike: CartPole's, MountainCar-v0's, Acrobot's) and the
+# table is at most ROUNDS_ALIKE_LANE_MAX cells: a loop compiled as one kernel
+# rounds some float dynamics differently from one run kernel by kernel
+# (Pendulum's, see qjax.runners._xla), and whether a loop fits one kernel
+# depends on how many seeds it carries, so their results would depend on the
+# batch. Tile coded, the lane writes replace a scatter of one row per tiling.
+# Small tables (CartPole's 18 x 2), whose loops are one kernel either way,
+# are written lane by lane whatever the task.
 LANE_WRITE_MAX = 65536
 # A continuous task whose dynamics round alike is written lane by lane only up
 # to this many cells: past it, a loop of one kernel over the larger table ran
@@ -131,14 +132,16 @@ class QCells:
     and written lane by lane (``by_lane``, and every small table in a body
     of one kernel, such as CartPole's 18 x 2: see :func:`cellwise`) or with
     a scatter (the larger tables of continuous tasks whose dynamics do not
-    round alike in both of XLA's emitters: Pendulum's grids and tilings).
-    With ``CELLWISE_MAX`` set to ``FORCED`` (``benchmarks/layouts.py``) a
-    small table is carried instead as a tuple of per-cell scalars, so that
-    under ``vmap`` each cell is one small array across seeds. A write is
-    then kept pending, as ``(cell, value)``, and applied at the next
-    transition: every cell's new value is a select on the pending pair and
-    only reads carried values, instead of each cell recomputing the whole
-    update. Every layout holds the same values.
+    round alike in both of XLA's emitters, Pendulum's and
+    MountainCarContinuous's, and those of more than
+    ``ROUNDS_ALIKE_LANE_MAX`` cells of tasks that do: MountainCar-v0's 80 x
+    80 grid, Acrobot's tile coding). With ``CELLWISE_MAX`` set to ``FORCED``
+    (``benchmarks/layouts.py``) a small table is carried instead as a tuple
+    of per-cell scalars, so that under ``vmap`` each cell is one small array
+    across seeds. A write is then kept pending, as ``(cell, value)``, and
+    applied at the next transition: every cell's new value is a select on
+    the pending pair and only reads carried values, instead of each cell
+    recomputing the whole update. Every layout holds the same values.
 
     A tile-coded table (``tilings > 1``, Sutton & Barto, 2nd ed., sections
     9.5.4 and 10.1) is always one array, and a state is then int32

@@ -97,7 +97,7 @@ def test_lane_by_lane_writes_equal_a_scatter(tiles, batched):
     )
 
 
-def test_tables_of_discrete_tasks_up_to_lane_write_max_are_written_by_lane():
+def test_which_tasks_tables_are_written_by_lane():
     from qjax.training._chunk import lane_writes
 
     assert lane_writes(qjax.Config(env_id="CliffWalking-v1"))
@@ -112,12 +112,13 @@ def test_tables_of_discrete_tasks_up_to_lane_write_max_are_written_by_lane():
     assert QCells(500, 6, by_lane=True).by_lane  # Taxi's
     assert QCells(441, 11, by_lane=True).by_lane  # Jack's car rental
     assert not QCells(30000, 3, by_lane=True).by_lane  # more than LANE_WRITE_MAX
-    assert not QCells(324, 3).by_lane  # Acrobot's: continuous observations
+    assert not QCells(324, 3).by_lane  # without by_lane: a task not rounding alike
 
 
 @pytest.mark.parametrize(
     "config",
     [
+        qjax.Config(tilings=4, max_episodes=30),  # CartPole-v0's 448 x 2
         qjax.preset("mountaincar-tiles").replace(max_episodes=3),
         # Acrobot's own tile coding (230,496 cells) keeps the scatter; a
         # smaller one of its dynamics is written lane by lane.
@@ -125,29 +126,33 @@ def test_tables_of_discrete_tasks_up_to_lane_write_max_are_written_by_lane():
             tilings=4, buckets=(4, 4, 4, 4), max_episodes=2
         ),
     ],
-    ids=["mountaincar", "acrobot"],
+    ids=["cartpole", "mountaincar", "acrobot"],
 )
 def test_tile_codings_written_lane_by_lane_keep_the_scatters_bits(config, monkeypatch):
-    # MountainCar's and Acrobot's dynamics round alike in a loop of one kernel
-    # and kernel by kernel (EnvAdapter.rounds_alike), so their tile codings'
-    # weights are written lane by lane; a scatter (the layout of a task that
-    # does not round alike) keeps the loop kernel by kernel. Both must give
-    # the same bits. (Acrobot's grid is checked by its golden preset, pinned
-    # when it took the scatter.)
+    # CartPole's, MountainCar-v0's and Acrobot's dynamics round alike in a
+    # loop of one kernel and kernel by kernel (EnvAdapter.rounds_alike), so
+    # their tile codings' weights are written lane by lane, and the loop is
+    # one kernel; a scatter (the layout of a task that does not round alike)
+    # keeps it kernel by kernel. Both must give the same bits. (Acrobot's grid
+    # is checked by its golden preset, pinned when it took the scatter.)
+    from qjax.runners._xla import loops_fused
     from qjax.training import _chunk
 
+    if not loops_fused():
+        pytest.skip("loops run kernel by kernel here (QJAX_FUSE_LOOPS=0)")
     assert _chunk.lane_writes(config)
     keys = jax.random.split(jax.random.key(5), 2)
 
     def run():
         jax.clear_caches()  # the layout is read at trace time
         lowered = jax.jit(jax.vmap(qjax.train, in_axes=(0, None))).lower(keys, config)
-        scatters = lowered.as_text().count("stablehlo.scatter")
+        scatters = lowered.as_text().count('"stablehlo.scatter"(')
         return scatters, lowered.compile()(keys, config)
 
     lane_scatters, lanes = run()
     monkeypatch.setattr(_chunk, "lane_writes", lambda config: False)
     scatters, scatter = run()
+    jax.clear_caches()  # the scatter's trace must not outlive the patch
     assert lane_scatters < scatters  # two programs: the table's writes differ
     assert int(np.asarray(lanes.episode_length).sum()) > 200
     for a, b in zip(jax.tree.leaves(lanes), jax.tree.leaves(scatter), strict=True):
