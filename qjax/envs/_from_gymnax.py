@@ -117,9 +117,9 @@ def from_gymnax(
         for the per-step record of optimal actions; None: not known.
       rounds_alike: True for dynamics whose float arithmetic gives the same
         bits in a loop compiled as one kernel as kernel by kernel, so that
-        their large tables may be written lane by lane (see
-        :class:`EnvAdapter`); check it as ``tests/training/test_tables.py``
-        does for the built-in tasks.
+        their tables of up to 8,192 cells are written lane by lane (see
+        :class:`EnvAdapter`). Check it before declaring it: a study of the
+        task built with and without it must give the same bits.
 
     Returns:
       An :class:`EnvAdapter`.
